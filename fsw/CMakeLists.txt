@@ -1,0 +1,19 @@
+# The flight core: geometry, camera model, measurement models, observer and the
+# onboard update. Eigen (fixed-size only) and ERFA; no DDS, no heap, no exceptions.
+add_library(calib_core STATIC
+  core/rotations.cpp
+  core/camera.cpp
+  core/measurement.cpp
+  core/fuzzy_observer.cpp
+  core/onboard_calibrator.cpp
+  core/earth_orientation.cpp
+)
+target_include_directories(calib_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(calib_core PUBLIC Eigen3::Eigen PkgConfig::ERFA)
+target_compile_options(calib_core PRIVATE ${CALIB_FSW_FLAGS} ${CALIB_WARNINGS})
+
+foreach(dir task dds app)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

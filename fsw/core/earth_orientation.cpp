@@ -1,0 +1,21 @@
+#include "core/earth_orientation.hpp"
+
+#include <erfa.h>
+
+namespace calib {
+
+Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s) {
+  constexpr double kSecPerDay = 86400.0;
+  const double utc2 = t_s / kSecPerDay;
+  const double tt2 = utc2 + (eop.tai_minus_utc_s + 32.184) / kSecPerDay;
+  const double ut12 = utc2 + eop.ut1_minus_utc_s / kSecPerDay;
+  double r[3][3];
+  eraC2t06a(eop.epoch_jd_utc, tt2, eop.epoch_jd_utc, ut12, eop.xp_rad, eop.yp_rad, r);
+  Mat3 C;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) C(i, j) = r[i][j];
+  }
+  return C;
+}
+
+}  // namespace calib

@@ -1,0 +1,26 @@
+#pragma once
+// Inertial (GCRS, frame I) to Earth-fixed (ITRS, frame J) rotation C_JI, from
+// ERFA's IAU 2006/2000A model. The same function serves the simulator (truth)
+// and the flight code (C_JE = C_JI C_IE from the star tracker's inertial attitude).
+//
+// Time: the sim clock counts seconds t from an epoch given as a UTC Julian date.
+// TT = UTC + (TAI - UTC) + 32.184 s; UT1 = UTC + (UT1 - UTC). Polar motion xp, yp.
+#include "core/types.hpp"
+
+namespace calib {
+
+struct EarthOrientationParams {
+  double epoch_jd_utc{2461213.0};   // 2026-06-21T12:00:00 UTC
+  double tai_minus_utc_s{37.0};
+  double ut1_minus_utc_s{0.0};
+  double xp_rad{0.0};
+  double yp_rad{0.0};
+};
+
+// C_JI at sim time t_s (seconds since the epoch).
+Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s);
+
+// Earth's rotation rate used to map inertial to Earth-fixed velocity, rad/s.
+inline constexpr double kEarthRotationRate = 7.292115146706979e-5;
+
+}  // namespace calib

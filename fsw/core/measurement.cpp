@@ -1,0 +1,121 @@
+#include "core/measurement.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "core/rotations.hpp"
+
+namespace calib {
+
+namespace {
+constexpr double kMinNorm = 1e-12;
+
+bool finite(const LineOfSight& l) { return l.R_J.allFinite() && l.e_J.allFinite() && l.G.allFinite(); }
+}  // namespace
+
+Mat3 los_jacobian(const Mat3& C_JE, const Vec3& e_E) { return -C_JE * skew(e_E); }
+
+Result<Vec3> direction_to_spacecraft(const Vec3& R_J, const Vec3& r_J) {
+  if (!R_J.allFinite() || !r_J.allFinite()) return Result<Vec3>::failure(Status::kNonFinite);
+  const Vec3 d = R_J - r_J;
+  const double n = d.norm();
+  if (!(n > kMinNorm * std::max(1.0, R_J.norm()))) return Result<Vec3>::failure(Status::kZeroVector);
+  return Result<Vec3>::success(d / n);
+}
+
+Result<KnownMarkerRows> known_marker_rows(const Mat3& C_JE, const Mat3& C_EK, const Vec3& e_K,
+                                          const Vec3& R_J, const Vec3& r_J) {
+  if (!C_JE.allFinite() || !C_EK.allFinite() || !e_K.allFinite()) {
+    return Result<KnownMarkerRows>::failure(Status::kNonFinite);
+  }
+  if (!(e_K.norm() > kMinNorm)) return Result<KnownMarkerRows>::failure(Status::kZeroVector);
+  const Result<Vec3> e_J = direction_to_spacecraft(R_J, r_J);
+  if (!e_J.ok()) return Result<KnownMarkerRows>::failure(e_J.status);
+  const Vec3 e_E = C_EK * e_K.normalized();
+  KnownMarkerRows rows;
+  rows.e_model_J = C_JE * e_E;
+  rows.z = e_J.value - rows.e_model_J;
+  rows.H = los_jacobian(C_JE, e_E);
+  return Result<KnownMarkerRows>::success(rows);
+}
+
+Result<Vec3> triangulate(const LineOfSight* lines, int n) {
+  if (lines == nullptr || n < 2 || n > kMaxLinesOfSight) {
+    return Result<Vec3>::failure(Status::kBadParameter);
+  }
+  Mat3 A = Mat3::Zero();
+  Vec3 c = Vec3::Zero();
+  for (int k = 0; k < n; ++k) {
+    const LineOfSight& l = lines[k];
+    if (!finite(l)) return Result<Vec3>::failure(Status::kNonFinite);
+    const double en = l.e_J.norm();
+    if (!(en > kMinNorm)) return Result<Vec3>::failure(Status::kZeroVector);
+    // Phi(e)^T Phi(e) = |e|^2 E3 - e e^T, for the unit direction.
+    const Vec3 e = l.e_J / en;
+    const Mat3 Pk = Mat3::Identity() - e * e.transpose();
+    A += Pk;
+    c += Pk * l.R_J;
+  }
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(A, Eigen::EigenvaluesOnly);
+  if (!(eig.eigenvalues()(0) > kMinTriangulationEigenvalue)) {
+    return Result<Vec3>::failure(Status::kSingularGeometry);
+  }
+  return Result<Vec3>::success(A.ldlt().solve(c));
+}
+
+Result<Mat3> triangulation_sensitivity(const LineOfSight* lines, int n, const Vec3& r_star) {
+  if (lines == nullptr || n < 2 || n > kMaxLinesOfSight) {
+    return Result<Mat3>::failure(Status::kBadParameter);
+  }
+  if (!r_star.allFinite()) return Result<Mat3>::failure(Status::kNonFinite);
+  Mat3 A = Mat3::Zero();
+  Mat3 B = Mat3::Zero();
+  for (int k = 0; k < n; ++k) {
+    const LineOfSight& l = lines[k];
+    if (!finite(l)) return Result<Mat3>::failure(Status::kNonFinite);
+    const double en = l.e_J.norm();
+    if (!(en > kMinNorm)) return Result<Mat3>::failure(Status::kZeroVector);
+    const Vec3 e = l.e_J / en;
+    A += Mat3::Identity() - e * e.transpose();
+    const Vec3 d = l.R_J - r_star;
+    // d/dtheta of (E3 - e e^T) d with de = G dtheta: -(e.d) G - e (d^T G).
+    B += e.dot(d) * l.G + e * (d.transpose() * l.G);
+  }
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(A, Eigen::EigenvaluesOnly);
+  if (!(eig.eigenvalues()(0) > kMinTriangulationEigenvalue)) {
+    return Result<Mat3>::failure(Status::kSingularGeometry);
+  }
+  return Result<Mat3>::success(-A.ldlt().solve(B));
+}
+
+Result<TiePointRows> tie_point_rows(const LineOfSight& a1, const LineOfSight& a2,
+                                    const LineOfSight& b1, const LineOfSight& b2) {
+  const LineOfSight a[2] = {a1, a2};
+  const LineOfSight b[2] = {b1, b2};
+  const Result<Vec3> ra = triangulate(a, 2);
+  if (!ra.ok()) return Result<TiePointRows>::failure(ra.status);
+  const Result<Vec3> rb = triangulate(b, 2);
+  if (!rb.ok()) return Result<TiePointRows>::failure(rb.status);
+  const Result<Mat3> pa = triangulation_sensitivity(a, 2, ra.value);
+  if (!pa.ok()) return Result<TiePointRows>::failure(pa.status);
+  const Result<Mat3> pb = triangulation_sensitivity(b, 2, rb.value);
+  if (!pb.ok()) return Result<TiePointRows>::failure(pb.status);
+  return Result<TiePointRows>::success(TiePointRows{ra.value - rb.value, pb.value - pa.value});
+}
+
+Result<ScalarRow> coplanarity_row(const LineOfSight& i, const LineOfSight& j) {
+  if (!finite(i) || !finite(j)) return Result<ScalarRow>::failure(Status::kNonFinite);
+  if (!(i.e_J.norm() > kMinNorm) || !(j.e_J.norm() > kMinNorm)) {
+    return Result<ScalarRow>::failure(Status::kZeroVector);
+  }
+  const Vec3 base = i.R_J - j.R_J;
+  if (!(base.norm() > kMinNorm * std::max(1.0, i.R_J.norm()))) {
+    return Result<ScalarRow>::failure(Status::kZeroVector);
+  }
+  ScalarRow row;
+  row.z = base.dot(i.e_J.cross(j.e_J));
+  row.h = (base.transpose() * (skew(j.e_J) * i.G - skew(i.e_J) * j.G)).transpose();
+  return Result<ScalarRow>::success(row);
+}
+
+}  // namespace calib

@@ -1,0 +1,18 @@
+add_executable(test_core
+  test_rotations.cpp
+  test_camera.cpp
+  test_measurement.cpp
+  test_fuzzy_observer.cpp
+  test_onboard_calibrator.cpp
+  test_earth_orientation.cpp
+)
+target_link_libraries(test_core PRIVATE calib_core GTest::gtest_main)
+target_compile_options(test_core PRIVATE ${CALIB_WARNINGS})
+gtest_discover_tests(test_core DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 LABELS core)
+
+# Allocation counting replaces the global operator new for the whole binary, so
+# it lives in its own executable.
+add_executable(test_core_no_heap test_no_heap.cpp)
+target_link_libraries(test_core_no_heap PRIVATE calib_core GTest::gtest)
+add_test(NAME core.no_heap_in_onboard_update COMMAND test_core_no_heap)
+set_tests_properties(core.no_heap_in_onboard_update PROPERTIES TIMEOUT 120 LABELS core)
