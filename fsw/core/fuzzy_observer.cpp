@@ -48,11 +48,12 @@ Status FuzzyObserver::reset(const Vec3& theta0, const Mat3& P0) {
 
 Mat3 FuzzyObserver::covariance() const { return U_ * D_.asDiagonal() * U_.transpose(); }
 
-Status FuzzyObserver::update(const Vec3& h, double z, const FuzzyObserverParams& params) {
+Status FuzzyObserver::update(const Vec3& h, double y, const FuzzyObserverParams& params) {
   if (!initialised_) return Status::kNotInitialised;
-  if (!h.allFinite() || !std::isfinite(z)) return Status::kNonFinite;
+  if (!h.allFinite() || !std::isfinite(y)) return Status::kNonFinite;
   const Status ps = params.validate();
   if (ps != Status::kOk) return ps;
+  const double z = y - h.dot(theta_);  // innovation, the z of eqs. (8), (9)
 
   // Bierman's scalar measurement update of U and D for variance alpha.
   const Vec3 f = U_.transpose() * h;

@@ -1,5 +1,8 @@
 #pragma once
-// The "fuzzy" observer of paper eq. (9), for scalar equations h^T dtheta = z (8):
+// The "fuzzy" observer of paper eq. (9). Each scalar measurement y = h^T theta
+// (+ noise) is turned into the equation h^T dtheta = z (8) with the innovation
+// z = y - h^T theta^(n), which is eq. (11) (and (6), (7)) with the theta^(n)
+// term moved to the left; then
 //   K = P- h / (alpha + h^T P- h)
 //   gamma_i = 1 + W_i z^2 / (beta + h^T P- h),   Gamma = diag(gamma)
 //   P+ = Gamma (P- - K h^T P-) Gamma,   dtheta = K z,   theta += dtheta.
@@ -28,8 +31,9 @@ class FuzzyObserver {
   // P0 must be symmetric positive definite; theta0 finite.
   Status reset(const Vec3& theta0, const Mat3& P0);
 
-  // One step of eq. (9). On error the state is left unchanged.
-  Status update(const Vec3& h, double z, const FuzzyObserverParams& params);
+  // One step of eq. (9) for the measurement y of h^T theta. On error the state is
+  // left unchanged.
+  Status update(const Vec3& h, double y, const FuzzyObserverParams& params);
 
   [[nodiscard]] const Vec3& theta() const { return theta_; }
   void set_theta(const Vec3& theta) { theta_ = theta; }

@@ -70,11 +70,12 @@ Status OnboardCalibrator::update(const MarkerObservation& obs) {
       const double nis = rows.value.z.dot(S.ldlt().solve(rows.value.z));
       if (!(nis <= config_.gate_nis)) return reject(Status::kInnovationGate);
     }
-    // z = H delta_true + noise, with the prior on delta centred at zero.
-    const Vec3 z = rows.value.z + rows.value.H * delta;
+    // y = H delta_true + noise: the rows as measurements of delta, whose prior is
+    // centred at zero (the current C_EK_).
+    const Vec3 y = rows.value.z + rows.value.H * delta;
     trial = observer_;
     for (int r = 0; r < 3; ++r) {
-      const Status s = trial.update(rows.value.H.row(r).transpose(), z(r), config_.observer);
+      const Status s = trial.update(rows.value.H.row(r).transpose(), y(r), config_.observer);
       if (s != Status::kOk) return reject(s);
     }
     ++iterations;

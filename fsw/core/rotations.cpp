@@ -31,22 +31,25 @@ Mat3 rot_exp(const Vec3& v) {
 }
 
 Vec3 rot_log(const Mat3& C) {
-  const double tr = C.trace();
-  const double c = std::clamp((tr - 1.0) * 0.5, -1.0, 1.0);
-  const Vec3 w(C(2, 1) - C(1, 2), C(0, 2) - C(2, 0), C(1, 0) - C(0, 1));  // 2 sin(th) n
-  const double th = std::acos(c);
+  // C = cos(th) E3 + sin(th) Phi(n) + (1 - cos(th)) n n^T. The antisymmetric part
+  // gives w = 2 sin(th) n, the trace gives cos(th); atan2 keeps th accurate near 0
+  // and near pi, where acos alone loses half the digits.
+  const double c = 0.5 * (C.trace() - 1.0);
+  const Vec3 w(C(2, 1) - C(1, 2), C(0, 2) - C(2, 0), C(1, 0) - C(0, 1));
+  const double s = 0.5 * w.norm();
+  const double th = std::atan2(s, c);
   if (th < 1e-4) {
-    // sin(th)/th ~ 1 - th^2/6; use the antisymmetric part directly.
-    return 0.5 * (1.0 + th * th / 6.0) * w;
+    return 0.5 * (1.0 + th * th / 6.0) * w;  // th / (2 sin th) by its series
   }
-  if (th < kPi - 1e-4) {
-    return (th / (2.0 * std::sin(th))) * w;
+  if (c >= 0.0) {
+    return (th / s) * 0.5 * w;
   }
-  // Near pi: recover the axis from the symmetric part (C + E3)/2 = n n^T.
-  const Mat3 S = 0.5 * (C + Mat3::Identity());
+  // Beyond pi/2 the axis comes from the symmetric part, n n^T = (sym(C) - c E3)/(1 - c),
+  // which stays well conditioned up to pi; w only fixes the sign.
+  const Mat3 nn = (0.5 * (C + C.transpose()) - c * Mat3::Identity()) / (1.0 - c);
   int k = 0;
-  S.diagonal().maxCoeff(&k);
-  Vec3 n = S.col(k) / std::sqrt(std::max(S(k, k), 1e-300));
+  nn.diagonal().maxCoeff(&k);
+  Vec3 n = nn.col(k) / std::sqrt(nn(k, k));
   if (n.dot(w) < 0.0) n = -n;
   return th * n.normalized();
 }

@@ -1,0 +1,168 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <vector>
+
+#include "core/fuzzy_observer.hpp"
+#include "../../sim/random.hpp"
+
+using namespace calib;
+
+namespace {
+
+// Eq. (9) written literally in covariance form: the reference for the U-D code.
+struct DenseFuzzyObserver {
+  Vec3 theta;
+  Mat3 P;
+  void update(const Vec3& h, double y, const FuzzyObserverParams& p) {
+    const double z = y - h.dot(theta);
+    const double hPh = h.dot(P * h);
+    const Vec3 K = P * h / (p.alpha + hPh);
+    const Vec3 gamma = Vec3::Ones() + p.W * (z * z / (p.beta + hPh));
+    const Mat3 G = gamma.asDiagonal();
+    P = G * (P - K * h.transpose() * P) * G.transpose();
+    theta += K * z;
+  }
+};
+
+struct Row {
+  Vec3 h;
+  double z;
+};
+
+std::vector<Row> random_rows(sim::Rng& rng, int n, const Vec3& truth, double noise) {
+  std::vector<Row> rows;
+  for (int i = 0; i < n; ++i) {
+    const Vec3 h(rng.normal(), rng.normal(), 0.1 * rng.normal());  // weak third axis, as theta3
+    rows.push_back({h, h.dot(truth) + noise * rng.normal()});
+  }
+  return rows;
+}
+
+Mat3 random_spd(sim::Rng& rng, double scale) {
+  Mat3 A;
+  for (int k = 0; k < 9; ++k) A.data()[k] = rng.normal();
+  return scale * (A * A.transpose() + 0.1 * Mat3::Identity());
+}
+
+}  // namespace
+
+TEST(FuzzyObserver, UdFactorisationReproducesMatrix) {
+  sim::Rng rng(10);
+  for (int i = 0; i < 100; ++i) {
+    const Mat3 P = random_spd(rng, std::pow(10.0, rng.uniform(-12, 3)));
+    Mat3 U;
+    Vec3 D;
+    ASSERT_EQ(ud_factorize(P, U, D), Status::kOk);
+    EXPECT_EQ(U.diagonal(), Vec3::Ones());
+    EXPECT_EQ(U(1, 0), 0.0);
+    EXPECT_EQ(U(2, 0), 0.0);
+    EXPECT_EQ(U(2, 1), 0.0);
+    EXPECT_LT(((U * D.asDiagonal() * U.transpose()) - P).cwiseAbs().maxCoeff(), 1e-13 * P.cwiseAbs().maxCoeff());
+  }
+}
+
+TEST(FuzzyObserver, WithZeroWEqualsBatchLeastSquares) {
+  sim::Rng rng(11);
+  const Vec3 truth(1e-3, -2e-3, 5e-3);
+  const auto rows = random_rows(rng, 60, truth, 1e-5);
+  const FuzzyObserverParams p{1e-10, 1.0, Vec3::Zero()};
+  // With an informative prior: batch = (P0^-1 + sum h h^T / a)^-1 (P0^-1 theta0 + sum h z / a).
+  const Vec3 theta0(1e-4, 2e-4, -3e-4);
+  const Mat3 P0 = Vec3(1e-6, 2e-6, 4e-6).asDiagonal();
+  Mat3 N = P0.inverse();
+  Vec3 b = P0.inverse() * theta0;
+  for (const auto& r : rows) {
+    N += r.h * r.h.transpose() / p.alpha;
+    b += r.h * r.z / p.alpha;
+  }
+  const Vec3 batch = N.ldlt().solve(b);
+  FuzzyObserver obs;
+  ASSERT_EQ(obs.reset(theta0, P0), Status::kOk);
+  for (const auto& r : rows) ASSERT_EQ(obs.update(r.h, r.z, p), Status::kOk);
+  EXPECT_LT((obs.theta() - batch).norm() / batch.norm(), 1e-9);
+  EXPECT_LT((obs.covariance() - N.inverse()).cwiseAbs().maxCoeff() / N.inverse().cwiseAbs().maxCoeff(), 1e-9);
+
+  // With a diffuse prior: plain least squares of the same rows.
+  Eigen::MatrixXd H(rows.size(), 3);
+  Eigen::VectorXd z(rows.size());
+  for (size_t i = 0; i < rows.size(); ++i) {
+    H.row(static_cast<Eigen::Index>(i)) = rows[i].h.transpose();
+    z(static_cast<Eigen::Index>(i)) = rows[i].z;
+  }
+  const Vec3 lsq = H.colPivHouseholderQr().solve(z);
+  FuzzyObserver diffuse;
+  ASSERT_EQ(diffuse.reset(Vec3::Zero(), Mat3::Identity() * 1e4), Status::kOk);
+  for (const auto& r : rows) ASSERT_EQ(diffuse.update(r.h, r.z, p), Status::kOk);
+  EXPECT_LT((diffuse.theta() - lsq).norm() / lsq.norm(), 1e-9);
+}
+
+TEST(FuzzyObserver, UdFormEqualsCovarianceFormWithInflation) {
+  sim::Rng rng(12);
+  const Vec3 truth(3e-3, -1e-3, 4e-3);
+  const auto rows = random_rows(rng, 200, truth, 1e-4);
+  FuzzyObserver ud;
+  const Mat3 P0 = random_spd(rng, 1e-5);
+  ASSERT_EQ(ud.reset(Vec3::Zero(), P0), Status::kOk);
+  DenseFuzzyObserver dense{Vec3::Zero(), P0};
+  const FuzzyObserverParams p{1e-8, 1e-9, Vec3(1e-3, 1e-3, 4e-3)};
+  for (const auto& r : rows) {
+    ASSERT_EQ(ud.update(r.h, r.z, p), Status::kOk);
+    dense.update(r.h, r.z, p);
+    ASSERT_LT((ud.theta() - dense.theta).norm(), 1e-9 * dense.theta.norm() + 1e-15);
+    ASSERT_LT((ud.covariance() - dense.P).cwiseAbs().maxCoeff(), 1e-9 * dense.P.cwiseAbs().maxCoeff());
+  }
+  // The inflation is active: P is larger than without it.
+  FuzzyObserver rls;
+  ASSERT_EQ(rls.reset(Vec3::Zero(), P0), Status::kOk);
+  for (const auto& r : rows) ASSERT_EQ(rls.update(r.h, r.z, FuzzyObserverParams{p.alpha, p.beta, Vec3::Zero()}), Status::kOk);
+  EXPECT_GT(ud.covariance().trace(), 1.01 * rls.covariance().trace());
+}
+
+TEST(FuzzyObserver, CovarianceStaysSymmetricPositiveDefiniteOver1e5Updates) {
+  sim::Rng rng(13);
+  FuzzyObserver obs;
+  ASSERT_EQ(obs.reset(Vec3::Zero(), Mat3::Identity() * 1e-4), Status::kOk);
+  double min_eig = 1e300;
+  for (int i = 0; i < 100000; ++i) {
+    const Vec3 h(rng.normal(), rng.normal(), rng.normal() * std::pow(10.0, rng.uniform(-4, 1)));
+    const double alpha = std::pow(10.0, rng.uniform(-12, -6));
+    const FuzzyObserverParams p{alpha, std::pow(10.0, rng.uniform(-10, -4)),
+                                Vec3(rng.uniform(0, 1e-3), rng.uniform(0, 1e-3), rng.uniform(0, 4e-3))};
+    const double z = std::sqrt(alpha) * rng.normal() * 3.0;
+    ASSERT_EQ(obs.update(h, z, p), Status::kOk) << i;
+    ASSERT_GT(obs.D().minCoeff(), 0.0) << i;
+    if (i % 1000 == 0) {
+      const Mat3 P = obs.covariance();
+      ASSERT_LT((P - P.transpose()).cwiseAbs().maxCoeff(), 1e-15 * P.cwiseAbs().maxCoeff()) << i;
+      const Eigen::SelfAdjointEigenSolver<Mat3> eig(P);
+      min_eig = std::min(min_eig, eig.eigenvalues()(0) / eig.eigenvalues()(2));
+      ASSERT_GT(eig.eigenvalues()(0), 0.0) << i;
+    }
+  }
+  EXPECT_GT(min_eig, 0.0);
+}
+
+TEST(FuzzyObserver, RejectsBadInputAndLeavesStateUnchanged) {
+  FuzzyObserver obs;
+  const FuzzyObserverParams ok{1e-8, 1.0, Vec3::Zero()};
+  EXPECT_EQ(obs.update(Vec3(1, 0, 0), 1.0, ok), Status::kNotInitialised);
+  Mat3 not_spd = Mat3::Identity();
+  not_spd(2, 2) = -1.0;
+  EXPECT_EQ(obs.reset(Vec3::Zero(), not_spd), Status::kBadParameter);
+  Mat3 asym = Mat3::Identity();
+  asym(0, 1) = 0.5;
+  EXPECT_EQ(obs.reset(Vec3::Zero(), asym), Status::kBadParameter);
+  EXPECT_EQ(obs.reset(Vec3(std::nan(""), 0, 0), Mat3::Identity()), Status::kNonFinite);
+  ASSERT_EQ(obs.reset(Vec3(1, 2, 3), Mat3::Identity()), Status::kOk);
+  const Vec3 th = obs.theta();
+  const Mat3 P = obs.covariance();
+  EXPECT_EQ(obs.update(Vec3(std::nan(""), 0, 0), 1.0, ok), Status::kNonFinite);
+  EXPECT_EQ(obs.update(Vec3(1, 0, 0), INFINITY, ok), Status::kNonFinite);
+  EXPECT_EQ(obs.update(Vec3(1, 0, 0), 1.0, FuzzyObserverParams{0.0, 1.0, Vec3::Zero()}), Status::kBadParameter);
+  EXPECT_EQ(obs.update(Vec3(1, 0, 0), 1.0, FuzzyObserverParams{1.0, -1.0, Vec3::Zero()}), Status::kBadParameter);
+  EXPECT_EQ(obs.update(Vec3(1, 0, 0), 1.0, FuzzyObserverParams{1.0, 1.0, Vec3(0, -1, 0)}), Status::kBadParameter);
+  EXPECT_EQ(obs.theta(), th);
+  EXPECT_EQ(obs.covariance(), P);
+}

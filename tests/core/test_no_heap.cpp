@@ -1,0 +1,63 @@
+// Counts calls to the global allocation functions of this binary around 10,000
+// onboard updates after initialisation: the flight core must make none.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "core/onboard_calibrator.hpp"
+#include "synthetic.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return std::malloc(n == 0 ? 1 : n);
+}
+void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+using namespace calib;
+
+TEST(NoHeap, OnboardUpdateDoesNotAllocate) {
+  const auto s = synth::make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerArcmin * 10.0);
+  std::vector<MarkerObservation> obs;
+  for (size_t i = 0; i < s.images.size(); ++i)
+    for (int m = 0; m < 2; ++m) obs.push_back(synth::observation(s, static_cast<int>(i), m));
+  obs[3].x_m = 1.0;  // one rejected input per cycle exercises the error path too
+
+  OnboardConfig c;
+  c.camera = s.camera;
+  c.P0 = Mat3::Identity() * 1e-4;
+  c.observer = FuzzyObserverParams{1e-10, 1e-8, Vec3(1e-4, 1e-4, 4e-4)};
+  c.gate_nis = 1e6;
+  OnboardCalibrator cal;
+  ASSERT_EQ(cal.init(c), Status::kOk);
+
+  const long before = g_allocations.load();
+  int ok = 0;
+  for (int k = 0; k < 10000; ++k) {
+    if (cal.update(obs[static_cast<size_t>(k) % obs.size()]) == Status::kOk) ++ok;
+  }
+  const long after = g_allocations.load();
+  EXPECT_EQ(after - before, 0) << "allocations inside the onboard update";
+  EXPECT_GT(ok, 9000);
+  EXPECT_GT(cal.counters().rejected_total, 0u);
+}
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}

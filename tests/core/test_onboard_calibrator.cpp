@@ -1,0 +1,176 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/measurement.hpp"
+#include "core/onboard_calibrator.hpp"
+#include "core/rotations.hpp"
+#include "synthetic.hpp"
+
+using namespace calib;
+using calib::synth::make_scene;
+
+namespace {
+
+OnboardConfig config_for(const synth::SyntheticScene& s, double sigma_row_rad, double sigma_prior_rad) {
+  OnboardConfig c;
+  c.camera = s.camera;
+  c.C_EK_model = Mat3::Identity();
+  c.P0 = Mat3::Identity() * sigma_prior_rad * sigma_prior_rad;
+  c.observer = FuzzyObserverParams{sigma_row_rad * sigma_row_rad, 1.0, Vec3::Zero()};
+  return c;
+}
+
+Vec3 residual_arcsec(const Mat3& C_true, const Mat3& C_est) {
+  return rotation_difference(C_true, C_est) * kArcsecPerRad;
+}
+
+// Batch Gauss-Newton on eq. (10), relinearised at each iteration (the test's own solver).
+Mat3 batch_solve(const synth::SyntheticScene& s, int iterations) {
+  Mat3 C = Mat3::Identity();
+  for (int it = 0; it < iterations; ++it) {
+    Mat3 N = Mat3::Zero();
+    Vec3 b = Vec3::Zero();
+    for (size_t i = 0; i < s.images.size(); ++i) {
+      for (size_t m = 0; m < s.markers.size(); ++m) {
+        const Vec2 p = synth::centroid(s, static_cast<int>(i), static_cast<int>(m));
+        const Vec3 e_K = line_of_sight(s.camera, p.x(), p.y()).value;
+        const auto rows = known_marker_rows(s.images[i].C_JE, C, e_K, s.images[i].R_J, s.markers[m]).value;
+        N += rows.H.transpose() * rows.H;
+        b += rows.H.transpose() * rows.z;
+      }
+    }
+    C = orthonormalize(rot_exp(N.ldlt().solve(b)) * C);
+  }
+  return C;
+}
+
+}  // namespace
+
+TEST(OnboardCalibrator, RecoversThetaFromNoiseFreeObservations) {
+  for (const double scale : {10.0 * kRadPerArcmin, 1.0 * kRadPerDeg}) {
+    const Vec3 theta = Vec3(1.0, -0.7, 1.5) * scale;
+    const auto s = make_scene(theta);
+    OnboardCalibrator cal;
+    ASSERT_EQ(cal.init(config_for(s, 0.01 * kRadPerArcsec, 2.0 * kRadPerDeg)), Status::kOk);
+    for (size_t i = 0; i < s.images.size(); ++i)
+      for (int m = 0; m < 2; ++m) ASSERT_EQ(cal.update(synth::observation(s, static_cast<int>(i), m)), Status::kOk);
+    const Vec3 err = residual_arcsec(s.C_EK_true, cal.C_EK());
+    EXPECT_LT(err.cwiseAbs().maxCoeff(), 1e-3) << "scale " << scale << " err " << err.transpose();
+    EXPECT_LT((cal.theta_hat() - theta).norm() * kArcsecPerRad, 1e-3);
+    EXPECT_EQ(cal.counters().accepted, 24u);
+    EXPECT_EQ(cal.counters().rejected_total, 0u);
+    EXPECT_EQ(cal.counters().unconverged, 0u);
+    // The estimate is an exact rotation.
+    EXPECT_LT((cal.C_EK() * cal.C_EK().transpose() - Mat3::Identity()).cwiseAbs().maxCoeff(), 1e-15 * 4);
+  }
+}
+
+TEST(OnboardCalibrator, BatchGaussNewtonRecoversThetaFromNoiseFreeObservations) {
+  const Vec3 theta = Vec3(1.0, -0.7, 1.5) * kRadPerDeg;
+  const auto s = make_scene(theta);
+  EXPECT_LT(residual_arcsec(s.C_EK_true, batch_solve(s, 6)).cwiseAbs().maxCoeff(), 1e-3);
+  // Linearised once (the paper's LSQ), the |theta|^2 error at 1 deg is tens of arcsec.
+  EXPECT_GT(residual_arcsec(s.C_EK_true, batch_solve(s, 1)).cwiseAbs().maxCoeff(), 1.0);
+}
+
+TEST(OnboardCalibrator, IteratingTheMarkerUpdateRemovesTheLinearisationError) {
+  const Vec3 theta = Vec3(1.0, -0.7, 1.5) * kRadPerDeg;
+  const auto s = make_scene(theta);
+  auto run = [&](int iterations) {
+    OnboardConfig c = config_for(s, 0.01 * kRadPerArcsec, 2.0 * kRadPerDeg);
+    c.max_iterations = iterations;
+    OnboardCalibrator cal;
+    EXPECT_EQ(cal.init(c), Status::kOk);
+    for (size_t i = 0; i < s.images.size(); ++i)
+      for (int m = 0; m < 2; ++m) cal.update(synth::observation(s, static_cast<int>(i), m));
+    return residual_arcsec(s.C_EK_true, cal.C_EK()).cwiseAbs().maxCoeff();
+  };
+  const double once = run(1);
+  const double iterated = run(6);
+  EXPECT_LT(iterated, 1e-3);
+  EXPECT_GT(once, 100.0 * iterated);
+}
+
+TEST(OnboardCalibrator, CovarianceShrinksAndStaysSymmetric) {
+  const auto s = make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerArcmin * 10.0);
+  OnboardCalibrator cal;
+  ASSERT_EQ(cal.init(config_for(s, 5.0 * kRadPerArcsec, kRadPerDeg)), Status::kOk);
+  double prev = cal.covariance().trace();
+  for (size_t i = 0; i < s.images.size(); ++i) {
+    for (int m = 0; m < 2; ++m) ASSERT_EQ(cal.update(synth::observation(s, static_cast<int>(i), m)), Status::kOk);
+    const Mat3 P = cal.covariance();
+    EXPECT_LE(P.trace(), prev);
+    EXPECT_LT((P - P.transpose()).cwiseAbs().maxCoeff(), 1e-18);
+    prev = P.trace();
+  }
+  // theta3 (about the optical axis) is the weakly observable one.
+  const Mat3 P = cal.covariance();
+  EXPECT_GT(P(2, 2), 10.0 * P(0, 0));
+}
+
+TEST(OnboardCalibrator, RejectsBadInputAndLeavesStateUnchanged) {
+  const auto s = make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerArcmin * 10.0);
+  OnboardCalibrator cal;
+  EXPECT_EQ(cal.update(synth::observation(s, 0, 0)), Status::kNotInitialised);
+  ASSERT_EQ(cal.init(config_for(s, 5.0 * kRadPerArcsec, kRadPerDeg)), Status::kOk);
+  ASSERT_EQ(cal.update(synth::observation(s, 0, 0)), Status::kOk);
+  const Mat3 C = cal.C_EK();
+  const Mat3 P = cal.covariance();
+
+  auto expect_rejected = [&](MarkerObservation o, Status want) {
+    EXPECT_EQ(cal.update(o), want);
+    EXPECT_EQ(cal.C_EK(), C);
+    EXPECT_EQ(cal.covariance(), P);
+  };
+  MarkerObservation o = synth::observation(s, 1, 0);
+  o.x_m = std::nan("");
+  expect_rejected(o, Status::kNonFinite);
+  o = synth::observation(s, 1, 0);
+  o.y_m = -INFINITY;
+  expect_rejected(o, Status::kNonFinite);
+  o = synth::observation(s, 1, 0);
+  o.x_m = 0.2;  // off the 0.1 m half-width detector
+  expect_rejected(o, Status::kOffFocalPlane);
+  o = synth::observation(s, 1, 0);
+  o.r_J = o.R_J;  // marker at the spacecraft
+  expect_rejected(o, Status::kZeroVector);
+  o = synth::observation(s, 1, 0);
+  o.C_JE(0, 0) = std::nan("");
+  expect_rejected(o, Status::kNonFinite);
+  o = synth::observation(s, 1, 0);
+  o.C_JE *= 1.01;  // not a rotation
+  expect_rejected(o, Status::kBadParameter);
+  EXPECT_EQ(cal.counters().accepted, 1u);
+  EXPECT_EQ(cal.counters().rejected_total, 6u);
+  EXPECT_EQ(cal.counters().rejected[static_cast<int>(Status::kNonFinite)], 3u);
+  EXPECT_EQ(cal.counters().rejected[static_cast<int>(Status::kOffFocalPlane)], 1u);
+
+  // A bad configuration is refused and the calibrator keeps its state.
+  OnboardConfig bad = cal.config();
+  bad.P0(0, 0) = -1.0;
+  EXPECT_EQ(cal.init(bad), Status::kBadParameter);
+  bad = cal.config();
+  bad.C_EK_model *= 2.0;
+  EXPECT_EQ(cal.init(bad), Status::kBadParameter);
+  bad = cal.config();
+  bad.max_iterations = 0;
+  EXPECT_EQ(cal.init(bad), Status::kBadParameter);
+  EXPECT_EQ(cal.C_EK(), C);
+}
+
+TEST(OnboardCalibrator, InnovationGateRejectsAnOutlier) {
+  const auto s = make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerArcmin);
+  OnboardConfig c = config_for(s, 5.0 * kRadPerArcsec, 20.0 * kRadPerArcmin);
+  c.gate_nis = 25.0;
+  OnboardCalibrator cal;
+  ASSERT_EQ(cal.init(c), Status::kOk);
+  for (int i = 0; i < 6; ++i)
+    for (int m = 0; m < 2; ++m) ASSERT_EQ(cal.update(synth::observation(s, i, m)), Status::kOk);
+  MarkerObservation outlier = synth::observation(s, 6, 0);
+  outlier.r_J += Vec3(3000.0, 0.0, 0.0);  // a 3 km catalogue blunder
+  const Mat3 C = cal.C_EK();
+  EXPECT_EQ(cal.update(outlier), Status::kInnovationGate);
+  EXPECT_EQ(cal.C_EK(), C);
+  EXPECT_EQ(cal.update(synth::observation(s, 6, 0)), Status::kOk);
+}
