@@ -1,0 +1,76 @@
+#pragma once
+// Tuning of the onboard observer from the sensor specification (method.md
+// section 9: alpha, beta, W and P-(0) "on physical grounds"). Used by calib-task,
+// by the in-process replay of the ground tool and by the tests, so the three run
+// the same filter.
+//
+// alpha is the variance of one scalar row of eq. (11), i.e. of one component of
+// e_J - e*_J orthogonal to the line of sight. Per image it collects
+//   - the star tracker about its axes 1 and 2 (axis 3 is near the line of sight
+//     and moves e by only |e x E3| * eps3, a few mrad times 12 arcsec),
+//   - GPS and catalogue errors over the slant range,
+//   - the centroid reading error over the focal length.
+// W = 0: with the noise modelled, inflating P only discards information (the
+// fuzzy inflation of the paper is kept for the paper_observer comparison).
+#include <algorithm>
+#include <cmath>
+
+#include "core/onboard_calibrator.hpp"
+#include "core/types.hpp"
+
+namespace calib {
+
+struct SensorNoise {
+  Vec3 star_tracker_sigma_rad{Vec3::Zero()};  // per exposure, after averaging the trackers
+  double gps_sigma_m{0.0};                    // per axis
+  double catalogue_sigma_m{0.0};              // per axis, known markers
+  double image_sigma_m{0.0};                  // per focal-plane coordinate
+  double focal_rel_sigma{0.0};                // f*/f - 1
+};
+
+struct OnboardTuning {
+  double nominal_range_m{700e3};     // slant range the position errors are scaled by
+  double prior_sigma_rad{1.0 * kRadPerDeg};  // P-(0) = prior^2 E3: the alignment is known to ~10-20 arcmin
+  int max_iterations{6};
+  double gate_nis{0.0};              // 0 = no gate
+};
+
+inline double row_variance(const SensorNoise& n, const CameraModel& camera, double range_m) {
+  const double st = 0.5 * (n.star_tracker_sigma_rad.x() * n.star_tracker_sigma_rad.x() +
+                           n.star_tracker_sigma_rad.y() * n.star_tracker_sigma_rad.y());
+  const double pos = (n.gps_sigma_m * n.gps_sigma_m + n.catalogue_sigma_m * n.catalogue_sigma_m) / (range_m * range_m);
+  const double img = n.image_sigma_m * n.image_sigma_m / (camera.focal_length_m * camera.focal_length_m);
+  // A floor keeps alpha > 0 for noise-free test scenarios.
+  return std::max(st + pos + img, 1e-24);
+}
+
+inline OnboardConfig make_onboard_config(const SensorNoise& noise, const CameraModel& camera, const Mat3& C_EK_model,
+                                         const OnboardTuning& tuning = {}) {
+  OnboardConfig c;
+  c.camera = camera;
+  c.C_EK_model = C_EK_model;
+  c.P0 = Mat3::Identity() * tuning.prior_sigma_rad * tuning.prior_sigma_rad;
+  const double alpha = row_variance(noise, camera, tuning.nominal_range_m);
+  c.observer = FuzzyObserverParams{alpha, alpha, Vec3::Zero()};
+  c.max_iterations = tuning.max_iterations;
+  c.gate_nis = tuning.gate_nis;
+  return c;
+}
+
+// The paper's observer as its text describes it: one linearisation per marker,
+// the fuzzy inflation with W of the paper's kind (its values for eq. 7), and
+// P-(0) from the expected size of theta.
+inline OnboardConfig make_paper_observer_config(const SensorNoise& noise, const CameraModel& camera,
+                                                const Mat3& C_EK_model, double theta_sigma_rad,
+                                                double range_m = 700e3) {
+  OnboardConfig c;
+  c.camera = camera;
+  c.C_EK_model = C_EK_model;
+  c.P0 = Mat3::Identity() * theta_sigma_rad * theta_sigma_rad;
+  const double alpha = row_variance(noise, camera, range_m);
+  c.observer = FuzzyObserverParams{alpha, alpha, Vec3(0.001, 0.001, 0.004)};
+  c.max_iterations = 1;
+  return c;
+}
+
+}  // namespace calib

@@ -1,0 +1,24 @@
+# The ground segment: batch estimators, bound, geo-referencing, Monte Carlo,
+# paper tables, and the calib-ground command line.
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_library(calib_ground STATIC
+  calibration_data.cpp
+  sensor_noise.cpp
+  known_marker_lsq.cpp
+  georeference.cpp
+  onboard_replay.cpp
+  monte_carlo.cpp
+  experiment.cpp
+  paper_reference.cpp
+  report.cpp
+)
+target_include_directories(calib_ground PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(calib_ground PUBLIC calib_core calib_task calib_sim nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_options(calib_ground PRIVATE ${CALIB_WARNINGS})
+
+add_executable(calib-ground main.cpp)
+target_link_libraries(calib-ground PRIVATE calib_ground CLI11::CLI11)
+target_compile_definitions(calib-ground PRIVATE CALIB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/sim/scenarios")

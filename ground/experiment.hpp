@@ -1,0 +1,44 @@
+#pragma once
+// Monte Carlo experiments over a scenario: every estimator on the same
+// variants, summarised as the paper's tables summarise them.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/types.hpp"
+#include "sim/config.hpp"
+
+namespace calib::ground {
+
+struct TableRow {
+  std::string method;
+  int n_st{1};
+  Vec3 mean{Vec3::Zero()};
+  Vec3 std{Vec3::Zero()};
+  int n{0};             // variants in the statistics
+  std::string units;    // "arcsec" or "m"
+};
+
+struct ExperimentOptions {
+  int runs{100};
+  std::uint64_t seed{1};
+  int threads{0};                 // 0: all cores
+  std::vector<int> n_st{1, 3};    // tracker counts to run
+  bool referencing{false};        // also geo-reference the object after each calibration
+  bool progress{true};
+};
+
+struct ExperimentResult {
+  std::string scenario;
+  std::vector<TableRow> calibration;   // arcsec
+  std::vector<TableRow> referencing;   // metres (if requested)
+  double wall_s{0.0};
+};
+
+// Known markers (Tables 3, 4, 5): lsq_once, lsq_iterated, paper_observer,
+// onboard, and the bound, for every tracker count. Residual theta errors
+// rot_log(C_EK(true) C_EK(est)^T) in arcsec; geo-referencing errors
+// r(est) - r(true) in J, metres.
+ExperimentResult run_known_marker_experiment(const sim::ScenarioConfig& cfg, const ExperimentOptions& opt);
+
+}  // namespace calib::ground

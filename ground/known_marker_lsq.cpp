@@ -1,0 +1,164 @@
+#include "ground/known_marker_lsq.hpp"
+
+#include <Eigen/Cholesky>
+#include <map>
+#include <stdexcept>
+
+#include "core/measurement.hpp"
+#include "core/rotations.hpp"
+
+namespace calib::ground {
+
+namespace {
+
+// Two unit vectors spanning the plane orthogonal to the unit vector e.
+Eigen::Matrix<double, 3, 2> tangent_basis(const Vec3& e) {
+  const int k = (std::abs(e.x()) < std::abs(e.y()))
+                    ? (std::abs(e.x()) < std::abs(e.z()) ? 0 : 2)
+                    : (std::abs(e.y()) < std::abs(e.z()) ? 1 : 2);
+  const Vec3 b1 = e.cross(Vec3::Unit(k)).normalized();
+  Eigen::Matrix<double, 3, 2> B;
+  B.col(0) = b1;
+  B.col(1) = e.cross(b1);
+  return B;
+}
+
+struct Row {
+  int image;
+  int marker;
+  Eigen::Matrix<double, 2, 1> z;
+  Eigen::Matrix<double, 2, 3> H;
+  Eigen::Matrix<double, 2, 3> J_position;  // d z / d(R_J) = -d z / d(r_J)
+  Eigen::Matrix<double, 2, 1> J_focal;     // d z / d(f/f - 1)
+  Eigen::Matrix<double, 2, 2> J_centroid;  // d z / d(x, y)
+};
+
+}  // namespace
+
+LinearSystem linearise_known_markers(const CalibrationData& d, const Mat3& C_EK, const SensorNoise& noise,
+                                     bool with_covariance) {
+  std::vector<Row> rows;
+  std::map<std::uint32_t, int> marker_index;
+  int n_images = 0;
+  for (const auto& im : d.images) {
+    bool used = false;
+    for (const auto& s : im.sightings) {
+      const auto cat = d.catalogue.find(s.marker_id);
+      if (cat == d.catalogue.end()) continue;
+      const auto r = known_marker_rows(im.C_JE, C_EK, s.e_K, im.R_J, cat->second);
+      if (!r.ok()) throw std::runtime_error(std::string("known_marker_rows: ") + to_string(r.status));
+      const Vec3 e_star = r.value.e_model_J.normalized();
+      const auto B = tangent_basis(e_star);
+      Row row;
+      row.image = n_images;
+      row.marker = marker_index.emplace(s.marker_id, static_cast<int>(marker_index.size())).first->second;
+      row.z = B.transpose() * r.value.z;
+      row.H = B.transpose() * r.value.H;
+      const Vec3 los = im.R_J - cat->second;
+      const Vec3 e = los.normalized();
+      row.J_position = B.transpose() * (Mat3::Identity() - e * e.transpose()) / los.norm();
+      // e_K = p/|p| with p = (x, y, f): de_K/dp = (E3 - e_K e_K^T)/|p|.
+      const Vec3 p(s.x_m, s.y_m, d.camera.focal_length_m);
+      const Mat3 de_dp = (Mat3::Identity() - s.e_K * s.e_K.transpose()) / p.norm();
+      const Eigen::Matrix<double, 2, 3> M = B.transpose() * im.C_JE * C_EK * de_dp;
+      row.J_focal = M.col(2) * d.camera.focal_length_m;
+      row.J_centroid = M.leftCols<2>();
+      rows.push_back(row);
+      used = true;
+    }
+    if (used) ++n_images;
+  }
+  if (rows.empty()) throw std::runtime_error("no sighting of a catalogued marker");
+
+  const auto n = static_cast<Eigen::Index>(2 * rows.size());
+  LinearSystem sys;
+  sys.z.resize(n);
+  sys.H.resize(n, 3);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const auto i = static_cast<Eigen::Index>(2 * k);
+    sys.z.segment<2>(i) = rows[k].z;
+    sys.H.middleRows<2>(i) = rows[k].H;
+  }
+  if (!with_covariance) return sys;
+
+  // R = A A^T + block-diagonal reading error, A holding the sigma-scaled
+  // Jacobians of the nuisances shared between rows.
+  const Eigen::Index n_marker = static_cast<Eigen::Index>(marker_index.size());
+  const Eigen::Index cols = 6 * n_images + 3 * n_marker + 1;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, cols);
+  sys.R = Eigen::MatrixXd::Zero(n, n);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const Row& r = rows[k];
+    const auto i = static_cast<Eigen::Index>(2 * k);
+    A.block<2, 3>(i, 6 * r.image) = r.H * noise.star_tracker_sigma_rad.asDiagonal();
+    A.block<2, 3>(i, 6 * r.image + 3) = r.J_position * noise.gps_sigma_m;
+    A.block<2, 3>(i, 6 * n_images + 3 * r.marker) = r.J_position * noise.catalogue_sigma_m;
+    A.block<2, 1>(i, cols - 1) = r.J_focal * noise.focal_rel_sigma;
+    sys.R.block<2, 2>(i, i) = r.J_centroid * r.J_centroid.transpose() * (noise.image_sigma_m * noise.image_sigma_m);
+  }
+  sys.R.noalias() += A * A.transpose();
+  // A floor of (1e-12 rad)^2 keeps R invertible in noise-free test scenarios;
+  // real sensor variances are ~1e-11 and above.
+  sys.R.diagonal().array() += 1e-24;
+  return sys;
+}
+
+BatchEstimate lsq_once(const CalibrationData& d) {
+  // The paper's form: three rows of (10) per sighting, equal weights.
+  Mat3 N = Mat3::Zero();
+  Vec3 b = Vec3::Zero();
+  for (const auto& im : d.images) {
+    for (const auto& s : im.sightings) {
+      const auto cat = d.catalogue.find(s.marker_id);
+      if (cat == d.catalogue.end()) continue;
+      const auto r = known_marker_rows(im.C_JE, d.C_EK_model, s.e_K, im.R_J, cat->second);
+      if (!r.ok()) throw std::runtime_error(std::string("known_marker_rows: ") + to_string(r.status));
+      N += r.value.H.transpose() * r.value.H;
+      b += r.value.H.transpose() * r.value.z;
+    }
+  }
+  BatchEstimate out;
+  out.theta = N.ldlt().solve(b);
+  out.C_EK = orthonormalize(rot_exp(out.theta) * d.C_EK_model);
+  out.covariance = N.inverse();  // in units of the (unmodelled) row variance
+  out.iterations = 1;
+  out.converged = true;
+  return out;
+}
+
+BatchEstimate lsq_iterated(const CalibrationData& d, const SensorNoise& noise, int max_iterations,
+                           double tolerance_rad) {
+  BatchEstimate out;
+  out.C_EK = d.C_EK_model;
+  // The weights change with the linearisation point only at second order: the
+  // covariance is factorised once, at the start.
+  const LinearSystem first = linearise_known_markers(d, out.C_EK, noise, true);
+  const Eigen::LLT<Eigen::MatrixXd> llt(first.R);
+  if (llt.info() != Eigen::Success) throw std::runtime_error("sensor covariance is not positive definite");
+  for (int it = 0; it < max_iterations; ++it) {
+    const LinearSystem sys = it == 0 ? first : linearise_known_markers(d, out.C_EK, noise, false);
+    const Eigen::MatrixXd Hw = llt.matrixL().solve(sys.H);
+    const Eigen::VectorXd zw = llt.matrixL().solve(sys.z);
+    const Mat3 N = Hw.transpose() * Hw;
+    const Vec3 step = N.ldlt().solve(Hw.transpose() * zw);
+    out.C_EK = orthonormalize(rot_exp(step) * out.C_EK);
+    out.covariance = N.inverse();
+    out.iterations = it + 1;
+    if (step.norm() < tolerance_rad) {
+      out.converged = true;
+      break;
+    }
+  }
+  out.theta = rot_log(out.C_EK * d.C_EK_model.transpose());
+  return out;
+}
+
+Mat3 known_marker_bound(const CalibrationData& truth, const Mat3& C_EK_true, const SensorNoise& noise) {
+  const LinearSystem sys = linearise_known_markers(truth, C_EK_true, noise, true);
+  const Eigen::LLT<Eigen::MatrixXd> llt(sys.R);
+  if (llt.info() != Eigen::Success) throw std::runtime_error("sensor covariance is not positive definite");
+  const Eigen::MatrixXd Hw = llt.matrixL().solve(sys.H);
+  return Mat3(Hw.transpose() * Hw).inverse();
+}
+
+}  // namespace calib::ground

@@ -1,0 +1,91 @@
+// calib-ground: the ground tool. Subcommands:
+//   paper       --table 3|4|5   the paper's tables, ours next to theirs
+//   montecarlo  --scenario FILE any scenario, every estimator
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+#include "ground/experiment.hpp"
+#include "ground/report.hpp"
+#include "sim/scenario.hpp"
+
+#ifndef CALIB_SCENARIO_DIR
+#define CALIB_SCENARIO_DIR "sim/scenarios"
+#endif
+
+using namespace calib;
+using namespace calib::ground;
+
+namespace {
+
+std::string title_for(int table, const ExperimentResult& r, const ExperimentOptions& o) {
+  const char* what = table == 3   ? "Table 3 - known markers, theta ~ N(0, 10')"
+                     : table == 4 ? "Table 4 - referencing object No 7 of area B after Table 3's calibration"
+                     : table == 5 ? "Table 5 - known markers, theta ~ N(0, 1 deg)"
+                                  : "Monte Carlo";
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%s. scenario %s, %d variants, seed %llu, %.1f s. %s", what, r.scenario.c_str(),
+                o.runs, static_cast<unsigned long long>(o.seed), r.wall_s, table == 4 ? "metres" : "arcsec");
+  return buf;
+}
+
+int run_experiment(int table, const std::string& scenario_path, ExperimentOptions opt, const std::string& json) {
+  sim::ScenarioConfig cfg = sim::load_scenario(scenario_path);
+  opt.referencing = table == 4;
+  const ExperimentResult r = run_known_marker_experiment(cfg, opt);
+  const auto& rows = table == 4 ? r.referencing : r.calibration;
+  print_table(std::cout, table, title_for(table, r, opt), rows);
+  if (!json.empty()) write_json(json, table, r.scenario, opt.runs, opt.seed, rows);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Ground tool of the camera / star-tracker calibration"};
+  app.require_subcommand(1);
+
+  ExperimentOptions opt;
+  std::string json;
+  int table = 3;
+  std::string scenario;
+  std::vector<int> n_st;
+
+  auto* paper = app.add_subcommand("paper", "Reproduce one of the paper's tables (ours next to theirs)");
+  paper->add_option("--table", table, "Table number")->required()->check(CLI::IsMember({3, 4, 5}));
+  paper->add_option("--runs", opt.runs, "Monte Carlo variants per tracker count")->check(CLI::Range(2, 100000));
+  paper->add_option("--seed", opt.seed, "Random seed");
+  paper->add_option("--threads", opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
+  paper->add_option("--json", json, "Write the rows as JSON to this file");
+
+  auto* mc = app.add_subcommand("montecarlo", "Monte Carlo of any scenario file with every estimator");
+  mc->add_option("--scenario", scenario, "Scenario TOML file")->required()->check(CLI::ExistingFile);
+  mc->add_option("--runs", opt.runs, "Monte Carlo variants per tracker count")->check(CLI::Range(2, 100000));
+  mc->add_option("--seed", opt.seed, "Random seed");
+  mc->add_option("--threads", opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
+  mc->add_option("--n-st", n_st, "Tracker counts to run (default: 1 3)");
+  mc->add_flag("--referencing", opt.referencing, "Also geo-reference the scenario's object");
+  mc->add_option("--json", json, "Write the rows as JSON to this file");
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (!n_st.empty()) opt.n_st = n_st;
+    if (*paper) {
+      const std::string file = std::string(CALIB_SCENARIO_DIR) + (table == 5 ? "/table5.toml" : "/table3.toml");
+      return run_experiment(table, file, opt, json);
+    }
+    if (*mc) {
+      sim::ScenarioConfig cfg = sim::load_scenario(scenario);
+      const ExperimentResult r = run_known_marker_experiment(cfg, opt);
+      print_table(std::cout, 0, title_for(0, r, opt), r.calibration);
+      if (opt.referencing) print_table(std::cout, 0, "Geo-referencing, metres", r.referencing);
+      if (!json.empty()) write_json(json, 0, r.scenario, opt.runs, opt.seed, r.calibration);
+      return 0;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "calib-ground: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

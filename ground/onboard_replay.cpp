@@ -1,0 +1,45 @@
+#include "ground/onboard_replay.hpp"
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "sim/playback.hpp"
+
+namespace calib::ground {
+
+TaskConfig task_config_for(const sim::VariantData& v, const OnboardConfig& onboard) {
+  TaskConfig c;
+  c.onboard = onboard;
+  c.eop = v.eop;
+  c.num_trackers = v.n_trackers;
+  return c;
+}
+
+ReplayResult replay_task(const sim::VariantData& v, const TaskConfig& config, bool keep_history) {
+  // ~150 kB of fixed buffers: on the heap here, not on a worker thread's stack.
+  auto task = std::make_unique<CalibrationTask>();
+  Status s = task->init(config);
+  if (s != Status::kOk) throw std::runtime_error(std::string("task init: ") + to_string(s));
+  s = task->load_catalogue(v.catalogue.data(), static_cast<int>(v.catalogue.size()));
+  if (s != Status::kOk) throw std::runtime_error(std::string("task catalogue: ") + to_string(s));
+
+  ReplayResult out;
+  sim::PlaybackCursor cursor;
+  struct Sink {
+    CalibrationTask& t;
+    void operator()(const StarTrackerSample& x) { t.on_star_tracker(x); }
+    void operator()(const GpsFix& x) { t.on_gps(x); }
+    void operator()(const MarkerCentroid& x) { t.on_centroid(x); }
+  } sink{*task};
+  for (const double tick : sim::tick_times(v, kTickPeriodS, config.max_wait_s + kTickPeriodS)) {
+    sim::deliver_until(v, tick, cursor, sink);
+    task->step(tick);
+    if (keep_history && task->has_new_estimate()) out.history.push_back(task->estimate());
+  }
+  out.estimate = task->estimate();
+  out.health = task->health();
+  return out;
+}
+
+}  // namespace calib::ground

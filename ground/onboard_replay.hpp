@@ -1,0 +1,26 @@
+#pragma once
+// Runs the flight calibration task in-process over a variant's sensor outputs,
+// in the order and on the ticks the DDS sim process uses (sim/playback.hpp), so
+// the result is the one calib-task computes in the SIL rig.
+#include <vector>
+
+#include "sim/variant.hpp"
+#include "task/calibration_task.hpp"
+
+namespace calib::ground {
+
+inline constexpr double kTickPeriodS = 0.25;
+
+struct ReplayResult {
+  CalibrationEstimate estimate;              // after the last tick
+  TaskHealth health;
+  std::vector<CalibrationEstimate> history;  // every new estimate (if requested)
+};
+
+// TaskConfig of a variant: its camera model, C*_EK, Earth orientation and
+// tracker count, with the given onboard filter configuration.
+TaskConfig task_config_for(const sim::VariantData& v, const OnboardConfig& onboard);
+
+ReplayResult replay_task(const sim::VariantData& v, const TaskConfig& config, bool keep_history = false);
+
+}  // namespace calib::ground
