@@ -47,8 +47,11 @@ LinearSystem linearise_known_markers(const CalibrationData& d, const Mat3& C_EK,
       if (cat == d.catalogue.end()) continue;
       const auto r = known_marker_rows(im.C_JE, C_EK, s.e_K, im.R_J, cat->second);
       if (!r.ok()) throw std::runtime_error(std::string("known_marker_rows: ") + to_string(r.status));
-      const Vec3 e_star = r.value.e_model_J.normalized();
-      const auto B = tangent_basis(e_star);
+      // The basis is taken from the measured direction e_J, which does not move
+      // with the linearisation point: the rows of every iteration are then in
+      // the frame of the covariance factorised at the first one.
+      const Vec3 e_meas = r.value.z + r.value.e_model_J;
+      const auto B = tangent_basis(e_meas);
       Row row;
       row.image = n_images;
       row.marker = marker_index.emplace(s.marker_id, static_cast<int>(marker_index.size())).first->second;
@@ -130,13 +133,13 @@ BatchEstimate lsq_iterated(const CalibrationData& d, const SensorNoise& noise, i
                            double tolerance_rad) {
   BatchEstimate out;
   out.C_EK = d.C_EK_model;
-  // The weights change with the linearisation point only at second order: the
-  // covariance is factorised once, at the start.
-  const LinearSystem first = linearise_known_markers(d, out.C_EK, noise, true);
-  const Eigen::LLT<Eigen::MatrixXd> llt(first.R);
-  if (llt.info() != Eigen::Success) throw std::runtime_error("sensor covariance is not positive definite");
   for (int it = 0; it < max_iterations; ++it) {
-    const LinearSystem sys = it == 0 ? first : linearise_known_markers(d, out.C_EK, noise, false);
+    // The weights are re-evaluated at each iterate: at a 1-deg start the
+    // covariance of the tracker errors as seen through C*_EK differs enough from
+    // the one at the solution to move theta3 by a third of its sigma.
+    const LinearSystem sys = linearise_known_markers(d, out.C_EK, noise, true);
+    const Eigen::LLT<Eigen::MatrixXd> llt(sys.R);
+    if (llt.info() != Eigen::Success) throw std::runtime_error("sensor covariance is not positive definite");
     const Eigen::MatrixXd Hw = llt.matrixL().solve(sys.H);
     const Eigen::VectorXd zw = llt.matrixL().solve(sys.z);
     const Mat3 N = Hw.transpose() * Hw;

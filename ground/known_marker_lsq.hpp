@@ -14,7 +14,7 @@
 //                Gaussian of the same variance).
 //
 // Each marker sighting contributes two rows: the components of e_J - e*_J on
-// two unit vectors orthogonal to e*_J (the third row of (10) is the dependent one).
+// two unit vectors orthogonal to e_J (the third row of (10) is the dependent one).
 #include <Eigen/Core>
 
 #include "core/types.hpp"
