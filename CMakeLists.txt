@@ -22,7 +22,8 @@ set(CALIB_FSW_FLAGS -fno-exceptions -fno-rtti)
 set(CALIB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 
 add_subdirectory(fsw)
-foreach(dir idl sim ground)
+# sim/dds holds the calib-sim DDS process (it needs idl/ and sim/).
+foreach(dir idl sim sim/dds ground)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

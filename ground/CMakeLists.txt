@@ -22,3 +22,10 @@ target_compile_options(calib_ground PRIVATE ${CALIB_WARNINGS})
 add_executable(calib-ground main.cpp)
 target_link_libraries(calib-ground PRIVATE calib_ground CLI11::CLI11)
 target_compile_definitions(calib-ground PRIVATE CALIB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/sim/scenarios")
+
+# The DDS monitor/logger (ground/dds) registers its subcommand when present.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dds/CMakeLists.txt)
+  add_subdirectory(dds)
+  target_link_libraries(calib-ground PRIVATE calib_ground_dds)
+  target_compile_definitions(calib-ground PRIVATE CALIB_HAVE_MONITOR=1)
+endif()

@@ -9,6 +9,9 @@
 #include "ground/experiment.hpp"
 #include "ground/report.hpp"
 #include "sim/scenario.hpp"
+#ifdef CALIB_HAVE_MONITOR
+#include "ground/dds/monitor_command.hpp"
+#endif
 
 #ifndef CALIB_SCENARIO_DIR
 #define CALIB_SCENARIO_DIR "sim/scenarios"
@@ -68,6 +71,11 @@ int main(int argc, char** argv) {
   mc->add_flag("--referencing", opt.referencing, "Also geo-reference the scenario's object");
   mc->add_option("--json", json, "Write the rows as JSON to this file");
 
+#ifdef CALIB_HAVE_MONITOR
+  // calib-ground monitor: subscribes to the calibration topics (ground/dds).
+  MonitorCommand monitor(app);
+#endif
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (!n_st.empty()) opt.n_st = n_st;
@@ -75,6 +83,9 @@ int main(int argc, char** argv) {
       const std::string file = std::string(CALIB_SCENARIO_DIR) + (table == 5 ? "/table5.toml" : "/table3.toml");
       return run_experiment(table, file, opt, json);
     }
+#ifdef CALIB_HAVE_MONITOR
+    if (monitor.parsed()) return monitor.run();
+#endif
     if (*mc) {
       sim::ScenarioConfig cfg = sim::load_scenario(scenario);
       const ExperimentResult r = run_known_marker_experiment(cfg, opt);
