@@ -1,0 +1,25 @@
+# The simulator library: orbit, Earth orientation, areas and markers, attitude
+# guidance, sensor models, scenario files. Not flight code: exceptions and heap
+# are allowed; every formula shared with the flight code comes from calib_core.
+list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
+find_package(GeographicLib REQUIRED)
+find_package(tomlplusplus REQUIRED)
+
+add_library(calib_sim STATIC
+  config.cpp
+  scenario.cpp
+  orbit.cpp
+  earth.cpp
+  area.cpp
+  guidance.cpp
+  pass.cpp
+  sensors.cpp
+  simulator.cpp
+)
+# Headers are included as "sim/...".
+target_include_directories(calib_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_include_directories(calib_sim SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
+target_link_libraries(calib_sim
+  PUBLIC calib_core
+  PRIVATE ${GeographicLib_LIBRARIES} tomlplusplus::tomlplusplus)
+target_compile_options(calib_sim PRIVATE ${CALIB_WARNINGS})

@@ -1,0 +1,157 @@
+#include "sim/config.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+namespace calib::sim {
+
+ScenarioConfig::ScenarioConfig() {
+  for (int k = 1; k <= markers.grid_size * markers.grid_size; ++k) markers.reported.push_back(k);
+}
+
+namespace {
+
+// Messages use the TOML key names so a user can find the line to fix.
+[[noreturn]] void fail(const std::string& key, const std::string& what) {
+  throw std::invalid_argument(key + ": " + what);
+}
+
+void require(bool ok, const std::string& key, const std::string& what, double got) {
+  if (!ok || !std::isfinite(got)) {
+    std::ostringstream s;
+    s << "expected " << what << ", got " << got;
+    fail(key, s.str());
+  }
+}
+
+void positive(double v, const std::string& key) { require(v > 0.0, key, "a finite value > 0", v); }
+void non_negative(double v, const std::string& key) {
+  require(v >= 0.0, key, "a finite value >= 0", v);
+}
+
+void marker_list(const std::vector<int>& list, int n_markers, const std::string& key) {
+  std::set<int> seen;
+  for (int k : list) {
+    if (k < 1 || k > n_markers) {
+      fail(key, "marker number " + std::to_string(k) + " outside 1.." + std::to_string(n_markers));
+    }
+    if (!seen.insert(k).second) fail(key, "marker number " + std::to_string(k) + " listed twice");
+  }
+}
+
+}  // namespace
+
+void ScenarioConfig::validate() const {
+  require(runs >= 0, "runs", "an integer >= 0", runs);
+
+  positive(eop.epoch_jd_utc, "epoch.jd_utc");
+  require(std::isfinite(eop.tai_minus_utc_s), "epoch.tai_minus_utc_s", "a finite value",
+          eop.tai_minus_utc_s);
+  require(std::abs(eop.ut1_minus_utc_s) <= 1.0, "epoch.ut1_minus_utc_s", "|value| <= 1 s",
+          eop.ut1_minus_utc_s);
+  require(std::abs(eop.xp_rad) < 1e-5, "epoch.xp_arcsec", "|value| < 2 arcsec", eop.xp_rad);
+  require(std::abs(eop.yp_rad) < 1e-5, "epoch.yp_arcsec", "|value| < 2 arcsec", eop.yp_rad);
+
+  require(orbit.altitude_m >= 150e3 && orbit.altitude_m <= 3000e3, "orbit.altitude_km",
+          "150..3000 km", orbit.altitude_m / 1e3);
+  require(orbit.inclination_rad >= 0.0 && orbit.inclination_rad <= kPi, "orbit.inclination_deg",
+          "0..180 deg", orbit.inclination_rad / kRadPerDeg);
+  require(std::isfinite(orbit.raan_rad), "orbit.raan_deg", "a finite value", orbit.raan_rad);
+  require(std::isfinite(orbit.arg_latitude_rad), "orbit.arg_latitude_deg", "a finite value",
+          orbit.arg_latitude_rad);
+  require(orbit.step_s > 0.0 && orbit.step_s <= 60.0, "orbit.integration_step_s", "0 < step <= 60 s",
+          orbit.step_s);
+
+  if (areas.empty()) fail("area", "at least one [[area]] is required");
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < areas.size(); ++i) {
+    const AreaConfig& a = areas[i];
+    const std::string key = "area[" + std::to_string(i) + "]";
+    if (a.name.empty()) fail(key + ".name", "expected a non-empty string");
+    if (!names.insert(a.name).second) fail(key + ".name", "area name '" + a.name + "' used twice");
+    require(std::abs(a.cross_track_m) <= 1000e3, key + ".cross_track_km", "|value| <= 1000 km",
+            a.cross_track_m / 1e3);
+    require(a.revolution >= 0 && a.revolution <= 1000, key + ".revolution", "0..1000", a.revolution);
+    require(std::isfinite(a.arg_latitude_rad), key + ".arg_latitude_deg", "a finite value",
+            a.arg_latitude_rad);
+    if (a.pass_time_s) {
+      require(*a.pass_time_s >= 120.0 && *a.pass_time_s <= 10.0 * 86400.0, key + ".pass_time_s",
+              "120 s .. 10 days after the epoch", *a.pass_time_s);
+    }
+  }
+
+  require(markers.grid_size >= 2 && markers.grid_size <= 9, "markers.grid_size", "2..9",
+          markers.grid_size);
+  positive(markers.grid_side_m, "markers.grid_side_km");
+  const int n_markers = markers.grid_size * markers.grid_size;
+  marker_list(markers.reported, n_markers, "markers.reported");
+  marker_list(markers.for_calibration, n_markers, "markers.for_calibration");
+  for (int k : markers.for_calibration) {
+    if (std::find(markers.reported.begin(), markers.reported.end(), k) == markers.reported.end()) {
+      fail("markers.for_calibration", "marker " + std::to_string(k) + " is not in markers.reported");
+    }
+  }
+  // The aim point is the midpoint of markers 1 and n^2, which always exist.
+
+  require(imaging.images_per_pass >= 1 && imaging.images_per_pass <= 99, "imaging.images_per_pass",
+          "1..99", imaging.images_per_pass);
+  positive(imaging.interval_s, "imaging.interval_s");
+  require(imaging.gap_after_image >= 0 && imaging.gap_after_image <= imaging.images_per_pass,
+          "imaging.gap_after_image", "0..images_per_pass", imaging.gap_after_image);
+  non_negative(imaging.extra_gap_s, "imaging.extra_gap_s");
+  require(std::abs(imaging.yaw_rad) <= 0.5 * kPi, "imaging.yaw_deg", "|value| <= 90 deg",
+          imaging.yaw_rad / kRadPerDeg);
+  non_negative(imaging.pointing_sigma_m, "imaging.pointing_sigma_m");
+  positive(imaging.exposure_grid_s, "imaging.exposure_grid_s");
+
+  positive(camera.focal_length_m, "camera.focal_length_m");
+  positive(camera.half_width_x_m, "camera.half_width_x_m");
+  positive(camera.half_width_y_m, "camera.half_width_y_m");
+  require(camera.focal_length_rel_sigma >= 0.0 && camera.focal_length_rel_sigma < 0.1,
+          "camera.focal_length_sigma_percent", "0 <= value < 10 %",
+          camera.focal_length_rel_sigma * 100.0);
+  non_negative(camera.reading_error_halfwidth_m, "camera.reading_error_halfwidth_m");
+  require(camera.C_EK_model_rotation.allFinite(), "camera.c_ek_model_rotation_arcsec",
+          "finite values", camera.C_EK_model_rotation.norm());
+
+  require(misalignment.sigma_theta_rad >= 0.0 && misalignment.sigma_theta_rad <= 5.0 * kRadPerDeg,
+          "misalignment.sigma_theta_arcmin", "0..300 arcmin",
+          misalignment.sigma_theta_rad / kRadPerArcmin);
+
+  require(star_tracker.count >= 1 && star_tracker.count <= 255, "star_tracker.count", "1..255",
+          star_tracker.count);
+  positive(star_tracker.rate_hz, "star_tracker.rate_hz");
+  for (int i = 0; i < 3; ++i) non_negative(star_tracker.sigma_rad(i), "star_tracker.sigma_arcsec");
+  non_negative(star_tracker.margin_s, "star_tracker.margin_s");
+
+  positive(gps.rate_hz, "gps.rate_hz");
+  non_negative(gps.position_sigma_m, "gps.position_sigma_m");
+  non_negative(gps.velocity_sigma_m_per_s, "gps.velocity_sigma_m_per_s");
+  non_negative(gps.margin_s, "gps.margin_s");
+
+  marker_list(catalogue.markers, n_markers, "catalogue.markers");
+  non_negative(catalogue.sigma_per_axis_m, "catalogue.sigma_3d_rms_m");
+
+  if (names.count(referencing.area) == 0) {
+    fail("referencing.area", "area '" + referencing.area + "' is not one of the [[area]] names");
+  }
+  require(referencing.object >= 1 && referencing.object <= n_markers, "referencing.object",
+          "a marker number 1..grid_size^2", referencing.object);
+}
+
+ScenarioConfig noise_free(ScenarioConfig cfg) {
+  cfg.imaging.pointing_sigma_m = 0.0;
+  cfg.camera.focal_length_rel_sigma = 0.0;
+  cfg.camera.reading_error_halfwidth_m = 0.0;
+  cfg.misalignment.sigma_theta_rad = 0.0;
+  cfg.star_tracker.sigma_rad.setZero();
+  cfg.gps.position_sigma_m = 0.0;
+  cfg.gps.velocity_sigma_m_per_s = 0.0;
+  cfg.catalogue.sigma_per_axis_m = 0.0;
+  return cfg;
+}
+
+}  // namespace calib::sim

@@ -1,0 +1,120 @@
+#pragma once
+// Every parameter of a simulated experiment, in SI units inside the program
+// (the TOML keys carry their own units, see scenario.hpp and README.md).
+// Default values are the paper's known-marker case (Table 3), so a test can
+// build a scenario in code and change only what it cares about.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/earth_orientation.hpp"
+#include "core/types.hpp"
+
+namespace calib::sim {
+
+// Where J2 takes Earth's pole from.
+enum class PoleModel { kItrsAtEpoch, kGcrsZ };
+
+struct OrbitConfig {
+  double altitude_m{670e3};               // above the WGS-84 equatorial radius, circular
+  double inclination_rad{98.0 * kRadPerDeg};
+  double raan_rad{247.5 * kRadPerDeg};    // from GCRS x projected on the equator of `pole`
+  double arg_latitude_rad{0.0};           // at the epoch
+  double step_s{2.0};                     // RK4 step (see orbit.hpp for the error)
+  PoleModel pole{PoleModel::kItrsAtEpoch};
+};
+
+struct AreaConfig {
+  std::string name;
+  double cross_track_m{0.0};              // > 0: right of the ground track, looking along it
+  int revolution{0};                      // revolution counted from the epoch
+  double arg_latitude_rad{140.0 * kRadPerDeg};  // where on that revolution the area is
+  std::optional<double> pass_time_s;      // overrides revolution/arg_latitude
+};
+
+struct MarkerConfig {
+  int grid_size{4};                       // markers per side
+  double grid_side_m{5e3};                // side of the square; spacing side/(n-1)
+  std::vector<int> reported;              // local numbers k whose centroids the camera reports
+  std::vector<int> for_calibration{1, 16};
+};
+
+struct ImagingConfig {
+  int images_per_pass{12};
+  double interval_s{7.0};
+  int gap_after_image{6};                 // extra gap between this image and the next
+  double extra_gap_s{18.0};
+  double yaw_rad{0.0};                    // images 1..gap_after_image at +yaw, the rest at -yaw
+  double pointing_sigma_m{10.0};          // ground aim error per horizontal axis
+  double exposure_grid_s{0.5};            // first exposure rounded to this grid
+};
+
+struct CameraConfig {
+  double focal_length_m{6.0};             // true f
+  double half_width_x_m{0.1};
+  double half_width_y_m{0.1};
+  double focal_length_rel_sigma{0.0025};  // f* = f (1 + N(0, this))
+  double reading_error_halfwidth_m{9e-6}; // centroid error U(-h, h) per coordinate
+  Vec3 C_EK_model_rotation{Vec3::Zero()}; // C*_EK = rot_exp(this), rad
+};
+
+struct MisalignmentConfig {
+  double sigma_theta_rad{10.0 * kRadPerArcmin};  // per axis
+};
+
+struct StarTrackerConfig {
+  int count{1};                           // 1..255 trackers, same timestamps
+  double rate_hz{4.0};
+  Vec3 sigma_rad{Vec3(5, 5, 12) * kRadPerArcsec};  // about E axes 1, 2, 3
+  double margin_s{5.0};                   // samples from first exposure - margin to last + margin
+};
+
+struct GpsConfig {
+  double rate_hz{2.0};
+  double position_sigma_m{3.0};           // per axis, J
+  double velocity_sigma_m_per_s{0.05};
+  double margin_s{5.0};
+};
+
+struct CatalogueConfig {
+  bool enabled{true};
+  std::vector<int> markers{1, 16};        // local numbers k catalogued in every area
+  double sigma_per_axis_m{0.57735026918962576};  // 1 m RMS in 3-D
+};
+
+struct ReferencingConfig {
+  std::string area{"B"};                  // area re-imaged for geo-referencing
+  int object{7};                          // local number of the object to locate
+};
+
+struct ScenarioConfig {
+  std::string name{"default"};
+  std::uint64_t seed{1};
+  int runs{100};
+  EarthOrientationParams eop{};
+  OrbitConfig orbit{};
+  std::vector<AreaConfig> areas{{"A", 0.0, 0, 140.0 * kRadPerDeg, {}},
+                                {"B", 100e3, 1, 140.0 * kRadPerDeg, {}},
+                                {"C", 300e3, 2, 140.0 * kRadPerDeg, {}}};
+  MarkerConfig markers{};
+  ImagingConfig imaging{};
+  CameraConfig camera{};
+  MisalignmentConfig misalignment{};
+  StarTrackerConfig star_tracker{};
+  GpsConfig gps{};
+  CatalogueConfig catalogue{};
+  ReferencingConfig referencing{};
+
+  ScenarioConfig();  // fills markers.reported with 1..16
+
+  // Throws std::invalid_argument naming the offending field (with the TOML key
+  // spelling) for any value outside its domain.
+  void validate() const;
+};
+
+// The paper's noise-free limit of a scenario: every sigma and reading error 0,
+// theta 0 (geometry unchanged). Used by tests and for debugging estimators.
+ScenarioConfig noise_free(ScenarioConfig cfg);
+
+}  // namespace calib::sim

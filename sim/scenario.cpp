@@ -1,0 +1,324 @@
+#include "sim/scenario.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <toml++/toml.h>
+#include <utility>
+#include <vector>
+
+namespace calib::sim {
+
+namespace {
+
+std::string type_name(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::table: return "a table";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a float";
+    case toml::node_type::boolean: return "a boolean";
+    default: return "a date/time";
+  }
+}
+
+// Reads the keys of one table, remembering which were used so that finish()
+// can reject the rest.
+class TableReader {
+ public:
+  TableReader(const toml::table& t, std::string file, std::string path)
+      : t_(t), file_(std::move(file)), path_(std::move(path)) {}
+
+  double number(const std::string& key) { return number_of(require(key), key); }
+
+  std::optional<double> optional_number(const std::string& key) {
+    const toml::node* n = find(key);
+    if (n == nullptr) return std::nullopt;
+    return number_of(*n, key);
+  }
+
+  std::int64_t integer(const std::string& key) { return integer_of(require(key), key); }
+
+  int small_int(const std::string& key) {
+    const std::int64_t v = integer(key);
+    if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) {
+      fail(key, "expected a small integer", find(key));
+    }
+    return static_cast<int>(v);
+  }
+
+  bool boolean(const std::string& key) {
+    const toml::node& n = require(key);
+    if (const auto* b = n.as_boolean()) return b->get();
+    fail(key, "expected a boolean (true/false), got " + type_name(n), &n);
+  }
+
+  std::string string(const std::string& key) {
+    const toml::node& n = require(key);
+    if (const auto* s = n.as_string()) return s->get();
+    fail(key, "expected a string, got " + type_name(n), &n);
+  }
+
+  std::vector<int> int_list(const std::string& key) {
+    const toml::node& n = require(key);
+    const toml::array* a = n.as_array();
+    if (a == nullptr) fail(key, "expected an array of integers, got " + type_name(n), &n);
+    std::vector<int> out;
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const toml::node& e = (*a)[i];
+      const auto* v = e.as_integer();
+      if (v == nullptr) fail(key, "expected an array of integers, element " + std::to_string(i) +
+                                      " is " + type_name(e), &e);
+      out.push_back(static_cast<int>(v->get()));
+    }
+    return out;
+  }
+
+  // `n` numbers, e.g. a per-axis sigma.
+  Vec3 vec3(const std::string& key) {
+    const toml::node& n = require(key);
+    const toml::array* a = n.as_array();
+    if (a == nullptr || a->size() != 3) {
+      fail(key, "expected an array of 3 numbers, got " + type_name(n), &n);
+    }
+    Vec3 v;
+    for (int i = 0; i < 3; ++i) v(i) = number_of((*a)[static_cast<std::size_t>(i)], key);
+    return v;
+  }
+
+  TableReader table(const std::string& key) {
+    const toml::node& n = require(key);
+    const toml::table* t = n.as_table();
+    if (t == nullptr) fail(key, "expected a table [" + key + "], got " + type_name(n), &n);
+    return TableReader(*t, file_, full(key));
+  }
+
+  std::vector<TableReader> array_of_tables(const std::string& key) {
+    const toml::node& n = require(key);
+    const toml::array* a = n.as_array();
+    if (a == nullptr || !a->is_array_of_tables()) {
+      fail(key, "expected an array of tables [[" + key + "]], got " + type_name(n), &n);
+    }
+    std::vector<TableReader> out;
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      out.emplace_back(*(*a)[i].as_table(), file_, full(key) + "[" + std::to_string(i) + "]");
+    }
+    return out;
+  }
+
+  const toml::node* find(const std::string& key) {
+    used_.insert(key);
+    return t_.get(key);
+  }
+
+  void finish() const {
+    for (auto&& [k, v] : t_) {
+      const std::string key(k.str());
+      if (used_.count(key) == 0) fail(key, "unknown key (misspelt? see sim/README.md)", &v);
+    }
+  }
+
+  [[noreturn]] void fail(const std::string& key, const std::string& what, const toml::node* n) const {
+    std::ostringstream s;
+    s << file_;
+    const auto& src = (n != nullptr) ? n->source() : t_.source();
+    if (src.begin.line > 0) s << ':' << src.begin.line;
+    s << ": " << full(key) << ": " << what;
+    throw ScenarioError(s.str());
+  }
+
+ private:
+  std::string full(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  const toml::node& require(const std::string& key) {
+    const toml::node* n = find(key);
+    if (n == nullptr) fail(key, "missing key", nullptr);
+    return *n;
+  }
+
+  double number_of(const toml::node& n, const std::string& key) const {
+    if (const auto* f = n.as_floating_point()) {
+      if (!std::isfinite(f->get())) fail(key, "expected a finite number", &n);
+      return f->get();
+    }
+    if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
+    fail(key, "expected a number, got " + type_name(n), &n);
+  }
+
+  std::int64_t integer_of(const toml::node& n, const std::string& key) const {
+    if (const auto* i = n.as_integer()) return i->get();
+    fail(key, "expected an integer, got " + type_name(n), &n);
+  }
+
+  const toml::table& t_;
+  std::string file_;
+  std::string path_;
+  std::set<std::string> used_;
+};
+
+PoleModel pole_model(TableReader& r, const std::string& key) {
+  const std::string s = r.string(key);
+  if (s == "itrs_at_epoch") return PoleModel::kItrsAtEpoch;
+  if (s == "gcrs_z") return PoleModel::kGcrsZ;
+  r.fail(key, "expected \"itrs_at_epoch\" or \"gcrs_z\", got \"" + s + "\"", r.find(key));
+}
+
+ScenarioConfig read(const toml::table& root, const std::string& file) {
+  ScenarioConfig c;
+  TableReader top(root, file, "");
+  c.name = top.string("name");
+  const std::int64_t seed = top.integer("seed");
+  if (seed < 0) top.fail("seed", "expected an integer >= 0", top.find("seed"));
+  c.seed = static_cast<std::uint64_t>(seed);
+  c.runs = top.small_int("runs");
+
+  {
+    TableReader t = top.table("epoch");
+    c.eop.epoch_jd_utc = t.number("jd_utc");
+    c.eop.tai_minus_utc_s = t.number("tai_minus_utc_s");
+    c.eop.ut1_minus_utc_s = t.number("ut1_minus_utc_s");
+    c.eop.xp_rad = t.number("xp_arcsec") * kRadPerArcsec;
+    c.eop.yp_rad = t.number("yp_arcsec") * kRadPerArcsec;
+    t.finish();
+  }
+  {
+    TableReader t = top.table("orbit");
+    c.orbit.altitude_m = t.number("altitude_km") * 1e3;
+    c.orbit.inclination_rad = t.number("inclination_deg") * kRadPerDeg;
+    c.orbit.raan_rad = t.number("raan_deg") * kRadPerDeg;
+    c.orbit.arg_latitude_rad = t.number("arg_latitude_deg") * kRadPerDeg;
+    c.orbit.step_s = t.number("integration_step_s");
+    c.orbit.pole = pole_model(t, "j2_pole");
+    t.finish();
+  }
+  c.areas.clear();
+  for (TableReader& t : top.array_of_tables("area")) {
+    AreaConfig a;
+    a.name = t.string("name");
+    a.cross_track_m = t.number("cross_track_km") * 1e3;
+    a.revolution = t.small_int("revolution");
+    a.arg_latitude_rad = t.number("arg_latitude_deg") * kRadPerDeg;
+    a.pass_time_s = t.optional_number("pass_time_s");
+    t.finish();
+    c.areas.push_back(a);
+  }
+  {
+    TableReader t = top.table("markers");
+    c.markers.grid_size = t.small_int("grid_size");
+    c.markers.grid_side_m = t.number("grid_side_km") * 1e3;
+    const toml::node* rep = t.find("reported");
+    if (rep != nullptr && rep->is_string()) {
+      if (rep->as_string()->get() != "all") t.fail("reported", "expected an array of integers or \"all\"", rep);
+      c.markers.reported.clear();
+      for (int k = 1; k <= c.markers.grid_size * c.markers.grid_size; ++k) c.markers.reported.push_back(k);
+    } else {
+      c.markers.reported = t.int_list("reported");
+    }
+    c.markers.for_calibration = t.int_list("for_calibration");
+    t.finish();
+  }
+  {
+    TableReader t = top.table("imaging");
+    c.imaging.images_per_pass = t.small_int("images_per_pass");
+    c.imaging.interval_s = t.number("interval_s");
+    c.imaging.gap_after_image = t.small_int("gap_after_image");
+    c.imaging.extra_gap_s = t.number("extra_gap_s");
+    c.imaging.yaw_rad = t.number("yaw_deg") * kRadPerDeg;
+    c.imaging.pointing_sigma_m = t.number("pointing_sigma_m");
+    c.imaging.exposure_grid_s = t.number("exposure_grid_s");
+    t.finish();
+  }
+  {
+    TableReader t = top.table("camera");
+    c.camera.focal_length_m = t.number("focal_length_m");
+    c.camera.half_width_x_m = t.number("half_width_x_m");
+    c.camera.half_width_y_m = t.number("half_width_y_m");
+    c.camera.focal_length_rel_sigma = t.number("focal_length_sigma_percent") / 100.0;
+    c.camera.reading_error_halfwidth_m = t.number("reading_error_halfwidth_m");
+    c.camera.C_EK_model_rotation = t.vec3("c_ek_model_rotation_arcsec") * kRadPerArcsec;
+    t.finish();
+  }
+  {
+    TableReader t = top.table("misalignment");
+    c.misalignment.sigma_theta_rad = t.number("sigma_theta_arcmin") * kRadPerArcmin;
+    t.finish();
+  }
+  {
+    TableReader t = top.table("star_tracker");
+    c.star_tracker.count = t.small_int("count");
+    c.star_tracker.rate_hz = t.number("rate_hz");
+    c.star_tracker.sigma_rad = t.vec3("sigma_arcsec") * kRadPerArcsec;
+    c.star_tracker.margin_s = t.number("margin_s");
+    t.finish();
+  }
+  {
+    TableReader t = top.table("gps");
+    c.gps.rate_hz = t.number("rate_hz");
+    c.gps.position_sigma_m = t.number("position_sigma_m");
+    c.gps.velocity_sigma_m_per_s = t.number("velocity_sigma_m_per_s");
+    c.gps.margin_s = t.number("margin_s");
+    t.finish();
+  }
+  {
+    TableReader t = top.table("catalogue");
+    c.catalogue.enabled = t.boolean("enabled");
+    c.catalogue.markers = t.int_list("markers");
+    c.catalogue.sigma_per_axis_m = t.number("sigma_3d_rms_m") / std::sqrt(3.0);
+    t.finish();
+  }
+  {
+    TableReader t = top.table("referencing");
+    c.referencing.area = t.string("area");
+    c.referencing.object = t.small_int("object");
+    t.finish();
+  }
+  top.finish();
+  return c;
+}
+
+// validate() names the key; find its line in the document if it has one.
+[[noreturn]] void rethrow_invalid(const std::invalid_argument& e, const toml::table& root,
+                                  const std::string& file) {
+  const std::string msg = e.what();
+  const std::string key = msg.substr(0, msg.find(':'));
+  std::ostringstream s;
+  s << file;
+  const toml::node_view<const toml::node> n = toml::at_path(root, key);
+  if (n && n.node()->source().begin.line > 0) s << ':' << n.node()->source().begin.line;
+  s << ": " << msg;
+  throw ScenarioError(s.str());
+}
+
+}  // namespace
+
+ScenarioConfig parse_scenario(std::string_view toml_text, const std::string& source_name) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, source_name);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream s;
+    s << source_name << ':' << e.source().begin.line << ": TOML syntax error: " << e.description();
+    throw ScenarioError(s.str());
+  }
+  ScenarioConfig c = read(root, source_name);
+  try {
+    c.validate();
+  } catch (const std::invalid_argument& e) {
+    rethrow_invalid(e, root, source_name);
+  }
+  return c;
+}
+
+ScenarioConfig load_scenario(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ScenarioError(path + ": cannot open scenario file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse_scenario(text.str(), path);
+}
+
+}  // namespace calib::sim
