@@ -1,0 +1,12 @@
+add_executable(test_sim
+  test_random.cpp
+  test_orbit.cpp
+  test_area.cpp
+  test_scenario.cpp
+  test_simulator.cpp
+)
+target_link_libraries(test_sim PRIVATE calib_sim GTest::gtest_main)
+target_compile_options(test_sim PRIVATE ${CALIB_WARNINGS})
+target_compile_definitions(test_sim PRIVATE
+  CALIB_SIM_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
+gtest_discover_tests(test_sim DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS sim)
