@@ -14,6 +14,7 @@ add_library(calib_ground STATIC
   experiment.cpp
   paper_reference.cpp
   report.cpp
+  plot.cpp
 )
 target_include_directories(calib_ground PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(calib_ground PUBLIC calib_core calib_task calib_sim nlohmann_json::nlohmann_json Threads::Threads)

@@ -6,8 +6,13 @@
 #include <exception>
 #include <iostream>
 
+#include "core/rotations.hpp"
 #include "ground/experiment.hpp"
+#include "ground/onboard_replay.hpp"
+#include "ground/plot.hpp"
 #include "ground/report.hpp"
+#include "ground/sensor_noise.hpp"
+#include "sim/simulator.hpp"
 #include "sim/scenario.hpp"
 #ifdef CALIB_HAVE_MONITOR
 #include "ground/dds/monitor_command.hpp"
@@ -43,6 +48,31 @@ int run_experiment(int table, const std::string& scenario_path, ExperimentOption
   return 0;
 }
 
+// One variant through the onboard filter, its convergence plotted.
+int run_convergence(const std::string& scenario_path, std::uint64_t seed, std::uint64_t variant, int n_st,
+                    const std::string& out) {
+  sim::ScenarioConfig cfg = sim::load_scenario(scenario_path);
+  cfg.star_tracker.count = n_st;
+  const sim::Simulator simulator(cfg);
+  const sim::VariantData v = simulator.run_variant(seed, variant);
+  const OnboardConfig onboard = make_onboard_config(sensor_noise(cfg), v.camera_model, v.C_EK_model);
+  const ReplayResult r = replay_task(v, task_config_for(v, onboard), true);
+  std::vector<ConvergencePoint> points;
+  for (const auto& e : r.history) {
+    points.push_back(ConvergencePoint{e.t_s, static_cast<int>(e.accepted),
+                                      rotation_difference(e.C_EK, v.truth.C_EK) * kArcsecPerRad,
+                                      e.P.diagonal().cwiseSqrt() * kArcsecPerRad});
+  }
+  const std::string title = "onboard filter, scenario " + cfg.name + ", N_ST " + std::to_string(n_st) +
+                            ", seed " + std::to_string(seed) + ", variant " + std::to_string(variant);
+  write_convergence_plot(points, title, out + ".csv", out + ".png");
+  const auto& last = points.back();
+  std::printf("%s: %zu estimates; final error %.2f %.2f %.2f arcsec, sigma %.2f %.2f %.2f arcsec\nwrote %s.csv %s.png\n",
+              title.c_str(), points.size(), last.error_arcsec(0), last.error_arcsec(1), last.error_arcsec(2),
+              last.sigma_arcsec(0), last.sigma_arcsec(1), last.sigma_arcsec(2), out.c_str(), out.c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -71,6 +101,17 @@ int main(int argc, char** argv) {
   mc->add_flag("--referencing", opt.referencing, "Also geo-reference the scenario's object");
   mc->add_option("--json", json, "Write the rows as JSON to this file");
 
+  std::uint64_t variant = 0;
+  int conv_n_st = 1;
+  std::string out = "convergence";
+  std::string conv_scenario = std::string(CALIB_SCENARIO_DIR) + "/table3.toml";
+  auto* conv = app.add_subcommand("convergence", "Plot one variant's onboard convergence with +-3 sigma from P");
+  conv->add_option("--scenario", conv_scenario, "Scenario TOML file")->check(CLI::ExistingFile);
+  conv->add_option("--seed", opt.seed, "Random seed");
+  conv->add_option("--variant", variant, "Variant number");
+  conv->add_option("--n-st", conv_n_st, "Number of star trackers")->check(CLI::Range(1, 4));
+  conv->add_option("--out", out, "Output prefix: PREFIX.csv and PREFIX.png");
+
 #ifdef CALIB_HAVE_MONITOR
   // calib-ground monitor: subscribes to the calibration topics (ground/dds).
   MonitorCommand monitor(app);
@@ -86,6 +127,7 @@ int main(int argc, char** argv) {
 #ifdef CALIB_HAVE_MONITOR
     if (monitor.parsed()) return monitor.run();
 #endif
+    if (*conv) return run_convergence(conv_scenario, opt.seed, variant, conv_n_st, out);
     if (*mc) {
       sim::ScenarioConfig cfg = sim::load_scenario(scenario);
       const ExperimentResult r = run_known_marker_experiment(cfg, opt);

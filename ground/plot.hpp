@@ -1,0 +1,23 @@
+#pragma once
+// Convergence plots (gnuplot, PNG): the error of theta_hat per axis against
+// the number of marker updates, with the +-3 sigma band from P.
+#include <string>
+#include <vector>
+
+#include "core/types.hpp"
+
+namespace calib::ground {
+
+struct ConvergencePoint {
+  double t_s{0.0};
+  int markers{0};        // marker updates so far
+  Vec3 error_arcsec{Vec3::Zero()};   // theta_hat - theta_true (rot_log(C_est C_true^T))
+  Vec3 sigma_arcsec{Vec3::Zero()};   // sqrt(diag P)
+};
+
+// Writes `csv_path` (one row per point) and renders `png_path` with gnuplot.
+// Throws std::runtime_error if gnuplot is missing or fails.
+void write_convergence_plot(const std::vector<ConvergencePoint>& points, const std::string& title,
+                            const std::string& csv_path, const std::string& png_path);
+
+}  // namespace calib::ground
