@@ -1,0 +1,337 @@
+#include "task/calibration_task.hpp"
+
+#include <cmath>
+
+#include "core/camera.hpp"
+#include "core/rotations.hpp"
+
+namespace calib {
+
+namespace {
+
+// Processing order of centroids: exposure time, then image id, then marker id.
+// Returns <0, 0, >0.
+int compare_keys(const MarkerCentroid& a, const MarkerCentroid& b) {
+  if (a.t_exposure_s != b.t_exposure_s) return a.t_exposure_s < b.t_exposure_s ? -1 : 1;
+  if (a.image_id != b.image_id) return a.image_id < b.image_id ? -1 : 1;
+  if (a.marker_id != b.marker_id) return a.marker_id < b.marker_id ? -1 : 1;
+  return 0;
+}
+
+bool finite_eop(const EarthOrientationParams& e) {
+  return std::isfinite(e.epoch_jd_utc) && std::isfinite(e.tai_minus_utc_s) &&
+         std::isfinite(e.ut1_minus_utc_s) && std::isfinite(e.xp_rad) && std::isfinite(e.yp_rad);
+}
+
+}  // namespace
+
+Status TaskConfig::validate() const {
+  Status s = onboard.validate();
+  if (s != Status::kOk) return s;
+  if (!finite_eop(eop) || !std::isfinite(max_wait_s) || !std::isfinite(max_lead_s)) {
+    return Status::kNonFinite;
+  }
+  if (num_trackers < 1 || num_trackers > kMaxTrackers || max_wait_s < 0.0 || !(max_lead_s > 0.0)) {
+    return Status::kBadParameter;
+  }
+  return interpolation.validate();
+}
+
+Status CalibrationTask::init(const TaskConfig& config) {
+  const Status s = config.validate();
+  if (s != Status::kOk) return s;
+  OnboardCalibrator fresh{};
+  const Status cs = fresh.init(config.onboard);
+  if (cs != Status::kOk) return cs;
+
+  config_ = config;
+  calibrator_ = fresh;
+  for (int k = 0; k < kMaxTrackers; ++k) {
+    trackers_[k].clear();
+    last_tracker_t_[k] = 0.0;
+    have_tracker_t_[k] = false;
+  }
+  gps_.clear();
+  last_gps_t_ = 0.0;
+  have_gps_t_ = false;
+  n_pending_ = 0;
+  last_centroid_t_ = 0.0;
+  have_centroid_t_ = false;
+  last_resolved_ = MarkerCentroid{};
+  have_resolved_ = false;
+  n_catalogue_ = 0;
+  have_cji_ = false;
+  have_tick_ = false;
+  new_estimate_ = false;
+
+  estimate_ = CalibrationEstimate{};
+  estimate_.theta_hat = calibrator_.theta_hat();
+  estimate_.C_EK = calibrator_.C_EK();
+  estimate_.P = calibrator_.covariance();
+
+  health_ = TaskHealth{};
+  health_.state = TaskState::kAwaitingCatalogue;
+  initialised_ = true;
+  refresh_levels();
+  return Status::kOk;
+}
+
+Status CalibrationTask::load_catalogue(const CatalogueEntry* entries, int n) {
+  if (!initialised_) return Status::kNotInitialised;
+  if (n < 0 || n > kMaxCatalogueEntries || (entries == nullptr && n > 0)) {
+    return Status::kBadParameter;
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!entries[i].r_J.allFinite()) return Status::kNonFinite;
+    for (int j = 0; j < i; ++j) {
+      if (entries[j].marker_id == entries[i].marker_id) return Status::kBadParameter;
+    }
+  }
+  // Insertion sort by id (configuration time, n <= kMaxCatalogueEntries).
+  for (int i = 0; i < n; ++i) {
+    int j = i;
+    while (j > 0 && catalogue_[j - 1].marker_id > entries[i].marker_id) {
+      catalogue_[j] = catalogue_[j - 1];
+      --j;
+    }
+    catalogue_[j] = entries[i];
+  }
+  n_catalogue_ = n;
+  health_.state = n > 0 ? TaskState::kRunning : TaskState::kAwaitingCatalogue;
+  refresh_levels();
+  return Status::kOk;
+}
+
+const CatalogueEntry* CalibrationTask::find_marker(std::uint32_t id) const {
+  int lo = 0;
+  int hi = n_catalogue_;
+  while (lo < hi) {
+    const int mid = lo + (hi - lo) / 2;
+    if (catalogue_[mid].marker_id < id) {
+      lo = mid + 1;
+    } else {
+      hi = mid;
+    }
+  }
+  return (lo < n_catalogue_ && catalogue_[lo].marker_id == id) ? &catalogue_[lo] : nullptr;
+}
+
+TaskRejectReason CalibrationTask::reject(InputCounters& c, TaskRejectReason r) {
+  ++c.rejected_total;
+  ++c.rejected[static_cast<int>(r)];
+  return r;
+}
+
+bool CalibrationTask::too_far_ahead(double t) const {
+  return have_tick_ && t - health_.last_tick_s > config_.max_lead_s;
+}
+
+TaskRejectReason CalibrationTask::on_star_tracker(const StarTrackerSample& s) {
+  InputCounters& c = health_.star_tracker;
+  ++c.received;
+  if (!initialised_) return reject(c, TaskRejectReason::kNotInitialised);
+  if (!std::isfinite(s.t_s) || !s.q_IE.coeffs().allFinite()) {
+    return reject(c, TaskRejectReason::kNonFinite);
+  }
+  if (std::abs(s.q_IE.coeffs().norm() - 1.0) > kQuaternionNormTolerance) {
+    return reject(c, TaskRejectReason::kNonUnitQuaternion);
+  }
+  const int k = s.tracker_id;
+  if (k >= config_.num_trackers) return reject(c, TaskRejectReason::kBadTrackerId);
+  if (too_far_ahead(s.t_s)) return reject(c, TaskRejectReason::kTooFarAhead);
+  if (have_tracker_t_[k] && s.t_s < last_tracker_t_[k]) {
+    return reject(c, TaskRejectReason::kOutOfOrder);
+  }
+  if (!trackers_[k].push_back(s)) return reject(c, TaskRejectReason::kBufferFull);
+  last_tracker_t_[k] = s.t_s;
+  have_tracker_t_[k] = true;
+  ++c.accepted;
+  health_.tracker_buffer_fill[k] = trackers_[k].size();
+  return TaskRejectReason::kNone;
+}
+
+TaskRejectReason CalibrationTask::on_gps(const GpsFix& g) {
+  InputCounters& c = health_.gps;
+  ++c.received;
+  if (!initialised_) return reject(c, TaskRejectReason::kNotInitialised);
+  if (!std::isfinite(g.t_s) || !g.R_J.allFinite() || !g.V_J.allFinite()) {
+    return reject(c, TaskRejectReason::kNonFinite);
+  }
+  if (too_far_ahead(g.t_s)) return reject(c, TaskRejectReason::kTooFarAhead);
+  if (have_gps_t_ && g.t_s < last_gps_t_) return reject(c, TaskRejectReason::kOutOfOrder);
+  if (!gps_.push_back(g)) return reject(c, TaskRejectReason::kBufferFull);
+  last_gps_t_ = g.t_s;
+  have_gps_t_ = true;
+  ++c.accepted;
+  health_.gps_buffer_fill = gps_.size();
+  return TaskRejectReason::kNone;
+}
+
+TaskRejectReason CalibrationTask::on_centroid(const MarkerCentroid& m) {
+  InputCounters& c = health_.centroid;
+  ++c.received;
+  if (!initialised_) return reject(c, TaskRejectReason::kNotInitialised);
+  if (!std::isfinite(m.t_exposure_s) || !std::isfinite(m.x_m) || !std::isfinite(m.y_m)) {
+    return reject(c, TaskRejectReason::kNonFinite);
+  }
+  const Result<Vec3> los = line_of_sight(config_.onboard.camera, m.x_m, m.y_m);
+  if (!los.ok()) return reject(c, reason_from_status(los.status));
+  if (find_marker(m.marker_id) == nullptr) return reject(c, TaskRejectReason::kUnknownMarker);
+  if (too_far_ahead(m.t_exposure_s)) return reject(c, TaskRejectReason::kTooFarAhead);
+  if (have_centroid_t_ && m.t_exposure_s < last_centroid_t_) {
+    return reject(c, TaskRejectReason::kOutOfOrder);
+  }
+  if (have_resolved_) {
+    const int cmp = compare_keys(m, last_resolved_);
+    if (cmp == 0) return reject(c, TaskRejectReason::kDuplicate);
+    if (cmp < 0) return reject(c, TaskRejectReason::kOutOfOrder);  // its turn has passed
+  }
+  // Sorted insertion: after every pending centroid with a key <= m's.
+  int pos = n_pending_;
+  while (pos > 0 && compare_keys(pending_[pos - 1], m) > 0) --pos;
+  if (pos > 0 && compare_keys(pending_[pos - 1], m) == 0) {
+    return reject(c, TaskRejectReason::kDuplicate);
+  }
+  if (n_pending_ == kMaxPendingCentroids) return reject(c, TaskRejectReason::kBufferFull);
+  for (int i = n_pending_; i > pos; --i) pending_[i] = pending_[i - 1];
+  pending_[pos] = m;
+  ++n_pending_;
+  last_centroid_t_ = m.t_exposure_s;
+  have_centroid_t_ = true;
+  ++c.accepted;
+  health_.centroids_pending = static_cast<std::uint32_t>(n_pending_);
+  return TaskRejectReason::kNone;
+}
+
+void CalibrationTask::mark_resolved(const MarkerCentroid& c) {
+  last_resolved_ = c;
+  have_resolved_ = true;
+}
+
+void CalibrationTask::reject_pending(TaskRejectReason r, const MarkerCentroid& c) {
+  reject(health_.centroid, r);
+  mark_resolved(c);
+}
+
+const Mat3& CalibrationTask::C_JI_at(double t) {
+  if (!have_cji_ || cji_t_ != t) {
+    cji_ = itrs_from_gcrs(config_.eop, t);
+    cji_t_ = t;
+    have_cji_ = true;
+  }
+  return cji_;
+}
+
+bool CalibrationTask::resolve_pending(double tick) {
+  // Only samples stamped at or before the tick are used, so the outcome of a
+  // step depends on the tick and the sample times, not on when samples that
+  // belong to a later tick happened to arrive.
+  TrackerSpan spans[kMaxTrackers];
+  for (int k = 0; k < config_.num_trackers; ++k) {
+    const StarTrackerSample* d = trackers_[k].data();
+    spans[k] = TrackerSpan{d, count_at_or_before(d, trackers_[k].size(), tick)};
+  }
+  const int n_gps = count_at_or_before(gps_.data(), gps_.size(), tick);
+
+  bool called = false;
+  int done = 0;
+  for (; done < n_pending_; ++done) {
+    const MarkerCentroid m = pending_[done];
+    const double t = m.t_exposure_s;
+    if (t > tick) break;  // sorted: every later centroid is in the future too
+    if (tick - t > config_.max_wait_s) {
+      reject_pending(TaskRejectReason::kTimedOut, m);
+      continue;
+    }
+    const CatalogueEntry* entry = find_marker(m.marker_id);  // catalogue may have been reloaded
+    if (entry == nullptr) {
+      reject_pending(TaskRejectReason::kUnknownMarker, m);
+      continue;
+    }
+    const TaskResult<Quat> q = attitude_at(spans, config_.num_trackers, t, config_.interpolation);
+    const TaskResult<GpsFix> g = interpolate_gps(gps_.data(), n_gps, t, config_.interpolation.max_gps_gap_s);
+    const TaskRejectReason why = combine_reasons(q.reason, g.reason);
+    if (why == TaskRejectReason::kNoSampleYet) break;  // strict order: wait for a later tick
+    if (why != TaskRejectReason::kNone) {
+      reject_pending(why, m);
+      continue;
+    }
+    const TaskResult<MarkerObservation> obs =
+        make_marker_observation(C_JI_at(t), q.value, g.value.R_J, entry->r_J, m);
+    if (!obs.ok()) {
+      reject_pending(obs.reason, m);
+      continue;
+    }
+    const Status s = calibrator_.update(obs.value);
+    called = true;
+    estimate_.t_s = t;
+    if (s == Status::kOk) {
+      ++health_.centroids_applied;
+      mark_resolved(m);
+    } else {
+      ++health_.core_rejected[static_cast<int>(s)];
+      reject_pending(TaskRejectReason::kCoreRejected, m);
+    }
+  }
+  // The resolved centroids are exactly the prefix [0, done).
+  for (int i = done; i < n_pending_; ++i) pending_[i - done] = pending_[i];
+  n_pending_ -= done;
+  return called;
+}
+
+void CalibrationTask::take_snapshot(double tick) {
+  const OnboardCounters& oc = calibrator_.counters();
+  estimate_.tick_s = tick;
+  estimate_.theta_hat = calibrator_.theta_hat();
+  estimate_.C_EK = calibrator_.C_EK();
+  estimate_.P = calibrator_.covariance();
+  estimate_.accepted = oc.accepted;
+  estimate_.rejected = oc.rejected_total;
+  estimate_.markers_processed = oc.accepted + oc.rejected_total;
+  ++estimate_.sequence;
+}
+
+void CalibrationTask::refresh_levels() {
+  for (int k = 0; k < kMaxTrackers; ++k) health_.tracker_buffer_fill[k] = trackers_[k].size();
+  health_.gps_buffer_fill = gps_.size();
+  health_.centroids_pending = static_cast<std::uint32_t>(n_pending_);
+  health_.catalogue_size = n_catalogue_;
+  health_.core_unconverged = calibrator_.counters().unconverged;
+}
+
+Status CalibrationTask::step(double tick_time_s) {
+  new_estimate_ = false;
+  if (!initialised_) {
+    ++health_.ticks_rejected;
+    return Status::kNotInitialised;
+  }
+  if (!std::isfinite(tick_time_s)) {
+    ++health_.ticks_rejected;
+    return Status::kNonFinite;
+  }
+  if (have_tick_ && tick_time_s < health_.last_tick_s) {
+    ++health_.ticks_rejected;
+    return Status::kBadParameter;
+  }
+  have_tick_ = true;
+  ++health_.ticks;
+  health_.last_tick_s = tick_time_s;
+
+  if (resolve_pending(tick_time_s)) {
+    take_snapshot(tick_time_s);
+    new_estimate_ = true;
+  }
+
+  // Trim: no centroid older than tick - max_wait_s will ever be processed (it
+  // times out first), and one sample at or before that horizon still brackets
+  // anything newer. Trimming therefore never changes an outcome.
+  const double horizon = tick_time_s - config_.max_wait_s;
+  for (int k = 0; k < config_.num_trackers; ++k) {
+    trackers_[k].trim_keep_last_at_or_before(horizon, [](const StarTrackerSample& s) { return s.t_s; });
+  }
+  gps_.trim_keep_last_at_or_before(horizon, [](const GpsFix& g) { return g.t_s; });
+  refresh_levels();
+  return Status::kOk;
+}
+
+}  // namespace calib

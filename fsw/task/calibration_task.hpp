@@ -1,0 +1,187 @@
+#pragma once
+// The onboard calibration task (design.md "the onboard scenario"), DDS-free.
+//
+// Inputs are buffered by on_star_tracker / on_gps / on_centroid, which only
+// validate and store. step(tick) is the only place that does work: it resolves
+// pending centroids in a deterministic order, interpolates the sensors to each
+// exposure, applies OnboardCalibrator::update per marker straight away, trims
+// old samples and publishes a new estimate snapshot when the calibrator ran.
+// See fsw/task/README.md for the state machine, ordering rules, capacities and
+// the rejection reasons.
+//
+// Memory: everything is a member of fixed size (about 150 kB with the default
+// capacities): give the task static storage (or allocate it once before the
+// run), not a small thread stack. No member function allocates.
+#include <array>
+#include <cstdint>
+
+#include "core/earth_orientation.hpp"
+#include "core/onboard_calibrator.hpp"
+#include "core/sensor_samples.hpp"
+#include "core/status.hpp"
+#include "core/types.hpp"
+#include "task/interpolation.hpp"
+#include "task/ring_buffer.hpp"
+#include "task/task_status.hpp"
+
+namespace calib {
+
+// Capacities (compile-time, flight rule "bounded everything").
+inline constexpr int kMaxTrackers = 4;               // star trackers averaged
+inline constexpr int kTrackerBufferCapacity = 256;   // samples kept per tracker
+inline constexpr int kGpsBufferCapacity = 64;        // GPS fixes kept
+inline constexpr int kMaxPendingCentroids = 128;     // centroids waiting for bracketing
+inline constexpr int kMaxCatalogueEntries = 256;     // known markers
+static_assert(kMaxTrackers <= kMaxAveragedTrackers, "attitude_at() bound");
+
+struct TaskConfig {
+  OnboardConfig onboard{};
+  EarthOrientationParams eop{};
+  int num_trackers{1};  // expected trackers, 1..kMaxTrackers; every one must bracket an exposure
+  // Flight defaults: a tracker dropout longer than 1 s or a GPS gap longer than
+  // 5 s is not interpolated across; trackers more than 1e-3 rad (~206 arcsec)
+  // from their mean are not averaged.
+  InterpolationTolerances interpolation{1.0, 5.0, 1e-3};
+  // A centroid not resolved by the first tick at or after t_exposure + max_wait_s
+  // is rejected (kTimedOut); also the history kept behind the tick.
+  double max_wait_s{10.0};
+  // An input stamped more than max_lead_s after the last tick is rejected
+  // (kTooFarAhead): one wild time stamp would otherwise make every later sample
+  // of that sensor "out of order". Not applied before the first tick.
+  double max_lead_s{60.0};
+
+  [[nodiscard]] Status validate() const;
+};
+
+enum class TaskState : std::uint8_t {
+  kUninitialised = 0,   // before a successful init(): every input is rejected
+  kAwaitingCatalogue,   // initialised, empty catalogue: centroids are unknown markers
+  kRunning,             // initialised with a catalogue
+};
+
+constexpr const char* to_string(TaskState s) {
+  switch (s) {
+    case TaskState::kUninitialised: return "uninitialised";
+    case TaskState::kAwaitingCatalogue: return "awaiting_catalogue";
+    case TaskState::kRunning: return "running";
+  }
+  return "unknown";
+}
+
+// Per input kind. Sensors: received == accepted + rejected_total. Centroids:
+// `accepted` entered the pending buffer; rejected[] counts rejections at input
+// and at processing, so received == applied + pending + rejected_total
+// (TaskHealth::centroids_applied, centroids_pending).
+struct InputCounters {
+  std::uint32_t received{0};
+  std::uint32_t accepted{0};
+  std::uint32_t rejected_total{0};
+  std::array<std::uint32_t, kTaskRejectReasonCount> rejected{};
+};
+
+struct TaskHealth {
+  TaskState state{TaskState::kUninitialised};
+  InputCounters star_tracker{};
+  InputCounters gps{};
+  InputCounters centroid{};
+  std::uint32_t centroids_applied{0};    // accepted by OnboardCalibrator::update
+  std::uint32_t centroids_pending{0};
+  std::array<std::uint32_t, kStatusCount> core_rejected{};  // kCoreRejected by calib::Status
+  std::uint32_t core_unconverged{0};     // OnboardCounters::unconverged
+  std::uint32_t ticks{0};                // accepted step() calls
+  std::uint32_t ticks_rejected{0};       // step() calls refused (not initialised, NaN, backwards)
+  double last_tick_s{0.0};
+  std::array<std::int32_t, kMaxTrackers> tracker_buffer_fill{};
+  std::int32_t gps_buffer_fill{0};
+  std::int32_t catalogue_size{0};
+};
+
+// Snapshot of the calibrator after the last step that called it.
+struct CalibrationEstimate {
+  double t_s{0.0};                        // exposure time of the last marker processed
+  double tick_s{0.0};                     // tick of the step that produced this snapshot
+  Vec3 theta_hat{Vec3::Zero()};           // rot_log(C_EK C*_EK^T), rad
+  Mat3 C_EK{Mat3::Identity()};            // refined camera-to-tracker DCM
+  Mat3 P{Mat3::Identity()};               // covariance of theta_hat, rad^2
+  std::uint32_t accepted{0};              // marker updates accepted by the calibrator
+  std::uint32_t rejected{0};              // marker updates rejected by the calibrator
+  std::uint32_t markers_processed{0};     // accepted + rejected: calls of update()
+  std::uint32_t sequence{0};              // 0 = the model after init; +1 per new snapshot
+};
+
+class CalibrationTask {
+ public:
+  // Validates the configuration, resets the calibrator, every buffer, the
+  // catalogue, the estimate and the health counters. On error nothing changes.
+  Status init(const TaskConfig& config);
+
+  // Replaces the marker catalogue (sorted by id internally). Rejects n < 0,
+  // n > kMaxCatalogueEntries, a null pointer with n > 0, duplicate ids
+  // (kBadParameter) and non-finite positions (kNonFinite); on error the previous
+  // catalogue stays. Requires init().
+  Status load_catalogue(const CatalogueEntry* entries, int n);
+
+  // Input checks and buffering only; kNone when accepted. Every rejection is counted.
+  TaskRejectReason on_star_tracker(const StarTrackerSample& s);
+  TaskRejectReason on_gps(const GpsFix& g);
+  TaskRejectReason on_centroid(const MarkerCentroid& c);
+
+  // Advances the task to the sim-clock time tick_time_s (non-decreasing). Refused
+  // (and counted in ticks_rejected) before init, for a non-finite or a backwards tick.
+  Status step(double tick_time_s);
+
+  [[nodiscard]] const CalibrationEstimate& estimate() const { return estimate_; }
+  [[nodiscard]] const TaskHealth& health() const { return health_; }
+  // True iff the last step() call produced a new estimate snapshot (the
+  // calibrator was called at least once); the DDS layer publishes only then.
+  [[nodiscard]] bool has_new_estimate() const { return new_estimate_; }
+  [[nodiscard]] std::uint32_t sequence() const { return estimate_.sequence; }
+  [[nodiscard]] TaskState state() const { return health_.state; }
+  [[nodiscard]] const TaskConfig& config() const { return config_; }
+  [[nodiscard]] const OnboardCalibrator& calibrator() const { return calibrator_; }
+
+ private:
+  TaskRejectReason reject(InputCounters& c, TaskRejectReason r);
+  [[nodiscard]] bool too_far_ahead(double t) const;
+  void reject_pending(TaskRejectReason r, const MarkerCentroid& c);
+  void mark_resolved(const MarkerCentroid& c);
+  const CatalogueEntry* find_marker(std::uint32_t id) const;
+  const Mat3& C_JI_at(double t);
+  bool resolve_pending(double tick);
+  void refresh_levels();
+  void take_snapshot(double tick);
+
+  TaskConfig config_{};
+  OnboardCalibrator calibrator_{};
+  bool initialised_{false};
+
+  std::array<RingBuffer<StarTrackerSample, kTrackerBufferCapacity>, kMaxTrackers> trackers_{};
+  std::array<double, kMaxTrackers> last_tracker_t_{};
+  std::array<bool, kMaxTrackers> have_tracker_t_{};
+  RingBuffer<GpsFix, kGpsBufferCapacity> gps_{};
+  double last_gps_t_{0.0};
+  bool have_gps_t_{false};
+
+  // Pending centroids, kept sorted by CentroidKey (exposure, image, marker).
+  std::array<MarkerCentroid, kMaxPendingCentroids> pending_{};
+  int n_pending_{0};
+  double last_centroid_t_{0.0};
+  bool have_centroid_t_{false};
+  MarkerCentroid last_resolved_{};  // key of the last centroid taken out of pending_
+  bool have_resolved_{false};
+
+  std::array<CatalogueEntry, kMaxCatalogueEntries> catalogue_{};
+  int n_catalogue_{0};
+
+  // itrs_from_gcrs(eop, t) for the last exposure time (markers of one image share it).
+  Mat3 cji_{Mat3::Identity()};
+  double cji_t_{0.0};
+  bool have_cji_{false};
+
+  bool have_tick_{false};
+  bool new_estimate_{false};
+  CalibrationEstimate estimate_{};
+  TaskHealth health_{};
+};
+
+}  // namespace calib
