@@ -1,0 +1,20 @@
+# Tests of the calibration task (fsw/task). Label: task.
+add_executable(test_task
+  test_ring_buffer.cpp
+  test_interpolation.cpp
+  test_calibration_task.cpp
+  test_task_e2e.cpp
+)
+target_link_libraries(test_task PRIVATE calib_task GTest::gtest_main)
+target_include_directories(test_task PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(test_task PRIVATE ${CALIB_WARNINGS})
+gtest_discover_tests(test_task DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS task)
+
+# Allocation counting replaces the global operator new/delete for the whole
+# binary, so it lives in its own executable.
+add_executable(test_task_no_heap test_task_no_heap.cpp)
+target_link_libraries(test_task_no_heap PRIVATE calib_task GTest::gtest)
+target_include_directories(test_task_no_heap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(test_task_no_heap PRIVATE ${CALIB_WARNINGS})
+add_test(NAME task.no_heap_in_task_steps COMMAND test_task_no_heap)
+set_tests_properties(task.no_heap_in_task_steps PROPERTIES TIMEOUT 300 LABELS task)

@@ -1,0 +1,160 @@
+// Zero heap after init: the global allocation functions of this binary are
+// replaced by counting ones; 10,000 task steps with a realistic input mix
+// (10 Hz tracker, 1 Hz GPS, a 16-marker image every 7 s, and some bad inputs)
+// must not call them once. Own executable, because the replacement is global.
+#include <gtest/gtest.h>
+
+// free() on memory from the replaced operator new is intended here.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <new>
+#include <vector>
+
+#include "core/rotations.hpp"
+#include "synthetic_scenario.hpp"
+#include "task/calibration_task.hpp"
+
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocations{0};
+
+void* counted_alloc(std::size_t n, std::size_t align) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (n == 0) n = 1;
+  void* p = nullptr;
+  if (align <= alignof(std::max_align_t)) {
+    p = std::malloc(n);
+  } else {
+    p = std::aligned_alloc(align, (n + align - 1) / align * align);
+  }
+  return p;
+}
+}  // namespace
+
+void* operator new(std::size_t n) {
+  void* p = counted_alloc(n, alignof(std::max_align_t));
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  return counted_alloc(n, alignof(std::max_align_t));
+}
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
+  return counted_alloc(n, alignof(std::max_align_t));
+}
+void* operator new(std::size_t n, std::align_val_t a) {
+  void* p = counted_alloc(n, static_cast<std::size_t>(a));
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+namespace calib {
+namespace {
+
+CalibrationTask g_task;  // static storage, as in the flight process
+
+TEST(NoHeap, TenThousandTaskStepsAfterInit) {
+  // Geometry: the spacecraft hovers 670 km above the target (fixed in J) and the
+  // camera stares at it, so every image sees all 16 markers however long the run.
+  test::Scenario sc;
+  const Vec3 R_J = sc.target_J + test::kAltitude * sc.up;
+  Mat3 C_JK;
+  C_JK.col(2) = sc.up;
+  C_JK.col(0) = sc.north;
+  C_JK.col(1) = sc.up.cross(sc.north);
+  const Mat3 C_JE = C_JK * sc.C_EK_true.transpose();
+
+  constexpr int kSteps = 10000;
+  constexpr double kTick = 0.1;
+  const double t0 = 100.0;
+  // All inputs are generated before counting starts (test data may allocate).
+  std::vector<StarTrackerSample> st(kSteps);
+  for (int i = 0; i < kSteps; ++i) {
+    st[i].t_s = t0 + i * kTick;
+    st[i].q_IE = quaternion_from_dcm(itrs_from_gcrs(sc.eop, st[i].t_s).transpose() * C_JE);
+  }
+  std::vector<MarkerCentroid> image;
+  for (const CatalogueEntry& m : sc.markers) {
+    const Vec3 e_K = C_JK.transpose() * (R_J - m.r_J).normalized();
+    const Result<Vec2> p = project_to_focal_plane(sc.camera, e_K);
+    ASSERT_TRUE(p.ok());
+    MarkerCentroid c;
+    c.marker_id = m.marker_id;
+    c.x_m = p.value.x();
+    c.y_m = p.value.y();
+    image.push_back(c);
+  }
+
+  TaskConfig cfg = test::make_config(sc, 1);
+  cfg.onboard.observer.alpha = 1e-10;
+  cfg.onboard.observer.W = Vec3(1e-3, 1e-3, 4e-3);  // exercise the inflation too
+  ASSERT_EQ(g_task.init(cfg), Status::kOk);
+  ASSERT_EQ(g_task.load_catalogue(sc.markers.data(), static_cast<int>(sc.markers.size())), Status::kOk);
+
+  g_allocations = 0;
+  g_counting = true;
+  std::uint32_t image_id = 0;
+  for (int i = 0; i < kSteps; ++i) {
+    const double T = t0 + i * kTick;
+    g_task.on_star_tracker(st[i]);
+    if (i % 10 == 0) {
+      GpsFix g;
+      g.t_s = T;
+      g.R_J = R_J;
+      g.V_J = Vec3::Zero();
+      g_task.on_gps(g);
+    }
+    if (i % 70 == 35) {  // an exposure between samples
+      ++image_id;
+      for (MarkerCentroid c : image) {
+        c.image_id = image_id;
+        c.t_exposure_s = T - 0.05;
+        g_task.on_centroid(c);
+      }
+    }
+    if (i % 500 == 7) {  // bad inputs are rejected without allocating either
+      StarTrackerSample bad = st[i];
+      bad.q_IE.coeffs()(0) = std::numeric_limits<double>::quiet_NaN();
+      g_task.on_star_tracker(bad);
+      MarkerCentroid unknown = image[0];
+      unknown.marker_id = 4242;
+      unknown.t_exposure_s = T;
+      g_task.on_centroid(unknown);
+    }
+    g_task.step(T);
+  }
+  g_counting = false;
+
+  EXPECT_EQ(g_allocations.load(), 0);
+  const TaskHealth& h = g_task.health();
+  EXPECT_EQ(h.ticks, static_cast<std::uint32_t>(kSteps));
+  EXPECT_GT(h.centroids_applied, 2000u);  // the update path really ran
+  EXPECT_EQ(h.centroids_applied + h.centroids_pending, 16u * image_id);
+  EXPECT_EQ(h.star_tracker.rejected[static_cast<int>(TaskRejectReason::kNonFinite)], 20u);
+  EXPECT_EQ(h.centroid.rejected[static_cast<int>(TaskRejectReason::kUnknownMarker)], 20u);
+  const Vec3 res = rotation_difference(sc.C_EK_true, g_task.estimate().C_EK) * kArcsecPerRad;
+  std::printf("no-heap run: %u updates, residual %.3g %.3g %.3g arcsec\n", h.centroids_applied, res.x(),
+              res.y(), res.z());
+}
+
+}  // namespace
+}  // namespace calib
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
