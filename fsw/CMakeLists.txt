@@ -4,7 +4,6 @@ add_library(calib_core STATIC
   core/rotations.cpp
   core/camera.cpp
   core/measurement.cpp
-  core/fuzzy_observer.cpp
   core/onboard_calibrator.cpp
   core/earth_orientation.cpp
 )

@@ -27,7 +27,7 @@ void write_convergence_plot(const std::vector<ConvergencePoint>& points, const s
   {
     std::ofstream gp(gp_path);
     if (!gp) throw std::runtime_error("cannot write " + gp_path);
-    gp << "set terminal pngcairo size 900,900 font 'Sans,10'\n"
+    gp << "set terminal pngcairo size 900,900 font 'Sans,10' noenhanced\n"
        << "set output '" << png_path << "'\n"
        << "set datafile separator ','\n"
        << "set key top right\n"

@@ -1,18 +1,25 @@
 #pragma once
-// The "fuzzy" observer of paper eq. (9). Each scalar measurement y = h^T theta
-// (+ noise) is turned into the equation h^T dtheta = z (8) with the innovation
-// z = y - h^T theta^(n), which is eq. (11) (and (6), (7)) with the theta^(n)
-// term moved to the left; then
+// The "fuzzy" observer of paper eq. (9). Each scalar measurement y = h^T x
+// (+ noise of variance alpha) is turned into the equation h^T dx = z (8) with
+// the innovation z = y - h^T x^(n), which is eq. (11) (and (6), (7)) with the
+// x^(n) term moved to the left; then
 //   K = P- h / (alpha + h^T P- h)
 //   gamma_i = 1 + W_i z^2 / (beta + h^T P- h),   Gamma = diag(gamma)
-//   P+ = Gamma (P- - K h^T P-) Gamma,   dtheta = K z,   theta += dtheta.
+//   P+ = Gamma (P- - K h^T P-) Gamma,   dx = K z,   x += dx.
 // There is no prediction step (theta is constant): P- of the next step is P+.
 // With W = 0 it is recursive least squares with measurement variance alpha.
+//
+// The state is theta (the first three components) optionally followed by
+// nuisance parameters that the onboard filter carries (OnboardCalibrator); the
+// paper's W acts on theta only, nuisances are never inflated.
 //
 // P is held in U-D form, P = U D U^T with U unit upper triangular and D
 // diagonal, and updated with Bierman's scalar algorithm. Gamma P Gamma is applied
 // to the factors exactly: U <- Gamma U Gamma^-1 (still unit upper triangular),
-// D <- Gamma^2 D.
+// D <- Gamma^2 D. A state with exactly zero variance (a nuisance switched off)
+// is allowed: its D entry stays zero and it takes no part in the updates.
+#include <cmath>
+
 #include "core/status.hpp"
 #include "core/types.hpp"
 
@@ -21,36 +28,158 @@ namespace calib {
 struct FuzzyObserverParams {
   double alpha{1.0};          // measurement variance of the scalar equation
   double beta{1.0};           // normaliser of the inflation
-  Vec3 W{Vec3::Zero()};       // inflation weights, W_i >= 0
+  Vec3 W{Vec3::Zero()};       // inflation weights of theta, W_i >= 0
 
-  [[nodiscard]] Status validate() const;
+  [[nodiscard]] Status validate() const {
+    if (!std::isfinite(alpha) || !std::isfinite(beta) || !W.allFinite()) return Status::kNonFinite;
+    if (!(alpha > 0.0) || !(beta > 0.0) || (W.array() < 0.0).any()) return Status::kBadParameter;
+    return Status::kOk;
+  }
 };
 
-class FuzzyObserver {
+// U-D factorisation P = U D U^T of a symmetric positive-(semi)definite matrix.
+// A zero diagonal entry is accepted only with a zero row and column. Fails with
+// kBadParameter otherwise (P not symmetric, not positive semidefinite).
+template <int N>
+Status ud_factorize(const Eigen::Matrix<double, N, N>& P, Eigen::Matrix<double, N, N>& U,
+                    Eigen::Matrix<double, N, 1>& D) {
+  using MatN = Eigen::Matrix<double, N, N>;
+  if (!P.allFinite()) return Status::kNonFinite;
+  const double scale = P.cwiseAbs().maxCoeff();
+  if ((P - P.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale) return Status::kBadParameter;
+  // Upper-triangular factorisation from the last column backwards (Bierman 1977).
+  MatN Pw = 0.5 * (P + P.transpose());
+  MatN Uo = MatN::Identity();
+  Eigen::Matrix<double, N, 1> Do = Eigen::Matrix<double, N, 1>::Zero();
+  for (int j = N - 1; j >= 0; --j) {
+    const double d = Pw(j, j);
+    if (d == 0.0) {
+      for (int i = 0; i < j; ++i) {
+        if (std::abs(Pw(i, j)) > 1e-12 * scale) return Status::kBadParameter;
+      }
+      continue;  // a switched-off state: zero column of U above the diagonal
+    }
+    if (!(d > 0.0)) return Status::kBadParameter;
+    Do(j) = d;
+    for (int i = 0; i < j; ++i) Uo(i, j) = Pw(i, j) / d;
+    for (int k = 0; k < j; ++k) {
+      for (int i = 0; i <= k; ++i) Pw(i, k) -= Uo(i, j) * Uo(k, j) * d;
+    }
+  }
+  U = Uo;
+  D = Do;
+  return Status::kOk;
+}
+
+template <int N>
+class FuzzyObserverN {
  public:
-  // P0 must be symmetric positive definite; theta0 finite.
-  Status reset(const Vec3& theta0, const Mat3& P0);
+  static_assert(N >= 3, "theta is the first three states");
+  using VecN = Eigen::Matrix<double, N, 1>;
+  using MatN = Eigen::Matrix<double, N, N>;
 
-  // One step of eq. (9) for the measurement y of h^T theta. On error the state is
+  // P0 must be symmetric positive (semi)definite (see ud_factorize); x0 finite.
+  Status reset(const VecN& x0, const MatN& P0) {
+    if (!x0.allFinite()) return Status::kNonFinite;
+    MatN U;
+    VecN D;
+    const Status s = ud_factorize<N>(P0, U, D);
+    if (s != Status::kOk) return s;
+    x_ = x0;
+    U_ = U;
+    D_ = D;
+    initialised_ = true;
+    return Status::kOk;
+  }
+
+  // One step of eq. (9) for the measurement y of h^T x. On error the state is
   // left unchanged.
-  Status update(const Vec3& h, double y, const FuzzyObserverParams& params);
+  Status update(const VecN& h, double y, const FuzzyObserverParams& params) {
+    if (!initialised_) return Status::kNotInitialised;
+    if (!h.allFinite() || !std::isfinite(y)) return Status::kNonFinite;
+    const Status ps = params.validate();
+    if (ps != Status::kOk) return ps;
+    const double z = y - h.dot(x_);  // innovation, the z of eqs. (8), (9)
 
-  [[nodiscard]] const Vec3& theta() const { return theta_; }
-  void set_theta(const Vec3& theta) { theta_ = theta; }
-  [[nodiscard]] Mat3 covariance() const;
-  [[nodiscard]] const Mat3& U() const { return U_; }
-  [[nodiscard]] const Vec3& D() const { return D_; }
+    // Bierman's scalar measurement update of U and D for variance alpha.
+    const VecN f = U_.transpose() * h;
+    const VecN v = D_.cwiseProduct(f);
+    MatN U = U_;
+    VecN D;
+    VecN b;
+    double a = params.alpha + f(0) * v(0);
+    D(0) = D_(0) * params.alpha / a;
+    b(0) = v(0);
+    for (int j = 1; j < N; ++j) {
+      const double a_prev = a;
+      a += f(j) * v(j);
+      const double lambda = -f(j) / a_prev;
+      D(j) = D_(j) * a_prev / a;
+      for (int i = 0; i < j; ++i) {
+        const double u_old = U(i, j);
+        U(i, j) = u_old + b(i) * lambda;
+        b(i) += u_old * v(j);
+      }
+      b(j) = v(j);
+    }
+    // a = alpha + h^T P- h; b = P- h.
+    const double hPh = a - params.alpha;
+    const VecN K = b / a;
+
+    // Inflation of eq. (9), theta only, applied to the factors.
+    VecN gamma = VecN::Ones();
+    gamma.template head<3>() += params.W * (z * z / (params.beta + hPh));
+    for (int j = 0; j < N; ++j) {
+      for (int i = 0; i < j; ++i) U(i, j) *= gamma(i) / gamma(j);
+    }
+    D = D.cwiseProduct(gamma.cwiseProduct(gamma));
+    if (!D.allFinite() || (D.array() < 0.0).any() || !U.allFinite()) return Status::kSingularGeometry;
+
+    x_ += K * z;
+    U_ = U;
+    D_ = D;
+    return Status::kOk;
+  }
+
+  // Replaces the block [i0, i0 + n) by an independent state with mean zero and
+  // covariance `prior` (diagonal): the old block is marginalised out. Used for
+  // nuisances that are renewed (a new image's tracker error, a new marker).
+  template <int M>
+  Status renew_block(int i0, const Eigen::Matrix<double, M, 1>& prior_variance) {
+    if (!initialised_) return Status::kNotInitialised;
+    if (i0 < 0 || i0 + M > N) return Status::kBadParameter;
+    if (!prior_variance.allFinite() || (prior_variance.array() < 0.0).any()) return Status::kBadParameter;
+    MatN P = covariance();
+    P.template middleRows<M>(i0).setZero();
+    P.template middleCols<M>(i0).setZero();
+    P.template block<M, M>(i0, i0) = prior_variance.asDiagonal();
+    MatN U;
+    VecN D;
+    const Status s = ud_factorize<N>(P, U, D);
+    if (s != Status::kOk) return s;
+    U_ = U;
+    D_ = D;
+    x_.template segment<M>(i0).setZero();
+    return Status::kOk;
+  }
+
+  [[nodiscard]] const VecN& state() const { return x_; }
+  [[nodiscard]] Vec3 theta() const { return x_.template head<3>(); }
+  void set_state(const VecN& x) { x_ = x; }
+  [[nodiscard]] MatN covariance() const { return U_ * D_.asDiagonal() * U_.transpose(); }
+  [[nodiscard]] Mat3 theta_covariance() const { return covariance().template topLeftCorner<3, 3>(); }
+  [[nodiscard]] const MatN& U() const { return U_; }
+  [[nodiscard]] const VecN& D() const { return D_; }
   [[nodiscard]] bool initialised() const { return initialised_; }
 
  private:
-  Vec3 theta_{Vec3::Zero()};
-  Mat3 U_{Mat3::Identity()};
-  Vec3 D_{Vec3::Ones()};
+  VecN x_{VecN::Zero()};
+  MatN U_{MatN::Identity()};
+  VecN D_{VecN::Ones()};
   bool initialised_{false};
 };
 
-// U-D factorisation P = U D U^T of a symmetric positive-definite 3x3 matrix.
-// Fails with kBadParameter if P is not SPD.
-Status ud_factorize(const Mat3& P, Mat3& U, Vec3& D);
+// The paper's observer: theta alone.
+using FuzzyObserver = FuzzyObserverN<3>;
 
 }  // namespace calib

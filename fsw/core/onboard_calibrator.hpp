@@ -9,9 +9,19 @@
 // until the relinearisation point stops moving. That is what makes the filter
 // insensitive to 1-deg initial errors (Table 5) without storing any history.
 //
-// The observer state is the error rotation of the current C_EK (it is reset to
-// zero after every applied correction); P is its covariance, which is also the
-// covariance of theta_hat to first order.
+// Sensor errors shared between rows are carried as nuisance states instead of
+// being folded into alpha (docs/onboard_filter.md): the star tracker's and
+// GPS's errors of the current image (common to every marker of that image,
+// renewed at each new image), the focal-length scale error (common to all), and
+// the catalogue error of each marker in view (common to all images of that
+// marker, kept in a fixed number of slots). With their sigmas zero the filter is
+// the paper's three-state observer; with them set it is the sequential form of
+// the fully weighted batch solution, and P is the covariance it claims.
+//
+// The observer's theta is the error rotation of the current C_EK (reset to zero
+// after every applied correction); its covariance is also the covariance of
+// theta_hat to first order.
+#include <array>
 #include <cstdint>
 
 #include "core/camera.hpp"
@@ -21,11 +31,33 @@
 
 namespace calib {
 
+// Catalogue-error slots: markers whose catalogue error is tracked at once.
+inline constexpr int kMaxMarkerSlots = 16;
+// State layout: theta(3), tracker(3), GPS(3), focal scale(1), markers(3 each).
+inline constexpr int kThetaIndex = 0;
+inline constexpr int kTrackerIndex = 3;
+inline constexpr int kGpsIndex = 6;
+inline constexpr int kFocalIndex = 9;
+inline constexpr int kMarkerIndex = 10;
+inline constexpr int kOnboardStates = kMarkerIndex + 3 * kMaxMarkerSlots;
+
+// Prior sigmas of the nuisance states; zero switches a nuisance off.
+struct NuisanceModel {
+  Vec3 star_tracker_sigma_rad{Vec3::Zero()};  // per image, about E axes (after averaging trackers)
+  double gps_sigma_m{0.0};                    // per image, per axis
+  double focal_rel_sigma{0.0};                // f*/f - 1
+  double catalogue_sigma_m{0.0};              // per marker, per axis
+
+  [[nodiscard]] Status validate() const;
+  [[nodiscard]] bool any() const;
+};
+
 struct OnboardConfig {
   CameraModel camera{};                     // model camera, f*
   Mat3 C_EK_model{Mat3::Identity()};        // C*_EK, the pre-calibration model
-  Mat3 P0{Mat3::Identity() * 1e-4};         // P-(0), rad^2
-  FuzzyObserverParams observer{};           // alpha (rad^2 per row), beta, W
+  Mat3 P0{Mat3::Identity() * 1e-4};         // P-(0) of theta, rad^2
+  FuzzyObserverParams observer{};           // alpha (rad^2 per row, errors not in `nuisance`), beta, W
+  NuisanceModel nuisance{};
   int max_iterations{6};                    // iterations of one marker's update, >= 1
   double iteration_tolerance_rad{1e-11};    // stop when the relinearisation point moves less
   double gate_nis{0.0};                     // reject if the normalised innovation squared exceeds this; 0 = off
@@ -40,6 +72,8 @@ struct MarkerObservation {
   Vec3 r_J;       // catalogue position of the marker, m
   double x_m;     // focal-plane centroid
   double y_m;
+  std::uint32_t image_id{0};   // a new id renews the per-image nuisances
+  std::uint32_t marker_id{0};  // keys the marker's catalogue-error slot
 };
 
 struct OnboardCounters {
@@ -48,10 +82,13 @@ struct OnboardCounters {
   std::uint32_t rejected[kStatusCount]{};   // by Status
   std::uint32_t last_iterations{0};         // iterations used by the last accepted update
   std::uint32_t unconverged{0};             // accepted updates that hit max_iterations
+  std::uint32_t marker_slots_recycled{0};   // catalogue-error slots taken from another marker
 };
 
 class OnboardCalibrator {
  public:
+  using Observer = FuzzyObserverN<kOnboardStates>;
+
   // Validates the configuration and resets the estimate to C*_EK.
   Status init(const OnboardConfig& config);
 
@@ -61,7 +98,7 @@ class OnboardCalibrator {
 
   [[nodiscard]] Vec3 theta_hat() const;          // rot_log(C_EK C*_EK^T), rad
   [[nodiscard]] const Mat3& C_EK() const { return C_EK_; }
-  [[nodiscard]] Mat3 covariance() const { return observer_.covariance(); }
+  [[nodiscard]] Mat3 covariance() const { return observer_.theta_covariance(); }
   [[nodiscard]] const OnboardCounters& counters() const { return counters_; }
   [[nodiscard]] const OnboardConfig& config() const { return config_; }
   [[nodiscard]] bool initialised() const { return initialised_; }
@@ -71,8 +108,13 @@ class OnboardCalibrator {
 
   OnboardConfig config_{};
   Mat3 C_EK_{Mat3::Identity()};
-  FuzzyObserver observer_{};
+  Observer observer_{};
   OnboardCounters counters_{};
+  std::uint32_t image_id_{0};
+  bool have_image_{false};
+  std::uint32_t use_clock_{0};
+  std::array<std::uint32_t, kMaxMarkerSlots> slot_marker_{};
+  std::array<std::uint32_t, kMaxMarkerSlots> slot_last_use_{};  // 0 = free
   bool initialised_{false};
 };
 

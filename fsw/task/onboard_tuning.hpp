@@ -2,16 +2,19 @@
 // Tuning of the onboard observer from the sensor specification (method.md
 // section 9: alpha, beta, W and P-(0) "on physical grounds"). Used by calib-task,
 // by the in-process replay of the ground tool and by the tests, so the three run
-// the same filter.
+// the same filter. docs/onboard_filter.md explains the choices.
 //
-// alpha is the variance of one scalar row of eq. (11), i.e. of one component of
-// e_J - e*_J orthogonal to the line of sight. Per image it collects
-//   - the star tracker about its axes 1 and 2 (axis 3 is near the line of sight
-//     and moves e by only |e x E3| * eps3, a few mrad times 12 arcsec),
-//   - GPS and catalogue errors over the slant range,
-//   - the centroid reading error over the focal length.
-// W = 0: with the noise modelled, inflating P only discards information (the
-// fuzzy inflation of the paper is kept for the paper_observer comparison).
+// Onboard filter: the errors shared between rows (star tracker and GPS per
+// image, catalogue per marker, focal scale) are nuisance states with their
+// specified sigmas; alpha is left with what is independent per row, the
+// centroid reading error over the focal length. W = 0: with the noise modelled,
+// inflating P only discards information.
+//
+// Paper observer: theta alone, alpha the variance of one row of (11) with every
+// error folded in as if independent - the star tracker about its axes 1 and 2
+// (axis 3 is near the line of sight and moves e by only |e x E3| eps3), GPS and
+// catalogue over the slant range, the reading error over f - and the fuzzy
+// inflation with W of the paper's kind.
 #include <algorithm>
 #include <cmath>
 
@@ -29,12 +32,12 @@ struct SensorNoise {
 };
 
 struct OnboardTuning {
-  double nominal_range_m{700e3};     // slant range the position errors are scaled by
   double prior_sigma_rad{1.0 * kRadPerDeg};  // P-(0) = prior^2 E3: the alignment is known to ~10-20 arcmin
   int max_iterations{6};
   double gate_nis{0.0};              // 0 = no gate
 };
 
+// Variance of one row of (11) with every error folded in (paper observer).
 inline double row_variance(const SensorNoise& n, const CameraModel& camera, double range_m) {
   const double st = 0.5 * (n.star_tracker_sigma_rad.x() * n.star_tracker_sigma_rad.x() +
                            n.star_tracker_sigma_rad.y() * n.star_tracker_sigma_rad.y());
@@ -44,19 +47,25 @@ inline double row_variance(const SensorNoise& n, const CameraModel& camera, doub
   return std::max(st + pos + img, 1e-24);
 }
 
+// Variance of what is independent per row: the reading error over f.
+inline double reading_variance(const SensorNoise& n, const CameraModel& camera) {
+  return std::max(n.image_sigma_m * n.image_sigma_m / (camera.focal_length_m * camera.focal_length_m), 1e-24);
+}
+
 inline OnboardConfig make_onboard_config(const SensorNoise& noise, const CameraModel& camera, const Mat3& C_EK_model,
                                          const OnboardTuning& tuning = {}) {
   OnboardConfig c;
   c.camera = camera;
   c.C_EK_model = C_EK_model;
   c.P0 = Mat3::Identity() * tuning.prior_sigma_rad * tuning.prior_sigma_rad;
-  const double alpha = row_variance(noise, camera, tuning.nominal_range_m);
+  const double alpha = reading_variance(noise, camera);
   c.observer = FuzzyObserverParams{alpha, alpha, Vec3::Zero()};
+  c.nuisance = NuisanceModel{noise.star_tracker_sigma_rad, noise.gps_sigma_m, noise.focal_rel_sigma,
+                             noise.catalogue_sigma_m};
   c.max_iterations = tuning.max_iterations;
   c.gate_nis = tuning.gate_nis;
   return c;
 }
-
 // The paper's observer as its text describes it: one linearisation per marker,
 // the fuzzy inflation with W of the paper's kind (its values for eq. 7), and
 // P-(0) from the expected size of theta.

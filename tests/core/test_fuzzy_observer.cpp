@@ -166,3 +166,53 @@ TEST(FuzzyObserver, RejectsBadInputAndLeavesStateUnchanged) {
   EXPECT_EQ(obs.theta(), th);
   EXPECT_EQ(obs.covariance(), P);
 }
+
+TEST(FuzzyObserver, RenewBlockMarginalisesAndResets) {
+  sim::Rng rng(14);
+  using Obs = FuzzyObserverN<6>;
+  Obs obs;
+  Eigen::Matrix<double, 6, 6> A;
+  for (int k = 0; k < 36; ++k) A.data()[k] = rng.normal();
+  const Eigen::Matrix<double, 6, 6> P0 = A * A.transpose() + Eigen::Matrix<double, 6, 6>::Identity();
+  Eigen::Matrix<double, 6, 1> x0;
+  x0 << 1, 2, 3, 4, 5, 6;
+  ASSERT_EQ(obs.reset(x0, P0), Status::kOk);
+  ASSERT_EQ(obs.renew_block<3>(3, Vec3(0.5, 0.0, 2.0)), Status::kOk);
+  const auto P = obs.covariance();
+  // theta's block and mean untouched, cross terms gone, the new prior in place.
+  const Mat3 dtheta = P.topLeftCorner<3, 3>() - P0.topLeftCorner<3, 3>();
+  EXPECT_LT(dtheta.cwiseAbs().maxCoeff(), 1e-12);
+  const Mat3 cross = P.topRightCorner<3, 3>();
+  EXPECT_LT(cross.cwiseAbs().maxCoeff(), 1e-12);
+  const Mat3 fresh = P.bottomRightCorner<3, 3>() - Mat3(Vec3(0.5, 0.0, 2.0).asDiagonal());
+  EXPECT_LT(fresh.cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(obs.theta(), Vec3(1, 2, 3));
+  EXPECT_EQ(obs.state().tail<3>(), Vec3::Zero());
+  EXPECT_EQ(obs.renew_block<3>(4, Vec3::Ones()), Status::kBadParameter);
+  EXPECT_EQ(obs.renew_block<3>(3, Vec3(-1, 1, 1)), Status::kBadParameter);
+}
+
+TEST(FuzzyObserver, ZeroVarianceStatesTakeNoPart) {
+  // A 6-state observer whose last three states have zero variance equals the
+  // 3-state observer on the same rows, whatever those states' coefficients are.
+  sim::Rng rng(15);
+  FuzzyObserverN<6> big;
+  FuzzyObserver small;
+  const Mat3 P0 = random_spd(rng, 1e-4);
+  Eigen::Matrix<double, 6, 6> P6 = Eigen::Matrix<double, 6, 6>::Zero();
+  P6.topLeftCorner<3, 3>() = P0;
+  ASSERT_EQ(big.reset(Eigen::Matrix<double, 6, 1>::Zero(), P6), Status::kOk);
+  ASSERT_EQ(small.reset(Vec3::Zero(), P0), Status::kOk);
+  const FuzzyObserverParams p{1e-8, 1e-9, Vec3(1e-3, 1e-3, 4e-3)};
+  for (const auto& r : random_rows(rng, 100, Vec3(1e-3, 2e-3, -1e-3), 1e-4)) {
+    Eigen::Matrix<double, 6, 1> h;
+    h << r.h, rng.normal(), rng.normal(), rng.normal();
+    ASSERT_EQ(big.update(h, r.z, p), Status::kOk);
+    ASSERT_EQ(small.update(r.h, r.z, p), Status::kOk);
+  }
+  EXPECT_LT((big.theta() - small.theta()).norm(), 1e-12 * small.theta().norm());
+  EXPECT_LT((big.theta_covariance() - small.covariance()).cwiseAbs().maxCoeff(),
+            1e-10 * small.covariance().cwiseAbs().maxCoeff());
+  const Mat3 off = big.covariance().bottomRightCorner<3, 3>();
+  EXPECT_EQ(off, Mat3::Zero());
+}

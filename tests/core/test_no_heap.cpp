@@ -34,8 +34,13 @@ using namespace calib;
 TEST(NoHeap, OnboardUpdateDoesNotAllocate) {
   const auto s = synth::make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerArcmin * 10.0);
   std::vector<MarkerObservation> obs;
-  for (size_t i = 0; i < s.images.size(); ++i)
-    for (int m = 0; m < 2; ++m) obs.push_back(synth::observation(s, static_cast<int>(i), m));
+  for (size_t i = 0; i < s.images.size(); ++i) {
+    for (int m = 0; m < 2; ++m) {
+      obs.push_back(synth::observation(s, static_cast<int>(i), m));
+      obs.back().image_id = static_cast<std::uint32_t>(i + 1);
+      obs.back().marker_id = static_cast<std::uint32_t>(m + 1);
+    }
+  }
   obs[3].x_m = 1.0;  // one rejected input per cycle exercises the error path too
 
   OnboardConfig c;
@@ -43,6 +48,8 @@ TEST(NoHeap, OnboardUpdateDoesNotAllocate) {
   c.P0 = Mat3::Identity() * 1e-4;
   c.observer = FuzzyObserverParams{1e-10, 1e-8, Vec3(1e-4, 1e-4, 4e-4)};
   c.gate_nis = 1e6;
+  // Every nuisance on: per-image renewals and marker slots run too.
+  c.nuisance = NuisanceModel{Vec3(5, 5, 12) * kRadPerArcsec, 3.0, 0.0025, 0.58};
   OnboardCalibrator cal;
   ASSERT_EQ(cal.init(c), Status::kOk);
 

@@ -174,3 +174,30 @@ TEST(OnboardCalibrator, InnovationGateRejectsAnOutlier) {
   EXPECT_EQ(cal.C_EK(), C);
   EXPECT_EQ(cal.update(synth::observation(s, 6, 0)), Status::kOk);
 }
+
+TEST(OnboardCalibrator, RecoversThetaWithNuisanceStates) {
+  const Vec3 theta = Vec3(1.0, -0.7, 1.5) * kRadPerDeg;
+  const auto s = make_scene(theta, 12, 50e3, 5e3, 16);
+  OnboardConfig c = config_for(s, 0.01 * kRadPerArcsec, 2.0 * kRadPerDeg);
+  c.nuisance = NuisanceModel{Vec3(5, 5, 12) * kRadPerArcsec, 3.0, 0.0025, 0.58};
+  OnboardCalibrator cal;
+  ASSERT_EQ(cal.init(c), Status::kOk);
+  for (size_t i = 0; i < s.images.size(); ++i) {
+    for (int m = 0; m < 16; ++m) {
+      MarkerObservation o = synth::observation(s, static_cast<int>(i), m);
+      o.image_id = static_cast<std::uint32_t>(100 + i);
+      o.marker_id = static_cast<std::uint32_t>(m + 1);
+      ASSERT_EQ(cal.update(o), Status::kOk);
+    }
+  }
+  EXPECT_EQ(cal.counters().marker_slots_recycled, 0u);  // 16 markers fit the 16 slots
+  // The tracker error per image is common to all of its markers: theta1,2 are
+  // known only to ~5 arcsec / sqrt(12 images), whatever the number of markers.
+  const Vec3 sigma = cal.covariance().diagonal().cwiseSqrt() * kArcsecPerRad;
+  // Noise-free data: what is left is the pull of the 2-deg prior, (sigma/prior)^2 theta,
+  // a small fraction of the posterior sigma.
+  const Vec3 err = residual_arcsec(s.C_EK_true, cal.C_EK());
+  for (int i = 0; i < 3; ++i) EXPECT_LT(std::abs(err(i)), 1e-2 * sigma(i)) << i;
+  EXPECT_GT(sigma(0), 5.0 / std::sqrt(12.0) * 0.9);
+  EXPECT_LT(sigma(0), 5.0 / std::sqrt(12.0) * 1.3);
+}
