@@ -1,0 +1,10 @@
+# calib-task: the flight calibration task as a DDS process. Flight rules
+# (-fno-exceptions -fno-rtti) for the node library and the executable.
+add_library(calib_task_node STATIC task_node.cpp)
+target_include_directories(calib_task_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(calib_task_node PUBLIC calib_dds calib_task)
+target_compile_options(calib_task_node PRIVATE ${CALIB_FSW_FLAGS} ${CALIB_WARNINGS})
+
+add_executable(calib-task calib_task_main.cpp)
+target_link_libraries(calib-task PRIVATE calib_task_node)
+target_compile_options(calib-task PRIVATE ${CALIB_FSW_FLAGS} ${CALIB_WARNINGS})

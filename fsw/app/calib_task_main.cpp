@@ -1,0 +1,137 @@
+// calib-task: the flight calibration task as a DDS process (fsw/app/task_node.hpp).
+//
+//   calib-task [--domain N] [--idle-timeout-s S] [--stall-s S] [--sample-wait-s S]
+//              [--health-period-s S] [--linger-s S] [--serve] [--quiet]
+//
+// Exit codes: 0 end of run or SIGINT/SIGTERM, 1 DDS or setup error, 2 bad
+// arguments, 3 idle timeout (no tick for --idle-timeout-s).
+//
+// Its configuration (camera model f*, C*_EK, Earth orientation, tracker count,
+// sensor noise specification) and the known-marker catalogue come over DDS
+// from the sim (transient-local topics calib_config and calib_catalogue), so
+// the process itself is scenario independent. Flight rules: no exceptions, no
+// heap in the loop; argument parsing is hand-written for that reason.
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+#include "app/task_node.hpp"
+#include "dds/environment.hpp"
+#include "dds/signals.hpp"
+
+namespace {
+
+// Static storage: the task and its buffers are a few hundred kB.
+calib::app::TaskNode g_node;
+
+void usage(std::FILE* f) {
+  std::fputs(
+      "usage: calib-task [options]\n"
+      "  --domain N           DDS domain id (default 0)\n"
+      "  --idle-timeout-s S   exit (code 3) when no tick came for S seconds; 0 = never (default 60)\n"
+      "  --stall-s S          report the link as stalled after S s without a tick mid-run (default 2)\n"
+      "  --sample-wait-s S    bound of the wait for a tick's samples (default 5)\n"
+      "  --health-period-s S  publish health at least every S s (default 1)\n"
+      "  --linger-s S         after the end of the run keep serving S s before exiting (default 0)\n"
+      "  --serve              do not exit at the end of a run; wait for the next one\n"
+      "  --quiet              no progress lines\n"
+      "Uses $CYCLONEDDS_URI, or the repository's loopback config if unset.\n",
+      f);
+}
+
+bool parse_double(const char* s, double lo, double hi, double& out) {
+  if (s == nullptr) return false;
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(s, &end);
+  if (errno != 0 || end == s || *end != '\0' || !(v >= lo && v <= hi)) return false;
+  out = v;
+  return true;
+}
+
+bool parse_int(const char* s, long lo, long hi, long& out) {
+  if (s == nullptr) return false;
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(s, &end, 10);
+  if (errno != 0 || end == s || *end != '\0' || v < lo || v > hi) return false;
+  out = v;
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  calib::app::TaskNodeOptions opt;
+  for (int i = 1; i < argc; ++i) {
+    const char* a = argv[i];
+    const char* v = i + 1 < argc ? argv[i + 1] : nullptr;
+    bool ok = true;
+    long n = 0;
+    if (std::strcmp(a, "--help") == 0 || std::strcmp(a, "-h") == 0) {
+      usage(stdout);
+      return 0;
+    } else if (std::strcmp(a, "--domain") == 0) {
+      ok = parse_int(v, 0, 230, n);
+      opt.domain = static_cast<dds_domainid_t>(n);
+      ++i;
+    } else if (std::strcmp(a, "--idle-timeout-s") == 0) {
+      ok = parse_double(v, 0.0, 1e6, opt.idle_timeout_s);
+      ++i;
+    } else if (std::strcmp(a, "--stall-s") == 0) {
+      ok = parse_double(v, 0.01, 1e6, opt.stall_s);
+      ++i;
+    } else if (std::strcmp(a, "--sample-wait-s") == 0) {
+      ok = parse_double(v, 0.0, 1e6, opt.sample_wait_s);
+      ++i;
+    } else if (std::strcmp(a, "--health-period-s") == 0) {
+      ok = parse_double(v, 0.01, 1e6, opt.health_period_s);
+      ++i;
+    } else if (std::strcmp(a, "--linger-s") == 0) {
+      ok = parse_double(v, 0.0, 1e6, opt.linger_s);
+      ++i;
+    } else if (std::strcmp(a, "--serve") == 0) {
+      opt.serve = true;
+    } else if (std::strcmp(a, "--quiet") == 0) {
+      opt.verbose = false;
+    } else {
+      ok = false;
+    }
+    if (!ok) {
+      std::fprintf(stderr, "calib-task: bad argument '%s%s%s'\n", a, v != nullptr ? " " : "", v != nullptr ? v : "");
+      usage(stderr);
+      return 2;
+    }
+  }
+
+  const char* uri = calib::dds::ensure_cyclone_config();
+  // Signals are blocked before Cyclone starts its threads; one watcher takes them.
+  if (!calib::dds::SignalWatcher::block()) {
+    std::fputs("calib-task: cannot block SIGINT/SIGTERM\n", stderr);
+    return 1;
+  }
+  if (opt.verbose) {
+    std::printf("calib-task: domain %d, CYCLONEDDS_URI=%s%s\n", static_cast<int>(opt.domain), uri,
+                calib::dds::cyclone_config_from_user() ? " (user)" : " (repository config)");
+    std::fflush(stdout);
+  }
+  if (!g_node.init(opt)) return 1;
+  calib::dds::SignalWatcher signals;
+  if (!signals.start(g_node.guard())) {
+    std::fputs("calib-task: cannot start the signal watcher\n", stderr);
+    return 1;
+  }
+  const calib::app::ExitReason why = g_node.run(signals);
+  signals.stop();
+  switch (why) {
+    case calib::app::ExitReason::kEndOfRun:
+    case calib::app::ExitReason::kSignal:
+      return 0;
+    case calib::app::ExitReason::kIdleTimeout:
+      return 3;
+    case calib::app::ExitReason::kError:
+      break;
+  }
+  return 1;
+}

@@ -1,0 +1,434 @@
+#include "app/task_node.hpp"
+
+#include <cstdarg>
+#include <cstdio>
+#include <ctime>
+
+namespace calib::app {
+
+using dds::LinkRejectReason;
+using dds::LinkState;
+
+namespace {
+constexpr dds_duration_t kLoopTimeout = DDS_MSECS(100);
+constexpr double kMatchCheckPeriodS = 0.1;
+constexpr int kMaxTakeRounds = 64;  // bound of one drain pass per reader
+}  // namespace
+
+double TaskNode::now() const {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+void TaskNode::log(const char* fmt, ...) const {
+  if (!opt_.verbose) return;
+  std::fputs("calib-task: ", stdout);
+  va_list ap;
+  va_start(ap, fmt);
+  std::vfprintf(stdout, fmt, ap);
+  va_end(ap);
+  std::fputc('\n', stdout);
+  std::fflush(stdout);
+}
+
+void TaskNode::count(LinkRejectReason r) {
+  const int i = static_cast<int>(r);
+  if (i > 0 && i < dds::kLinkRejectReasonCount) ++link_.rejected[i];
+}
+
+void TaskNode::set_state(LinkState s) {
+  if (link_.state == s) return;
+  link_.state = s;
+  log("state %s (run 0x%08x)", dds::to_string(s), link_.run_id);
+  publish_health();
+}
+
+bool TaskNode::init(const TaskNodeOptions& opt) {
+  opt_ = opt;
+  participant_ = dds::Participant(opt.domain);
+  if (!participant_.ok()) {
+    std::fprintf(stderr, "calib-task: cannot create a participant on domain %d: %s\n", static_cast<int>(opt.domain),
+                 dds_strretcode(participant_.error()));
+    return false;
+  }
+  t_st_ = dds::Topic::of<calib_msg_StarTrackerAttitude>(participant_);
+  t_gps_ = dds::Topic::of<calib_msg_GpsFix>(participant_);
+  t_cen_ = dds::Topic::of<calib_msg_MarkerCentroid>(participant_);
+  t_tick_ = dds::Topic::of<calib_msg_SimTick>(participant_);
+  t_ack_ = dds::Topic::of<calib_msg_TickAck>(participant_);
+  t_cfg_ = dds::Topic::of<calib_msg_CalibrationConfig>(participant_);
+  t_cat_ = dds::Topic::of<calib_msg_MarkerCatalogue>(participant_);
+  t_est_ = dds::Topic::of<calib_msg_CalibrationEstimate>(participant_);
+  t_health_ = dds::Topic::of<calib_msg_TaskHealth>(participant_);
+  r_cfg_ = dds::Reader<calib_msg_CalibrationConfig>(participant_, t_cfg_);
+  r_cat_ = dds::Reader<calib_msg_MarkerCatalogue>(participant_, t_cat_);
+  r_st_ = dds::Reader<calib_msg_StarTrackerAttitude>(participant_, t_st_);
+  r_gps_ = dds::Reader<calib_msg_GpsFix>(participant_, t_gps_);
+  r_cen_ = dds::Reader<calib_msg_MarkerCentroid>(participant_, t_cen_);
+  r_tick_ = dds::Reader<calib_msg_SimTick>(participant_, t_tick_);
+  w_est_ = dds::Writer<calib_msg_CalibrationEstimate>(participant_, t_est_);
+  w_health_ = dds::Writer<calib_msg_TaskHealth>(participant_, t_health_);
+  w_ack_ = dds::Writer<calib_msg_TickAck>(participant_, t_ack_);
+  c_cfg_ = dds::ReadCondition(r_cfg_);
+  c_cat_ = dds::ReadCondition(r_cat_);
+  c_st_ = dds::ReadCondition(r_st_);
+  c_gps_ = dds::ReadCondition(r_gps_);
+  c_cen_ = dds::ReadCondition(r_cen_);
+  c_tick_ = dds::ReadCondition(r_tick_);
+  guard_ = dds::GuardCondition(participant_);
+  ws_ = dds::WaitSet(participant_);
+  const dds::Entity* all[] = {&t_st_,   &t_gps_,  &t_cen_,    &t_tick_, &t_ack_, &t_cfg_, &t_cat_,  &t_est_,
+                              &t_health_, &r_cfg_, &r_cat_,   &r_st_,   &r_gps_, &r_cen_, &r_tick_, &w_est_,
+                              &w_health_, &w_ack_, &c_cfg_,   &c_cat_,  &c_st_,  &c_gps_, &c_cen_,  &c_tick_,
+                              &guard_,    &ws_};
+  for (const dds::Entity* e : all) {
+    if (!e->ok()) {
+      std::fprintf(stderr, "calib-task: DDS entity creation failed: %s\n", dds_strretcode(e->error()));
+      return false;
+    }
+  }
+  const dds::Entity* attached[] = {&c_cfg_, &c_cat_, &c_st_, &c_gps_, &c_cen_, &c_tick_, &guard_};
+  dds_attach_t tag = 0;
+  for (const dds::Entity* e : attached) {
+    const dds_return_t rc = ws_.attach(*e, tag++);
+    if (rc != DDS_RETCODE_OK) {
+      std::fprintf(stderr, "calib-task: waitset attach failed: %s\n", dds_strretcode(rc));
+      return false;
+    }
+  }
+  start_ = now();
+  last_activity_ = start_;
+  return true;
+}
+
+void TaskNode::poll_config() {
+  for (int round = 0; round < kMaxTakeRounds; ++round) {
+    const dds_return_t n = tb_cfg_.take(r_cfg_);
+    if (n < 0) count(LinkRejectReason::kTakeError);
+    if (n <= 0) break;
+    for (int i = 0; i < n; ++i) {
+      if (!tb_cfg_.valid(i)) continue;
+      cfg_latest_ = tb_cfg_[i];
+      have_cfg_ = true;
+    }
+  }
+  for (int round = 0; round < kMaxTakeRounds; ++round) {
+    const dds_return_t n = tb_cat_.take(r_cat_);
+    if (n < 0) count(LinkRejectReason::kTakeError);
+    if (n <= 0) break;
+    for (int i = 0; i < n; ++i) {
+      if (!tb_cat_.valid(i)) continue;
+      cat_latest_ = tb_cat_[i];
+      have_cat_ = true;
+    }
+  }
+  try_configure();
+}
+
+void TaskNode::try_configure() {
+  if (!have_cfg_ || !have_cat_) return;
+  const std::uint32_t run = cfg_latest_.run_id;
+  if (cat_latest_.run_id != run) return;  // wait for the matching pair
+  if (run == 0 || run == rejected_cfg_run_ || run == finished_run_) return;
+  if (configured_ && run == link_.run_id) return;
+
+  dds::RunSetup setup;
+  Status s = dds::from_msg(cfg_latest_, setup);
+  const int n = s == Status::kOk ? dds::from_msg(cat_latest_, catalogue_, kMaxCatalogueEntries) : -1;
+  if (s == Status::kOk && (n < 0 || static_cast<std::uint32_t>(n) != setup.catalogue_count)) s = Status::kBadParameter;
+  if (s == Status::kOk) s = task_.init(dds::task_config(setup));
+  if (s == Status::kOk) s = task_.load_catalogue(catalogue_, n);
+  if (s != Status::kOk) {
+    count(LinkRejectReason::kConfigRejected);
+    rejected_cfg_run_ = run;
+    configured_ = false;
+    log("configuration of run 0x%08x rejected: %s", run, to_string(s));
+    publish_health();
+    return;
+  }
+  // A new run: everything of the previous one is dropped.
+  configured_ = true;
+  ready_sent_ = false;
+  link_.run_id = run;
+  link_.end_of_run = false;
+  link_.last_tick_seq = 0;
+  link_.estimate_sequence = task_.sequence();
+  link_.ticks_incomplete = 0;
+  st_.clear();
+  gps_.clear();
+  cen_.clear();
+  n_ticks_ = 0;
+  last_queued_tick_ = 0;
+  lossy_ = false;
+  have_tick_ = false;
+  last_activity_ = now();
+  char name[sizeof cfg_latest_.scenario];
+  std::snprintf(name, sizeof name, "%s", cfg_latest_.scenario);
+  log("run 0x%08x configured: scenario '%s', %d tracker(s), %d catalogue entries, f* = %.9g m", run, name,
+      setup.n_trackers, n, setup.camera.focal_length_m);
+  link_.state = LinkState::kCount;  // force the state report
+  set_state(LinkState::kWaitingSim);
+}
+
+template <class Msg, int N>
+void TaskNode::accept_sample(Stage<Msg, N>& stage, const Msg& m) {
+  if (!configured_) {
+    count(LinkRejectReason::kNotConfigured);
+    return;
+  }
+  if (m.run_id != link_.run_id) {
+    count(LinkRejectReason::kForeignRun);
+    return;
+  }
+  if (m.seq <= stage.received) {
+    count(LinkRejectReason::kStaleSample);
+    return;
+  }
+  if (m.seq != stage.received + 1) {
+    count(LinkRejectReason::kSequenceGap);
+    lossy_ = true;
+  }
+  stage.received = m.seq;
+  if (stage.n == N) {
+    count(LinkRejectReason::kStagingOverflow);
+    lossy_ = true;
+    return;
+  }
+  stage.items[stage.n++] = m;
+}
+
+void TaskNode::drain_inputs() {
+  for (int round = 0; round < kMaxTakeRounds; ++round) {
+    const dds_return_t n = tb_st_.take(r_st_);
+    if (n < 0) count(LinkRejectReason::kTakeError);
+    if (n <= 0) break;
+    for (int i = 0; i < n; ++i)
+      if (tb_st_.valid(i)) accept_sample(st_, tb_st_[i]);
+  }
+  for (int round = 0; round < kMaxTakeRounds; ++round) {
+    const dds_return_t n = tb_gps_.take(r_gps_);
+    if (n < 0) count(LinkRejectReason::kTakeError);
+    if (n <= 0) break;
+    for (int i = 0; i < n; ++i)
+      if (tb_gps_.valid(i)) accept_sample(gps_, tb_gps_[i]);
+  }
+  for (int round = 0; round < kMaxTakeRounds; ++round) {
+    const dds_return_t n = tb_cen_.take(r_cen_);
+    if (n < 0) count(LinkRejectReason::kTakeError);
+    if (n <= 0) break;
+    for (int i = 0; i < n; ++i)
+      if (tb_cen_.valid(i)) accept_sample(cen_, tb_cen_[i]);
+  }
+}
+
+void TaskNode::drain_ticks() {
+  for (int round = 0; round < kMaxTakeRounds; ++round) {
+    const dds_return_t n = tb_tick_.take(r_tick_);
+    if (n < 0) count(LinkRejectReason::kTakeError);
+    if (n <= 0) break;
+    for (int i = 0; i < n; ++i) {
+      if (!tb_tick_.valid(i)) continue;
+      const calib_msg_SimTick& t = tb_tick_[i];
+      if (!configured_) {
+        count(LinkRejectReason::kNotConfigured);
+        continue;
+      }
+      if (t.run_id != link_.run_id) {
+        count(LinkRejectReason::kForeignRun);
+        continue;
+      }
+      if (t.seq <= last_queued_tick_) {  // a repeat or older tick: dropped
+        count(LinkRejectReason::kTickOutOfOrder);
+        continue;
+      }
+      if (t.seq != last_queued_tick_ + 1) {  // ticks lost: counted, this one is processed
+        count(LinkRejectReason::kTickOutOfOrder);
+        lossy_ = true;
+      }
+      if (n_ticks_ == dds::kStageTicks) {
+        count(LinkRejectReason::kTickQueueFull);
+        continue;
+      }
+      if (n_ticks_ == 0) tick_pending_since_ = now();
+      ticks_[n_ticks_++] = t;
+      last_queued_tick_ = t.seq;
+    }
+  }
+}
+
+bool TaskNode::tick_complete(const calib_msg_SimTick& t) const {
+  return st_.received >= t.n_star_tracker && gps_.received >= t.n_gps && cen_.received >= t.n_centroid;
+}
+
+namespace {
+// Feeds the staged samples with seq <= up_to, in order, and drops them from the stage.
+template <class Stage, class Feed>
+void feed_prefix(Stage& stage, std::uint32_t up_to, Feed&& feed) {
+  int k = 0;
+  while (k < stage.n && stage.items[k].seq <= up_to) feed(stage.items[k++]);
+  for (int i = k; i < stage.n; ++i) stage.items[i - k] = stage.items[i];
+  stage.n -= k;
+}
+}  // namespace
+
+void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
+  // The order of sim/playback.hpp deliver_until: star tracker, GPS, centroids.
+  feed_prefix(st_, t.n_star_tracker, [&](const calib_msg_StarTrackerAttitude& m) {
+    (void)task_.on_star_tracker(dds::from_msg(m));
+  });
+  feed_prefix(gps_, t.n_gps, [&](const calib_msg_GpsFix& m) { (void)task_.on_gps(dds::from_msg(m)); });
+  feed_prefix(cen_, t.n_centroid, [&](const calib_msg_MarkerCentroid& m) {
+    (void)task_.on_centroid(dds::from_msg(m));
+  });
+  const Status s = task_.step(t.t);
+  if (task_.has_new_estimate()) {
+    dds::to_msg(task_.estimate(), link_.run_id, t.seq, est_msg_);
+    if (w_est_.write(est_msg_) != DDS_RETCODE_OK) count(LinkRejectReason::kWriteError);
+    link_.estimate_sequence = task_.sequence();
+  }
+  dds::AckStatus status = dds::AckStatus::kOk;
+  if (!complete || lossy_) {
+    status = dds::AckStatus::kIncomplete;
+    ++link_.ticks_incomplete;
+  } else if (s != Status::kOk) {
+    status = dds::AckStatus::kStepRejected;
+  }
+  lossy_ = false;
+  link_.last_tick_seq = t.seq;
+  const double wall = now();
+  last_tick_wall_ = wall;
+  last_activity_ = wall;
+  have_tick_ = true;
+  if (t.last) {
+    link_.end_of_run = true;
+    finished_at_ = wall;
+    link_.state = LinkState::kFinished;
+    log("end of run 0x%08x: %u ticks, estimate %u, %u marker updates (%u accepted), %u incomplete ticks",
+        link_.run_id, t.seq, task_.sequence(), task_.estimate().markers_processed, task_.estimate().accepted,
+        link_.ticks_incomplete);
+  } else if (link_.state != LinkState::kRunning) {
+    link_.state = LinkState::kRunning;
+    log("state %s (run 0x%08x)", dds::to_string(link_.state), link_.run_id);
+  }
+  publish_health();
+  ack_msg_.run_id = link_.run_id;
+  ack_msg_.seq = t.seq;
+  ack_msg_.status = static_cast<std::uint8_t>(status);
+  ack_msg_.estimate_sequence = task_.sequence();
+  if (w_ack_.write(ack_msg_) != DDS_RETCODE_OK) count(LinkRejectReason::kWriteError);
+}
+
+void TaskNode::update_matches() {
+  const dds::Entity* inputs[] = {&r_cfg_, &r_cat_, &r_st_, &r_gps_, &r_cen_, &r_tick_};
+  std::uint32_t matched = 0;
+  for (const dds::Entity* r : inputs)
+    if (dds::subscription_matched(r->get()) > 0) ++matched;
+  const std::int32_t readers = w_est_.matched();
+  const std::uint32_t est = readers > 0 ? static_cast<std::uint32_t>(readers) : 0u;
+  const bool changed = matched != link_.input_writers_matched || est != link_.estimate_readers;
+  link_.input_writers_matched = matched;
+  link_.estimate_readers = est;
+  if (changed) publish_health();
+}
+
+void TaskNode::maybe_send_ready() {
+  if (!configured_ || ready_sent_) return;
+  // Every input the sim writes must have matched a writer before the sim starts.
+  const dds::Entity* inputs[] = {&r_st_, &r_gps_, &r_cen_, &r_tick_};
+  for (const dds::Entity* r : inputs)
+    if (dds::subscription_matched(r->get()) <= 0) return;
+  ack_msg_.run_id = link_.run_id;
+  ack_msg_.seq = 0;
+  ack_msg_.status = static_cast<std::uint8_t>(dds::AckStatus::kReady);
+  ack_msg_.estimate_sequence = task_.sequence();
+  if (w_ack_.write(ack_msg_) != DDS_RETCODE_OK) {
+    count(LinkRejectReason::kWriteError);
+    return;
+  }
+  ready_sent_ = true;
+  set_state(LinkState::kReady);
+}
+
+void TaskNode::publish_health() {
+  const double wall = now();
+  link_.seconds_since_tick = wall - (have_tick_ ? last_tick_wall_ : start_);
+  ++link_.seq;
+  dds::to_msg(task_.health(), link_, health_msg_);
+  if (w_health_.write(health_msg_) != DDS_RETCODE_OK) count(LinkRejectReason::kWriteError);
+  last_health_ = wall;
+}
+
+void TaskNode::flush_outputs(dds_duration_t timeout) const {
+  (void)w_est_.wait_for_acks(timeout);
+  (void)w_health_.wait_for_acks(timeout);
+  (void)w_ack_.wait_for_acks(timeout);
+}
+
+ExitReason TaskNode::run(const dds::SignalWatcher& signals) {
+  publish_health();
+  for (;;) {
+    const dds_return_t rc = ws_.wait(kLoopTimeout);
+    if (rc < 0) {
+      std::fprintf(stderr, "calib-task: waitset wait failed: %s\n", dds_strretcode(rc));
+      return ExitReason::kError;
+    }
+    if (signals.requested() || guard_.triggered()) {
+      link_.state = LinkState::kShutdown;
+      log("signal %d: shutting down", signals.signal_number());
+      publish_health();
+      flush_outputs(DDS_MSECS(500));
+      return ExitReason::kSignal;
+    }
+    poll_config();
+    drain_inputs();
+    drain_ticks();
+    double wall = now();
+    while (n_ticks_ > 0) {
+      const bool complete = tick_complete(ticks_[0]);
+      if (!complete && wall - tick_pending_since_ < opt_.sample_wait_s) break;
+      if (!complete) log("tick %u: samples missing after %.1f s, stepping without them", ticks_[0].seq, opt_.sample_wait_s);
+      const calib_msg_SimTick t = ticks_[0];
+      for (int i = 1; i < n_ticks_; ++i) ticks_[i - 1] = ticks_[i];
+      --n_ticks_;
+      tick_pending_since_ = wall;
+      process_tick(t, complete);
+      if (t.last) {
+        if (opt_.serve) {
+          configured_ = false;  // the next run comes with a new configuration
+          finished_run_ = link_.run_id;
+          break;
+        }
+        if (opt_.linger_s <= 0.0) {
+          flush_outputs(DDS_SECS(2));
+          return ExitReason::kEndOfRun;
+        }
+        log("lingering %.1f s (transient-local estimate and health stay available)", opt_.linger_s);
+      }
+    }
+    wall = now();
+    if (wall - last_match_check_ >= kMatchCheckPeriodS) {
+      last_match_check_ = wall;
+      update_matches();
+      maybe_send_ready();
+    }
+    if (link_.state == LinkState::kFinished && !opt_.serve && opt_.linger_s > 0.0 &&
+        wall - finished_at_ >= opt_.linger_s) {
+      flush_outputs(DDS_SECS(2));
+      return ExitReason::kEndOfRun;
+    }
+    const double since_tick = wall - (have_tick_ ? last_tick_wall_ : start_);
+    if (link_.state == LinkState::kRunning && since_tick > opt_.stall_s) set_state(LinkState::kStalled);
+    const bool waiting = link_.state != LinkState::kFinished || opt_.serve;
+    if (waiting && opt_.idle_timeout_s > 0.0 && wall - last_activity_ > opt_.idle_timeout_s) {
+      log("no tick for %.1f s: idle timeout", wall - last_activity_);
+      link_.state = LinkState::kIdleTimeout;
+      publish_health();
+      flush_outputs(DDS_MSECS(500));
+      return ExitReason::kIdleTimeout;
+    }
+    if (wall - last_health_ >= opt_.health_period_s) publish_health();
+  }
+}
+
+}  // namespace calib::app

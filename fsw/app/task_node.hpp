@@ -1,0 +1,147 @@
+#pragma once
+// calib-task's DDS node: the flight CalibrationTask behind the rig's topics.
+//
+// One waitset loop (no other threads but Cyclone's and the signal watcher):
+//   - CalibrationConfig + MarkerCatalogue of a run (transient-local) -> init
+//     the task and load the catalogue; a new run_id re-initialises it;
+//   - once every input reader has matched a writer: TickAck(seq 0, READY);
+//   - sensor samples are taken into preallocated staging arrays (in seq order);
+//   - a SimTick is processed only when the samples it announces (cumulative
+//     counts) have all been received, or after --sample-wait-s (then counted as
+//     incomplete): star tracker, GPS, centroids are fed in publication order,
+//     then step(tick); a new estimate is published, then health, then the ack;
+//   - health is also published on every state change and every health period,
+//     so a stalled or idle task keeps reporting.
+// Exits at the end of the run (SimTick.last) unless serving, after an optional
+// linger; on SIGINT/SIGTERM; or after --idle-timeout-s without a tick.
+//
+// Flight rules: no exceptions, no heap after init() (takes into preallocated
+// buffers; Cyclone's own internals may allocate), errors as values, every
+// rejected sample counted on the health topic (TaskHealth.link_rejected and
+// the task's own counters). The wall clock is used only for the timeouts and
+// the health report, never by the calibration.
+#include <cstdint>
+
+#include "calib_topics.h"
+#include "dds/convert.hpp"
+#include "dds/entities.hpp"
+#include "dds/protocol.hpp"
+#include "dds/signals.hpp"
+#include "task/calibration_task.hpp"
+
+namespace calib::app {
+
+struct TaskNodeOptions {
+  dds_domainid_t domain{0};
+  double idle_timeout_s{60.0};   // exit when no tick came for this long (0: never)
+  double stall_s{2.0};           // report LinkState::kStalled after this long without a tick mid-run
+  double sample_wait_s{5.0};     // bound of the wait for the samples a tick announces
+  double health_period_s{1.0};   // health is published at least this often
+  double linger_s{0.0};          // after the end of a run, keep serving (transient-local data) this long
+  bool serve{false};             // after the end of a run, wait for the next one instead of exiting
+  bool verbose{true};
+};
+
+enum class ExitReason : std::uint8_t { kEndOfRun, kSignal, kIdleTimeout, kError };
+
+class TaskNode {
+ public:
+  // Creates every DDS entity. False on failure (the reason is printed).
+  bool init(const TaskNodeOptions& opt);
+  [[nodiscard]] dds_entity_t guard() const { return guard_.get(); }
+  // The loop; returns when the node should exit.
+  ExitReason run(const dds::SignalWatcher& signals);
+  // Last link counters (for the exit message).
+  [[nodiscard]] const dds::LinkHealth& link() const { return link_; }
+  [[nodiscard]] const CalibrationTask& task() const { return task_; }
+
+ private:
+  template <class Msg, int N>
+  struct Stage {
+    Msg items[N]{};
+    int n{0};
+    std::uint32_t received{0};  // highest seq received in order
+    void clear() {
+      n = 0;
+      received = 0;
+    }
+  };
+
+  double now() const;
+  void count(dds::LinkRejectReason r);
+  void set_state(dds::LinkState s);
+  void poll_config();
+  void try_configure();
+  template <class Msg, int N>
+  void accept_sample(Stage<Msg, N>& stage, const Msg& m);
+  void drain_inputs();
+  void drain_ticks();
+  bool tick_complete(const calib_msg_SimTick& t) const;
+  void process_tick(const calib_msg_SimTick& t, bool complete);
+  void maybe_send_ready();
+  void update_matches();
+  void publish_health();
+  void flush_outputs(dds_duration_t timeout) const;
+  void log(const char* fmt, ...) const __attribute__((format(printf, 2, 3)));
+
+  TaskNodeOptions opt_{};
+
+  // Entities: the participant first (deleted last).
+  dds::Participant participant_;
+  dds::Topic t_st_, t_gps_, t_cen_, t_tick_, t_ack_, t_cfg_, t_cat_, t_est_, t_health_;
+  dds::Reader<calib_msg_CalibrationConfig> r_cfg_;
+  dds::Reader<calib_msg_MarkerCatalogue> r_cat_;
+  dds::Reader<calib_msg_StarTrackerAttitude> r_st_;
+  dds::Reader<calib_msg_GpsFix> r_gps_;
+  dds::Reader<calib_msg_MarkerCentroid> r_cen_;
+  dds::Reader<calib_msg_SimTick> r_tick_;
+  dds::Writer<calib_msg_CalibrationEstimate> w_est_;
+  dds::Writer<calib_msg_TaskHealth> w_health_;
+  dds::Writer<calib_msg_TickAck> w_ack_;
+  dds::ReadCondition c_cfg_, c_cat_, c_st_, c_gps_, c_cen_, c_tick_;
+  dds::GuardCondition guard_;
+  dds::WaitSet ws_;
+
+  // Preallocated take buffers and staging.
+  dds::TakeBuffer<calib_msg_CalibrationConfig, 1> tb_cfg_;
+  dds::TakeBuffer<calib_msg_MarkerCatalogue, 1> tb_cat_;
+  dds::TakeBuffer<calib_msg_StarTrackerAttitude, 32> tb_st_;
+  dds::TakeBuffer<calib_msg_GpsFix, 32> tb_gps_;
+  dds::TakeBuffer<calib_msg_MarkerCentroid, 32> tb_cen_;
+  dds::TakeBuffer<calib_msg_SimTick, dds::kStageTicks> tb_tick_;
+  Stage<calib_msg_StarTrackerAttitude, dds::kStageStarTracker> st_{};
+  Stage<calib_msg_GpsFix, dds::kStageGps> gps_{};
+  Stage<calib_msg_MarkerCentroid, dds::kStageCentroids> cen_{};
+  calib_msg_SimTick ticks_[dds::kStageTicks]{};
+  int n_ticks_{0};
+  double tick_pending_since_{0.0};
+  bool lossy_{false};  // a sample was lost or dropped since the last tick
+
+  calib_msg_CalibrationConfig cfg_latest_{};
+  bool have_cfg_{false};
+  calib_msg_MarkerCatalogue cat_latest_{};
+  bool have_cat_{false};
+  std::uint32_t rejected_cfg_run_{0};
+  std::uint32_t finished_run_{0};  // serving: a finished run is not configured again
+  CatalogueEntry catalogue_[kMaxCatalogueEntries]{};
+
+  CalibrationTask task_{};
+  bool configured_{false};
+  bool ready_sent_{false};
+  dds::LinkHealth link_{};
+  std::uint32_t last_queued_tick_{0};
+
+  calib_msg_CalibrationEstimate est_msg_{};
+  calib_msg_TaskHealth health_msg_{};
+  calib_msg_TickAck ack_msg_{};
+
+  double start_{0.0};
+  double last_activity_{0.0};   // start, configuration or last tick
+  double last_tick_wall_{0.0};
+  bool have_tick_{false};
+  double last_health_{-1e300};
+  double last_match_check_{-1e300};
+  double finished_at_{0.0};
+};
+
+}  // namespace calib::app

@@ -1,0 +1,21 @@
+# The DDS adapter of the flight code: RAII entities, QoS (one place), topic <->
+# core conversions, the lock-step protocol's constants, the loopback config
+# environment and signal handling for waitset loops. Flight rules apply
+# (-fno-exceptions -fno-rtti); sim and ground link it too.
+find_package(CycloneDDS REQUIRED)
+find_package(Threads REQUIRED)
+
+set(CALIB_CYCLONEDDS_CONFIG "${CMAKE_SOURCE_DIR}/config/cyclonedds.xml" CACHE FILEPATH
+    "Cyclone DDS configuration the calib-* processes use unless CYCLONEDDS_URI is set")
+
+add_library(calib_dds STATIC
+  topics.cpp
+  qos.cpp
+  convert.cpp
+  environment.cpp
+  signals.cpp
+)
+target_include_directories(calib_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(calib_dds PUBLIC calib_idl calib_task calib_core CycloneDDS::ddsc Threads::Threads)
+target_compile_definitions(calib_dds PRIVATE CALIB_CYCLONEDDS_CONFIG="${CALIB_CYCLONEDDS_CONFIG}")
+target_compile_options(calib_dds PRIVATE ${CALIB_FSW_FLAGS} ${CALIB_WARNINGS})

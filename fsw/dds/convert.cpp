@@ -1,0 +1,255 @@
+#include "dds/convert.hpp"
+
+#include <cmath>
+#include <cstring>
+
+namespace calib::dds {
+
+static_assert(kMaxTrackers <= calib_msg_MAX_TRACKERS, "TaskHealth.tracker_buffer_fill too small");
+static_assert(kMaxCatalogueEntries <= calib_msg_MAX_CATALOGUE, "MarkerCatalogue.entries too small");
+static_assert(kTaskRejectReasonCount <= calib_msg_MAX_TASK_REASONS, "InputHealth.rejected too small");
+static_assert(kStatusCount <= calib_msg_MAX_CORE_STATUS, "TaskHealth.core_rejected too small");
+
+void mat3_to(const Mat3& m, double* out9) {
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) out9[3 * i + j] = m(i, j);
+}
+
+Mat3 mat3_from(const double* in9) {
+  Mat3 m;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) m(i, j) = in9[3 * i + j];
+  return m;
+}
+
+void vec3_to(const Vec3& v, double* out3) {
+  for (int i = 0; i < 3; ++i) out3[i] = v(i);
+}
+
+Vec3 vec3_from(const double* in3) { return Vec3(in3[0], in3[1], in3[2]); }
+
+void to_msg(const StarTrackerSample& s, std::uint32_t run_id, std::uint32_t seq, calib_msg_StarTrackerAttitude& m) {
+  m.run_id = run_id;
+  m.seq = seq;
+  m.t = s.t_s;
+  m.q[0] = s.q_IE.w();
+  m.q[1] = s.q_IE.x();
+  m.q[2] = s.q_IE.y();
+  m.q[3] = s.q_IE.z();
+  m.tracker_id = s.tracker_id;
+}
+
+void to_msg(const GpsFix& g, std::uint32_t run_id, std::uint32_t seq, calib_msg_GpsFix& m) {
+  m.run_id = run_id;
+  m.seq = seq;
+  m.t = g.t_s;
+  vec3_to(g.R_J, m.R_J);
+  vec3_to(g.V_J, m.V_J);
+}
+
+void to_msg(const MarkerCentroid& c, std::uint32_t run_id, std::uint32_t seq, calib_msg_MarkerCentroid& m) {
+  m.run_id = run_id;
+  m.seq = seq;
+  m.image_id = c.image_id;
+  m.marker_id = c.marker_id;
+  m.t_exposure = c.t_exposure_s;
+  m.x = c.x_m;
+  m.y = c.y_m;
+}
+
+StarTrackerSample from_msg(const calib_msg_StarTrackerAttitude& m) {
+  StarTrackerSample s;
+  s.t_s = m.t;
+  s.q_IE = Quat(m.q[0], m.q[1], m.q[2], m.q[3]);  // Eigen: (w, x, y, z)
+  s.tracker_id = m.tracker_id;
+  return s;
+}
+
+GpsFix from_msg(const calib_msg_GpsFix& m) {
+  GpsFix g;
+  g.t_s = m.t;
+  g.R_J = vec3_from(m.R_J);
+  g.V_J = vec3_from(m.V_J);
+  return g;
+}
+
+MarkerCentroid from_msg(const calib_msg_MarkerCentroid& m) {
+  MarkerCentroid c;
+  c.image_id = m.image_id;
+  c.marker_id = m.marker_id;
+  c.t_exposure_s = m.t_exposure;
+  c.x_m = m.x;
+  c.y_m = m.y;
+  return c;
+}
+
+void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib_msg_CalibrationConfig& m) {
+  m.run_id = run_id;
+  m.focal_length = s.camera.focal_length_m;
+  m.half_width_x = s.camera.half_width_x_m;
+  m.half_width_y = s.camera.half_width_y_m;
+  mat3_to(s.C_EK_model, m.C_EK_model);
+  m.epoch_jd_utc = s.eop.epoch_jd_utc;
+  m.tai_minus_utc = s.eop.tai_minus_utc_s;
+  m.ut1_minus_utc = s.eop.ut1_minus_utc_s;
+  m.xp = s.eop.xp_rad;
+  m.yp = s.eop.yp_rad;
+  m.n_trackers = s.n_trackers > 0 ? static_cast<std::uint32_t>(s.n_trackers) : 0u;
+  vec3_to(s.noise.star_tracker_sigma_rad, m.star_tracker_sigma);
+  m.gps_sigma = s.noise.gps_sigma_m;
+  m.catalogue_sigma = s.noise.catalogue_sigma_m;
+  m.image_sigma = s.noise.image_sigma_m;
+  m.focal_rel_sigma = s.noise.focal_rel_sigma;
+  m.catalogue_count = s.catalogue_count;
+  std::memset(m.scenario, 0, sizeof m.scenario);
+  if (scenario != nullptr) std::strncpy(m.scenario, scenario, sizeof m.scenario - 1);
+}
+
+namespace {
+bool all_finite(const double* v, int n) {
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(v[i])) return false;
+  return true;
+}
+}  // namespace
+
+Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out) {
+  const double scalars[] = {m.focal_length, m.half_width_x, m.half_width_y, m.epoch_jd_utc,  m.tai_minus_utc,
+                            m.ut1_minus_utc, m.xp,          m.yp,           m.gps_sigma,     m.catalogue_sigma,
+                            m.image_sigma,  m.focal_rel_sigma};
+  if (!all_finite(scalars, static_cast<int>(sizeof scalars / sizeof scalars[0])) || !all_finite(m.C_EK_model, 9) ||
+      !all_finite(m.star_tracker_sigma, 3)) {
+    return Status::kNonFinite;
+  }
+  if (m.n_trackers < 1 || m.n_trackers > static_cast<std::uint32_t>(kMaxTrackers)) return Status::kBadParameter;
+  if (m.catalogue_count > static_cast<std::uint32_t>(calib_msg_MAX_CATALOGUE)) return Status::kBadParameter;
+  RunSetup s;
+  s.camera.focal_length_m = m.focal_length;
+  s.camera.half_width_x_m = m.half_width_x;
+  s.camera.half_width_y_m = m.half_width_y;
+  s.C_EK_model = mat3_from(m.C_EK_model);
+  s.eop.epoch_jd_utc = m.epoch_jd_utc;
+  s.eop.tai_minus_utc_s = m.tai_minus_utc;
+  s.eop.ut1_minus_utc_s = m.ut1_minus_utc;
+  s.eop.xp_rad = m.xp;
+  s.eop.yp_rad = m.yp;
+  s.n_trackers = static_cast<int>(m.n_trackers);
+  s.noise.star_tracker_sigma_rad = vec3_from(m.star_tracker_sigma);
+  s.noise.gps_sigma_m = m.gps_sigma;
+  s.noise.catalogue_sigma_m = m.catalogue_sigma;
+  s.noise.image_sigma_m = m.image_sigma;
+  s.noise.focal_rel_sigma = m.focal_rel_sigma;
+  s.catalogue_count = m.catalogue_count;
+  out = s;
+  return Status::kOk;
+}
+
+TaskConfig task_config(const RunSetup& s) {
+  TaskConfig c;  // flight defaults for everything that does not travel
+  c.onboard = make_onboard_config(s.noise, s.camera, s.C_EK_model);
+  c.eop = s.eop;
+  c.num_trackers = s.n_trackers;
+  return c;
+}
+
+Status to_msg(const CatalogueEntry* entries, int n, std::uint32_t run_id, calib_msg_MarkerCatalogue& m) {
+  if (n < 0 || n > calib_msg_MAX_CATALOGUE || (entries == nullptr && n > 0)) return Status::kBadParameter;
+  std::memset(&m, 0, sizeof m);
+  m.run_id = run_id;
+  m.count = static_cast<std::uint32_t>(n);
+  for (int i = 0; i < n; ++i) {
+    m.entries[i].marker_id = entries[i].marker_id;
+    vec3_to(entries[i].r_J, m.entries[i].r_J);
+  }
+  return Status::kOk;
+}
+
+int from_msg(const calib_msg_MarkerCatalogue& m, CatalogueEntry* out, int capacity) {
+  if (m.count > static_cast<std::uint32_t>(calib_msg_MAX_CATALOGUE)) return -1;
+  const int n = static_cast<int>(m.count);
+  if (n > capacity || (out == nullptr && n > 0)) return -1;
+  for (int i = 0; i < n; ++i) {
+    out[i].marker_id = m.entries[i].marker_id;
+    out[i].r_J = vec3_from(m.entries[i].r_J);
+  }
+  return n;
+}
+
+void to_msg(const CalibrationEstimate& e, std::uint32_t run_id, std::uint32_t tick_seq,
+            calib_msg_CalibrationEstimate& m) {
+  m.run_id = run_id;
+  m.seq = e.sequence;
+  m.tick_seq = tick_seq;
+  m.t = e.t_s;
+  m.tick_t = e.tick_s;
+  vec3_to(e.theta_hat, m.theta_hat);
+  mat3_to(e.C_EK, m.C_EK);
+  mat3_to(e.P, m.P);
+  m.accepted = e.accepted;
+  m.rejected = e.rejected;
+  m.markers_processed = e.markers_processed;
+}
+
+CalibrationEstimate from_msg(const calib_msg_CalibrationEstimate& m) {
+  CalibrationEstimate e;
+  e.t_s = m.t;
+  e.tick_s = m.tick_t;
+  e.theta_hat = vec3_from(m.theta_hat);
+  e.C_EK = mat3_from(m.C_EK);
+  e.P = mat3_from(m.P);
+  e.accepted = m.accepted;
+  e.rejected = m.rejected;
+  e.markers_processed = m.markers_processed;
+  e.sequence = m.seq;
+  return e;
+}
+
+namespace {
+void input_to_msg(const InputCounters& c, calib_msg_InputHealth& m) {
+  m.received = c.received;
+  m.accepted = c.accepted;
+  m.rejected_total = c.rejected_total;
+  for (int i = 0; i < calib_msg_MAX_TASK_REASONS; ++i) {
+    m.rejected[i] = i < kTaskRejectReasonCount ? c.rejected[static_cast<std::size_t>(i)] : 0u;
+  }
+}
+}  // namespace
+
+void to_msg(const TaskHealth& h, const LinkHealth& link, calib_msg_TaskHealth& m) {
+  m.run_id = link.run_id;
+  m.seq = link.seq;
+  m.task_state = static_cast<std::uint8_t>(h.state);
+  m.link_state = static_cast<std::uint8_t>(link.state);
+  m.end_of_run = link.end_of_run;
+  m.last_tick_seq = link.last_tick_seq;
+  m.last_tick_t = h.last_tick_s;
+  m.seconds_since_tick = link.seconds_since_tick;
+  m.estimate_sequence = link.estimate_sequence;
+  m.ticks = h.ticks;
+  m.ticks_rejected = h.ticks_rejected;
+  m.ticks_incomplete = link.ticks_incomplete;
+  input_to_msg(h.star_tracker, m.star_tracker);
+  input_to_msg(h.gps, m.gps);
+  input_to_msg(h.centroid, m.centroid);
+  m.task_reason_count = static_cast<std::uint32_t>(kTaskRejectReasonCount);
+  m.centroids_applied = h.centroids_applied;
+  m.centroids_pending = h.centroids_pending;
+  for (int i = 0; i < calib_msg_MAX_CORE_STATUS; ++i) {
+    m.core_rejected[i] = i < kStatusCount ? h.core_rejected[static_cast<std::size_t>(i)] : 0u;
+  }
+  m.core_status_count = static_cast<std::uint32_t>(kStatusCount);
+  m.core_unconverged = h.core_unconverged;
+  for (int i = 0; i < calib_msg_MAX_TRACKERS; ++i) {
+    m.tracker_buffer_fill[i] = i < kMaxTrackers ? h.tracker_buffer_fill[static_cast<std::size_t>(i)] : 0;
+  }
+  m.gps_buffer_fill = h.gps_buffer_fill;
+  m.catalogue_size = h.catalogue_size;
+  for (int i = 0; i < calib_msg_MAX_LINK_REASONS; ++i) {
+    m.link_rejected[i] = i < kLinkRejectReasonCount ? link.rejected[i] : 0u;
+  }
+  m.link_reason_count = static_cast<std::uint32_t>(kLinkRejectReasonCount);
+  m.input_writers_matched = link.input_writers_matched;
+  m.estimate_readers = link.estimate_readers;
+}
+
+}  // namespace calib::dds
