@@ -11,18 +11,6 @@ namespace calib::ground {
 
 namespace {
 
-// Two unit vectors spanning the plane orthogonal to the unit vector e.
-Eigen::Matrix<double, 3, 2> tangent_basis(const Vec3& e) {
-  const int k = (std::abs(e.x()) < std::abs(e.y()))
-                    ? (std::abs(e.x()) < std::abs(e.z()) ? 0 : 2)
-                    : (std::abs(e.y()) < std::abs(e.z()) ? 1 : 2);
-  const Vec3 b1 = e.cross(Vec3::Unit(k)).normalized();
-  Eigen::Matrix<double, 3, 2> B;
-  B.col(0) = b1;
-  B.col(1) = e.cross(b1);
-  return B;
-}
-
 struct Row {
   int image;
   int marker;

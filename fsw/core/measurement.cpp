@@ -15,6 +15,17 @@ bool finite(const LineOfSight& l) { return l.R_J.allFinite() && l.e_J.allFinite(
 
 Mat3 los_jacobian(const Mat3& C_JE, const Vec3& e_E) { return -C_JE * skew(e_E); }
 
+Eigen::Matrix<double, 3, 2> tangent_basis(const Vec3& e) {
+  // Cross with the axis least aligned with e: never near-parallel.
+  const Vec3 a = e.cwiseAbs();
+  const int k = (a.x() <= a.y() && a.x() <= a.z()) ? 0 : (a.y() <= a.z() ? 1 : 2);
+  const Vec3 b1 = e.cross(Vec3::Unit(k)).normalized();
+  Eigen::Matrix<double, 3, 2> B;
+  B.col(0) = b1;
+  B.col(1) = e.cross(b1);
+  return B;
+}
+
 Result<Vec3> direction_to_spacecraft(const Vec3& R_J, const Vec3& r_J) {
   if (!R_J.allFinite() || !r_J.allFinite()) return Result<Vec3>::failure(Status::kNonFinite);
   const Vec3 d = R_J - r_J;

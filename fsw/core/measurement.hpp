@@ -11,6 +11,10 @@ namespace calib {
 // Eq. (1): e_J = e*_J + G theta with G = -C_JE Phi(e*_E).
 Mat3 los_jacobian(const Mat3& C_JE, const Vec3& e_E);
 
+// Two unit vectors spanning the plane orthogonal to the unit vector e (columns),
+// a right-handed set with e. The rank-2 rows of (10) live in that plane.
+Eigen::Matrix<double, 3, 2> tangent_basis(const Vec3& e);
+
 // Unit vector from a ground point r_J to the spacecraft R_J (both in J).
 Result<Vec3> direction_to_spacecraft(const Vec3& R_J, const Vec3& r_J);
 

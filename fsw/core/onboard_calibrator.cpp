@@ -160,8 +160,13 @@ Status OnboardCalibrator::update(const MarkerObservation& obs) {
     // has its prior centred at zero (the current C_EK_).
     const Vec3 y = rows.value.z + rows.value.H * delta;
     if (it == 0 && config_.gate_nis > 0.0) {
-      const Vec3 innovation = y - H * prior.state();
-      const Mat3 S = H * prior.covariance() * H.transpose() + config_.observer.alpha * Mat3::Identity();
+      // In the plane orthogonal to e*: along e* the residual of two unit vectors
+      // is -|z|^2/2, second order, and H has no component there (2 degrees of freedom).
+      const Eigen::Matrix<double, 3, 2> B = tangent_basis(rows.value.e_model_J.normalized());
+      const Vec2 innovation = B.transpose() * (y - H * prior.state());
+      const Eigen::Matrix<double, 2, kOnboardStates> HB = B.transpose() * H;
+      const Eigen::Matrix2d S = HB * prior.covariance() * HB.transpose() +
+                                config_.observer.alpha * Eigen::Matrix2d::Identity();
       const double nis = innovation.dot(S.ldlt().solve(innovation));
       if (!(nis <= config_.gate_nis)) return reject(Status::kInnovationGate);
     }

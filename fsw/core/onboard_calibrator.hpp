@@ -60,7 +60,7 @@ struct OnboardConfig {
   NuisanceModel nuisance{};
   int max_iterations{6};                    // iterations of one marker's update, >= 1
   double iteration_tolerance_rad{1e-11};    // stop when the relinearisation point moves less
-  double gate_nis{0.0};                     // reject if the normalised innovation squared exceeds this; 0 = off
+  double gate_nis{0.0};                     // reject if the normalised innovation squared (2 dof) exceeds this; 0 = off
 
   [[nodiscard]] Status validate() const;
 };

@@ -179,3 +179,14 @@ TEST(Measurement, RejectsBadInput) {
   bad(1, 1) = INFINITY;
   EXPECT_EQ(known_marker_rows(bad, Mat3::Identity(), e_K, s.images[0].R_J, s.markers[0]).status, Status::kNonFinite);
 }
+
+TEST(Measurement, TangentBasisIsOrthonormalAndRightHanded) {
+  for (const Vec3& e : {Vec3(0, 0, 1), Vec3(1, 0, 0), Vec3(0.6, -0.8, 0), Vec3(1, 1, 1).normalized()}) {
+    const auto B = tangent_basis(e);
+    EXPECT_NEAR(B.col(0).norm(), 1.0, 1e-15);
+    EXPECT_NEAR(B.col(1).norm(), 1.0, 1e-15);
+    EXPECT_NEAR(B.col(0).dot(B.col(1)), 0.0, 1e-15);
+    EXPECT_NEAR(B.col(0).dot(e), 0.0, 1e-15);
+    EXPECT_LT((B.col(0).cross(B.col(1)) - e).norm(), 1e-15);
+  }
+}

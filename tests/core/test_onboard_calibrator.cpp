@@ -201,3 +201,16 @@ TEST(OnboardCalibrator, RecoversThetaWithNuisanceStates) {
   EXPECT_GT(sigma(0), 5.0 / std::sqrt(12.0) * 0.9);
   EXPECT_LT(sigma(0), 5.0 / std::sqrt(12.0) * 1.3);
 }
+
+TEST(OnboardCalibrator, InnovationGatePassesAConsistentMarkerAtOneDegree) {
+  // The along-line-of-sight part of e_J - e*_J is second order (|z|^2/2 ~ 1.5e-4 at
+  // 1 deg): a gate that counted it would refuse every marker of Table 5.
+  const auto s = make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerDeg);
+  OnboardConfig c = config_for(s, 0.2 * kRadPerArcsec, 2.0 * kRadPerDeg);
+  c.gate_nis = 13.8;  // chi-square, 2 dof, 99.9 %
+  OnboardCalibrator cal;
+  ASSERT_EQ(cal.init(c), Status::kOk);
+  for (size_t i = 0; i < s.images.size(); ++i)
+    for (int m = 0; m < 2; ++m) EXPECT_EQ(cal.update(synth::observation(s, static_cast<int>(i), m)), Status::kOk);
+  EXPECT_EQ(cal.counters().rejected_total, 0u);
+}

@@ -1,0 +1,7 @@
+# Ground tool tests: one binary; every test_*.cpp here is part of it.
+file(GLOB GROUND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(test_ground ${GROUND_TEST_SOURCES})
+target_link_libraries(test_ground PRIVATE calib_ground GTest::gtest_main)
+target_compile_options(test_ground PRIVATE ${CALIB_WARNINGS})
+target_compile_definitions(test_ground PRIVATE CALIB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/sim/scenarios")
+gtest_discover_tests(test_ground DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS ground)

@@ -1,0 +1,149 @@
+// Batch estimators, bound, onboard replay and Monte Carlo plumbing on simulated data.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/rotations.hpp"
+#include "ground/calibration_data.hpp"
+#include "ground/experiment.hpp"
+#include "ground/georeference.hpp"
+#include "ground/known_marker_lsq.hpp"
+#include "ground/monte_carlo.hpp"
+#include "ground/onboard_replay.hpp"
+#include "ground/sensor_noise.hpp"
+#include "sim/random.hpp"
+#include "sim/scenario.hpp"
+#include "sim/simulator.hpp"
+
+using namespace calib;
+using namespace calib::ground;
+
+namespace {
+
+sim::ScenarioConfig scenario(const char* file) {
+  return sim::load_scenario(std::string(CALIB_SCENARIO_DIR) + "/" + file);
+}
+
+Vec3 error_arcsec(const Mat3& C_true, const Mat3& C_est) { return rotation_difference(C_true, C_est) * kArcsecPerRad; }
+
+// A noise-free scenario keeps its geometry and a 1-deg theta.
+sim::ScenarioConfig noise_free_with_theta(double sigma_rad) {
+  sim::ScenarioConfig cfg = sim::noise_free(scenario("table5.toml"));
+  cfg.misalignment.sigma_theta_rad = sigma_rad;
+  return cfg;
+}
+
+}  // namespace
+
+TEST(KnownMarkers, NoiseFreeEstimatorsRecoverTheta) {
+  const sim::ScenarioConfig cfg = noise_free_with_theta(1.0 * kRadPerDeg);
+  const sim::Simulator simulator(cfg);
+  const sim::VariantData v = simulator.run_variant(7, 0);
+  ASSERT_GT(v.truth.theta.norm(), 0.5 * kRadPerDeg);
+  const CalibrationData d = assemble(v);
+  ASSERT_EQ(d.sighting_count(), 3u * 12u * 16u);  // every marker reported
+  EXPECT_TRUE(d.rejected.empty());
+  // Iterated: exact. Linearised once: the |theta|^2 error the paper's Table 5 shows.
+  const BatchEstimate it = lsq_iterated(d, sensor_noise(cfg));
+  EXPECT_TRUE(it.converged);
+  EXPECT_LT(error_arcsec(v.truth.C_EK, it.C_EK).cwiseAbs().maxCoeff(), 1e-3);
+  EXPECT_GT(error_arcsec(v.truth.C_EK, lsq_once(d).C_EK).cwiseAbs().maxCoeff(), 1.0);
+  // The flight task replayed in-process (sigmas zero: no nuisance states).
+  const OnboardConfig onboard = make_onboard_config(sensor_noise(cfg), v.camera_model, v.C_EK_model);
+  const ReplayResult r = replay_task(v, task_config_for(v, onboard));
+  EXPECT_EQ(r.estimate.accepted, 3u * 12u * 2u);
+  EXPECT_LT(error_arcsec(v.truth.C_EK, r.estimate.C_EK).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+TEST(KnownMarkers, OnboardEqualsWeightedBatchAndBoundIsBelowBoth) {
+  // With the shared errors as nuisance states the recursive filter is the
+  // sequential form of the weighted batch solution: same answer per variant.
+  const sim::ScenarioConfig cfg = scenario("table3.toml");
+  const sim::Simulator simulator(cfg);
+  const SensorNoise noise = sensor_noise(cfg);
+  for (std::uint64_t k = 0; k < 5; ++k) {
+    const sim::VariantData v = simulator.run_variant(cfg.seed, k);
+    const CalibrationData d = assemble(v);
+    const BatchEstimate b = lsq_iterated(d, noise);
+    const OnboardConfig onboard = make_onboard_config(noise, v.camera_model, v.C_EK_model);
+    const ReplayResult r = replay_task(v, task_config_for(v, onboard));
+    const Vec3 diff = rotation_difference(b.C_EK, r.estimate.C_EK) * kArcsecPerRad;
+    const Vec3 sigma = b.covariance.diagonal().cwiseSqrt() * kArcsecPerRad;
+    for (int i = 0; i < 3; ++i) EXPECT_LT(std::abs(diff(i)), 0.05 * sigma(i)) << "variant " << k << " axis " << i;
+    // Both claim the same covariance, and it is not below the bound.
+    const Vec3 sigma_onboard = r.estimate.P.diagonal().cwiseSqrt() * kArcsecPerRad;
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(sigma_onboard(i), sigma(i), 0.05 * sigma(i));
+    const Mat3 bound = known_marker_bound(assemble_truth(v), v.truth.C_EK, noise);
+    for (int i = 0; i < 3; ++i) EXPECT_GT(b.covariance(i, i), 0.8 * bound(i, i));
+  }
+}
+
+TEST(KnownMarkers, GeoreferencingWithTheTrueAlignmentIsExactWithoutNoise) {
+  const sim::ScenarioConfig cfg = noise_free_with_theta(10.0 * kRadPerArcmin);
+  const sim::Simulator simulator(cfg);
+  const sim::VariantData ref = simulator.run_referencing_pass(3, 1);
+  const CalibrationData d = assemble(ref);
+  for (const auto& m : ref.truth.markers) {
+    if (m.area_index != 2) continue;
+    const auto g = georeference(d, m.marker_id, ref.truth.C_EK);
+    ASSERT_TRUE(g.has_value()) << m.marker_id;
+    EXPECT_EQ(g->lines, 12);
+    EXPECT_LT((g->r_J - m.r_J).norm(), 1e-3) << m.marker_id;
+    // With the model C*_EK instead, a 10-arcmin misalignment misplaces it by kilometres.
+    EXPECT_GT((georeference(d, m.marker_id, ref.C_EK_model)->r_J - m.r_J).norm(), 100.0);
+  }
+}
+
+TEST(MonteCarlo, ResultsDoNotDependOnTheThreadCount) {
+  const auto fn = [](std::uint64_t k) -> VariantOutcome {
+    sim::Rng rng = sim::Rng::for_variant(42, k);
+    VariantOutcome out;
+    const double a = rng.normal(), b = rng.normal(), c = rng.normal();
+    out["x"] = Vec3(a, b, c);
+    return out;
+  };
+  const auto one = run_monte_carlo(40, 1, fn, ProgressOptions{false, ""});
+  const auto four = run_monte_carlo(40, 4, fn, ProgressOptions{false, ""});
+  ASSERT_EQ(one.size(), four.size());
+  for (std::size_t k = 0; k < one.size(); ++k) EXPECT_EQ(one[k].at("x"), four[k].at("x"));
+  const Statistics s = statistics(column(one, "x"));
+  EXPECT_EQ(s.n, 40);
+  EXPECT_LT(s.mean.cwiseAbs().maxCoeff(), 4.0 / std::sqrt(40.0));
+}
+
+TEST(MonteCarlo, AFailingVariantIsReportedWithItsNumber) {
+  const auto fn = [](std::uint64_t k) -> VariantOutcome {
+    if (k == 3) throw std::runtime_error("boom");
+    return {};
+  };
+  try {
+    run_monte_carlo(8, 2, fn, ProgressOptions{false, ""});
+    FAIL() << "expected an exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("variant 3: boom"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Experiment, SmallKnownMarkerRunIsDeterministicAndSane) {
+  ExperimentOptions opt;
+  opt.runs = 6;
+  opt.seed = 11;
+  opt.threads = 2;
+  opt.n_st = {1};
+  opt.progress = false;
+  opt.referencing = true;
+  const auto a = run_known_marker_experiment(scenario("table3.toml"), opt);
+  opt.threads = 1;
+  const auto b = run_known_marker_experiment(scenario("table3.toml"), opt);
+  ASSERT_EQ(a.calibration.size(), 5u);  // four methods and the bound
+  ASSERT_EQ(a.referencing.size(), 4u);
+  for (std::size_t i = 0; i < a.calibration.size(); ++i) {
+    EXPECT_EQ(a.calibration[i].method, b.calibration[i].method);
+    EXPECT_EQ(a.calibration[i].mean, b.calibration[i].mean);
+    EXPECT_EQ(a.calibration[i].std, b.calibration[i].std);
+    EXPECT_EQ(a.calibration[i].n, 6);
+    // Arcsec-level errors from a 10-arcmin start: calibration happened.
+    EXPECT_LT(a.calibration[i].std.maxCoeff(), 60.0) << a.calibration[i].method;
+  }
+  for (const auto& r : a.referencing) EXPECT_LT(r.std.maxCoeff(), 40.0) << r.method;
+}
