@@ -1,0 +1,523 @@
+#include "ground/dds/monitor.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "core/rotations.hpp"
+#include "dds/convert.hpp"
+#include "dds/entities.hpp"
+#include "dds/environment.hpp"
+#include "dds/protocol.hpp"
+#include "dds/signals.hpp"
+#include "ground/plot.hpp"
+#include "task/calibration_task.hpp"
+
+namespace calib::ground {
+
+namespace {
+
+double wall_now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+std::string hexfloat(double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%a", v);
+  return b;
+}
+
+std::string run_hex(std::uint32_t id) {
+  char b[16];
+  std::snprintf(b, sizeof b, "0x%08x", id);
+  return b;
+}
+
+class File {
+ public:
+  explicit File(const std::filesystem::path& p) : f_(std::fopen(p.c_str(), "w")) {
+    if (f_ == nullptr) throw std::runtime_error("cannot write " + p.string());
+  }
+  ~File() {
+    if (f_ != nullptr) std::fclose(f_);
+  }
+  File(const File&) = delete;
+  File& operator=(const File&) = delete;
+  std::FILE* get() const { return f_; }
+  void flush() const { std::fflush(f_); }
+
+ private:
+  std::FILE* f_;
+};
+
+void put_d(std::FILE* f, double v) { std::fprintf(f, ",%.17g", v); }
+void put_u(std::FILE* f, unsigned long long v) { std::fprintf(f, ",%llu", v); }
+
+Vec3 sigma_arcsec(const Mat3& P) {
+  return Vec3(std::sqrt(std::max(P(0, 0), 0.0)), std::sqrt(std::max(P(1, 1), 0.0)), std::sqrt(std::max(P(2, 2), 0.0))) *
+         kArcsecPerRad;
+}
+
+const char* task_state_name(std::uint8_t s) {
+  return s <= static_cast<std::uint8_t>(TaskState::kRunning) ? to_string(static_cast<TaskState>(s)) : "unknown";
+}
+const char* link_state_name(std::uint8_t s) {
+  return s < static_cast<std::uint8_t>(dds::LinkState::kCount) ? dds::to_string(static_cast<dds::LinkState>(s))
+                                                                : "unknown";
+}
+
+struct EstimateRow {
+  std::uint32_t run_id;
+  std::uint32_t tick_seq;
+  CalibrationEstimate e;
+};
+
+class Monitor {
+ public:
+  explicit Monitor(const MonitorOptions& o) : opt_(o), out_(o.out_dir) {}
+
+  int run() {
+    std::filesystem::create_directories(out_);
+    est_csv_ = std::make_unique<File>(out_ / "estimates.csv");
+    health_csv_ = std::make_unique<File>(out_ / "health.csv");
+    truth_csv_ = std::make_unique<File>(out_ / "truth.csv");
+    write_headers();
+    if (!create()) return 1;
+    signals_.start(guard_.get());
+    const double start = wall_now();
+    last_sample_ = start;
+    std::string ended = "timeout";
+    double end_seen_at = 0.0;
+    for (;;) {
+      (void)ws_.wait(DDS_MSECS(100));
+      if (signals_.requested()) {
+        ended = "signal";
+        break;
+      }
+      take_all();
+      const double now = wall_now();
+      if (run_complete()) {
+        if (end_seen_at == 0.0) end_seen_at = now;
+        // The truth of the run is usually here long before; give it a moment if not.
+        if (truth_.count(run_) > 0 || now - end_seen_at >= opt_.truth_wait_s) {
+          ended = "end_of_run";
+          break;
+        }
+      }
+      if (now - last_sample_ > opt_.timeout_s) {
+        ended = "timeout";
+        break;
+      }
+    }
+    signals_.stop();
+    est_csv_->flush();
+    health_csv_->flush();
+    truth_csv_->flush();
+    summarise(ended);
+    return ended == "timeout" ? 2 : 0;
+  }
+
+ private:
+  bool create() {
+    p_ = dds::Participant(opt_.domain);
+    if (!p_.ok()) {
+      std::cerr << "calib-ground monitor: cannot create a participant on domain " << opt_.domain << ": "
+                << dds_strretcode(p_.error()) << "\n";
+      return false;
+    }
+    t_est_ = dds::Topic::of<calib_msg_CalibrationEstimate>(p_);
+    t_health_ = dds::Topic::of<calib_msg_TaskHealth>(p_);
+    t_truth_ = dds::Topic::of<calib_msg_Truth>(p_);
+    r_est_ = dds::Reader<calib_msg_CalibrationEstimate>(p_, t_est_);
+    r_health_ = dds::Reader<calib_msg_TaskHealth>(p_, t_health_);
+    r_truth_ = dds::Reader<calib_msg_Truth>(p_, t_truth_);
+    c_est_ = dds::ReadCondition(r_est_);
+    c_health_ = dds::ReadCondition(r_health_);
+    c_truth_ = dds::ReadCondition(r_truth_);
+    guard_ = dds::GuardCondition(p_);
+    ws_ = dds::WaitSet(p_);
+    const dds::Entity* all[] = {&t_est_, &t_health_, &t_truth_, &r_est_, &r_health_, &r_truth_,
+                                &c_est_, &c_health_, &c_truth_, &guard_, &ws_};
+    for (const dds::Entity* e : all) {
+      if (!e->ok()) {
+        std::cerr << "calib-ground monitor: DDS entity creation failed: " << dds_strretcode(e->error()) << "\n";
+        return false;
+      }
+    }
+    ws_.attach(c_est_, 0);
+    ws_.attach(c_health_, 1);
+    ws_.attach(c_truth_, 2);
+    ws_.attach(guard_, 3);
+    return true;
+  }
+
+  void write_headers() {
+    std::FILE* f = est_csv_->get();
+    std::fprintf(f, "run_id,seq,tick_seq,t_s,tick_t_s,theta1_rad,theta2_rad,theta3_rad");
+    for (int i = 0; i < 3; ++i) std::fprintf(f, ",theta%d_arcsec", i + 1);
+    for (int i = 0; i < 3; ++i) std::fprintf(f, ",sigma%d_arcsec", i + 1);
+    for (int i = 0; i < 9; ++i) std::fprintf(f, ",P%d%d", i / 3 + 1, i % 3 + 1);
+    for (int i = 0; i < 9; ++i) std::fprintf(f, ",C_EK%d%d", i / 3 + 1, i % 3 + 1);
+    std::fprintf(f, ",accepted,rejected,markers_processed\n");
+
+    f = health_csv_->get();
+    std::fprintf(f, "run_id,seq,task_state,link_state,end_of_run,last_tick_seq,last_tick_t_s,seconds_since_tick,"
+                    "estimate_sequence,ticks,ticks_rejected,ticks_incomplete");
+    for (const char* kind : {"st", "gps", "centroid"}) {
+      std::fprintf(f, ",%s_received,%s_accepted,%s_rejected", kind, kind, kind);
+      for (int r = 1; r < kTaskRejectReasonCount; ++r) {
+        std::fprintf(f, ",%s_rej_%s", kind, to_string(static_cast<TaskRejectReason>(r)));
+      }
+    }
+    std::fprintf(f, ",centroids_applied,centroids_pending");
+    for (int s = 1; s < kStatusCount; ++s) std::fprintf(f, ",core_rej_%s", to_string(static_cast<Status>(s)));
+    std::fprintf(f, ",core_unconverged,gps_buffer_fill,catalogue_size");
+    for (int r = 1; r < dds::kLinkRejectReasonCount; ++r) {
+      std::fprintf(f, ",link_rej_%s", dds::to_string(static_cast<dds::LinkRejectReason>(r)));
+    }
+    std::fprintf(f, ",input_writers_matched,estimate_readers\n");
+
+    f = truth_csv_->get();
+    std::fprintf(f, "run_id,scenario,seed,variant,n_trackers,theta1_rad,theta2_rad,theta3_rad,theta1_arcsec,"
+                    "theta2_arcsec,theta3_arcsec,focal_length_true_m,focal_length_model_m,ticks");
+    for (int i = 0; i < 9; ++i) std::fprintf(f, ",C_EK_true%d%d", i / 3 + 1, i % 3 + 1);
+    std::fprintf(f, "\n");
+  }
+
+  void adopt_run(std::uint32_t id) {
+    if (id == 0 || id == run_) return;
+    if (run_ != 0) std::cout << "monitor: new run " << run_hex(id) << " (previous " << run_hex(run_) << ")\n";
+    run_ = id;
+    estimates_.clear();
+    have_health_ = false;
+  }
+
+  void take_all() {
+    for (;;) {
+      const dds_return_t n = tb_truth_.take(r_truth_);
+      if (n <= 0) break;
+      for (int i = 0; i < n; ++i)
+        if (tb_truth_.valid(i)) on_truth(tb_truth_[i]);
+    }
+    for (;;) {
+      const dds_return_t n = tb_est_.take(r_est_);
+      if (n <= 0) break;
+      for (int i = 0; i < n; ++i)
+        if (tb_est_.valid(i)) on_estimate(tb_est_[i]);
+    }
+    for (;;) {
+      const dds_return_t n = tb_health_.take(r_health_);
+      if (n <= 0) break;
+      for (int i = 0; i < n; ++i)
+        if (tb_health_.valid(i)) on_health(tb_health_[i]);
+    }
+  }
+
+  void on_truth(const calib_msg_Truth& m) {
+    last_sample_ = wall_now();
+    truth_[m.run_id] = m;
+    std::FILE* f = truth_csv_->get();
+    char name[sizeof m.scenario + 1];
+    std::snprintf(name, sizeof name, "%s", m.scenario);
+    std::fprintf(f, "%s,%s", run_hex(m.run_id).c_str(), name);
+    put_u(f, m.seed);
+    put_u(f, m.variant);
+    put_u(f, m.n_trackers);
+    for (double v : m.theta_true) put_d(f, v);
+    for (double v : m.theta_true) put_d(f, v * kArcsecPerRad);
+    put_d(f, m.focal_length_true);
+    put_d(f, m.focal_length_model);
+    put_u(f, m.ticks);
+    for (double v : m.C_EK_true) put_d(f, v);
+    std::fprintf(f, "\n");
+  }
+
+  void on_estimate(const calib_msg_CalibrationEstimate& m) {
+    last_sample_ = wall_now();
+    adopt_run(m.run_id);
+    const CalibrationEstimate e = dds::from_msg(m);
+    const Vec3 th = e.theta_hat * kArcsecPerRad;
+    const Vec3 sg = sigma_arcsec(e.P);
+    std::FILE* f = est_csv_->get();
+    std::fprintf(f, "%s", run_hex(m.run_id).c_str());
+    put_u(f, m.seq);
+    put_u(f, m.tick_seq);
+    put_d(f, m.t);
+    put_d(f, m.tick_t);
+    for (double v : m.theta_hat) put_d(f, v);
+    for (int i = 0; i < 3; ++i) put_d(f, th(i));
+    for (int i = 0; i < 3; ++i) put_d(f, sg(i));
+    for (double v : m.P) put_d(f, v);
+    for (double v : m.C_EK) put_d(f, v);
+    put_u(f, m.accepted);
+    put_u(f, m.rejected);
+    put_u(f, m.markers_processed);
+    std::fprintf(f, "\n");
+    if (m.run_id == run_) estimates_.push_back(EstimateRow{m.run_id, m.tick_seq, e});
+    if (!opt_.quiet) {
+      std::printf("estimate %4u  t %10.2f s  markers %4u  theta_hat [%+9.2f %+9.2f %+9.2f]\"  sigma [%7.2f %7.2f %7.2f]\"",
+                  m.seq, m.t, m.markers_processed, th(0), th(1), th(2), sg(0), sg(1), sg(2));
+      const auto it = truth_.find(m.run_id);
+      if (it != truth_.end()) {
+        const Vec3 err = rotation_difference(dds::mat3_from(it->second.C_EK_true), e.C_EK) * kArcsecPerRad;
+        std::printf("  error [%+7.2f %+7.2f %+7.2f]\"", err(0), err(1), err(2));
+      }
+      std::printf("\n");
+      std::fflush(stdout);
+    }
+  }
+
+  void on_health(const calib_msg_TaskHealth& m) {
+    last_sample_ = wall_now();
+    adopt_run(m.run_id);
+    ++health_samples_;
+    std::FILE* f = health_csv_->get();
+    std::fprintf(f, "%s", run_hex(m.run_id).c_str());
+    put_u(f, m.seq);
+    std::fprintf(f, ",%s,%s,%d", task_state_name(m.task_state), link_state_name(m.link_state), m.end_of_run ? 1 : 0);
+    put_u(f, m.last_tick_seq);
+    put_d(f, m.last_tick_t);
+    put_d(f, m.seconds_since_tick);
+    put_u(f, m.estimate_sequence);
+    put_u(f, m.ticks);
+    put_u(f, m.ticks_rejected);
+    put_u(f, m.ticks_incomplete);
+    for (const calib_msg_InputHealth* in : {&m.star_tracker, &m.gps, &m.centroid}) {
+      put_u(f, in->received);
+      put_u(f, in->accepted);
+      put_u(f, in->rejected_total);
+      for (int r = 1; r < kTaskRejectReasonCount; ++r) put_u(f, in->rejected[r]);
+    }
+    put_u(f, m.centroids_applied);
+    put_u(f, m.centroids_pending);
+    for (int s = 1; s < kStatusCount; ++s) put_u(f, m.core_rejected[s]);
+    put_u(f, m.core_unconverged);
+    put_u(f, static_cast<unsigned long long>(m.gps_buffer_fill));
+    put_u(f, static_cast<unsigned long long>(m.catalogue_size));
+    for (int r = 1; r < dds::kLinkRejectReasonCount; ++r) put_u(f, m.link_rejected[r]);
+    put_u(f, m.input_writers_matched);
+    put_u(f, m.estimate_readers);
+    std::fprintf(f, "\n");
+    if (m.run_id == run_ && (!have_health_ || m.seq >= health_.seq)) {
+      health_ = m;
+      have_health_ = true;
+    }
+  }
+
+  bool run_complete() const {
+    if (!have_health_ || !health_.end_of_run || health_.run_id != run_) return false;
+    if (health_.estimate_sequence == 0) return true;
+    for (auto it = estimates_.rbegin(); it != estimates_.rend(); ++it)
+      if (it->e.sequence == health_.estimate_sequence) return true;
+    return false;
+  }
+
+  void summarise(const std::string& ended) {
+    nlohmann::json j;
+    j["ended"] = ended;
+    j["run_id"] = run_hex(run_);
+    j["domain"] = opt_.domain;
+    j["estimates_received"] = estimates_.size();
+    j["health_samples"] = health_samples_;
+    std::printf("\n=== calib-ground monitor: run %s ended by %s ===\n", run_hex(run_).c_str(), ended.c_str());
+    const auto tr = truth_.find(run_);
+    if (tr != truth_.end()) {
+      const calib_msg_Truth& t = tr->second;
+      char name[sizeof t.scenario + 1];
+      std::snprintf(name, sizeof name, "%s", t.scenario);
+      std::printf("scenario %s, seed %llu, variant %llu, %u star tracker(s), %u ticks\n", name,
+                  static_cast<unsigned long long>(t.seed), static_cast<unsigned long long>(t.variant), t.n_trackers,
+                  t.ticks);
+      j["scenario"] = name;
+      j["seed"] = t.seed;
+      j["variant"] = t.variant;
+      j["n_trackers"] = t.n_trackers;
+    } else {
+      std::printf("no truth received for this run (the sim had gone before the monitor joined?)\n");
+    }
+    if (estimates_.empty()) {
+      std::printf("no estimate received\n");
+      write_json(j);
+      return;
+    }
+    // Gaps in the sequence (the writer keeps the last 32 for slow readers).
+    std::uint32_t missing = 0;
+    for (std::size_t i = 1; i < estimates_.size(); ++i) {
+      const std::uint32_t a = estimates_[i - 1].e.sequence, b = estimates_[i].e.sequence;
+      if (b > a + 1) missing += b - a - 1;
+    }
+    const EstimateRow& last = estimates_.back();
+    const CalibrationEstimate& e = last.e;
+    const Vec3 th = e.theta_hat * kArcsecPerRad;
+    const Vec3 sg = sigma_arcsec(e.P);
+    std::printf("estimates received: %zu (sequence %u..%u, %u missing); health samples: %zu\n", estimates_.size(),
+                estimates_.front().e.sequence, e.sequence, missing, health_samples_);
+    std::printf("final estimate #%u at tick %u (t = %.3f s): %u marker updates, %u accepted, %u rejected\n", e.sequence,
+                last.tick_seq, e.t_s, e.markers_processed, e.accepted, e.rejected);
+    std::printf("%-28s %12s %12s %12s\n", "arcsec", "axis 1", "axis 2", "axis 3");
+    std::printf("%-28s %12.4f %12.4f %12.4f\n", "theta_hat", th(0), th(1), th(2));
+    std::printf("%-28s %12.4f %12.4f %12.4f\n", "sigma (sqrt diag P)", sg(0), sg(1), sg(2));
+    j["estimates_missing"] = missing;
+    nlohmann::json fin;
+    fin["seq"] = e.sequence;
+    fin["tick_seq"] = last.tick_seq;
+    fin["t_s"] = e.t_s;
+    fin["tick_t_s"] = e.tick_s;
+    fin["markers_processed"] = e.markers_processed;
+    fin["accepted"] = e.accepted;
+    fin["rejected"] = e.rejected;
+    fin["theta_hat_rad"] = {e.theta_hat(0), e.theta_hat(1), e.theta_hat(2)};
+    fin["theta_hat_hex"] = {hexfloat(e.theta_hat(0)), hexfloat(e.theta_hat(1)), hexfloat(e.theta_hat(2))};
+    fin["theta_hat_arcsec"] = {th(0), th(1), th(2)};
+    fin["sigma_arcsec"] = {sg(0), sg(1), sg(2)};
+    nlohmann::json c = nlohmann::json::array(), ch = nlohmann::json::array(), p = nlohmann::json::array();
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) {
+        c.push_back(e.C_EK(i, k));
+        ch.push_back(hexfloat(e.C_EK(i, k)));
+        p.push_back(e.P(i, k));
+      }
+    fin["C_EK"] = c;
+    fin["C_EK_hex"] = ch;
+    fin["P"] = p;
+    j["final"] = fin;
+
+    std::vector<ConvergencePoint> points;
+    if (tr != truth_.end()) {
+      const Mat3 C_true = dds::mat3_from(tr->second.C_EK_true);
+      const Vec3 tt = dds::vec3_from(tr->second.theta_true) * kArcsecPerRad;
+      const Vec3 err = rotation_difference(C_true, e.C_EK) * kArcsecPerRad;
+      std::printf("%-28s %12.4f %12.4f %12.4f\n", "theta_true", tt(0), tt(1), tt(2));
+      std::printf("%-28s %12.4f %12.4f %12.4f\n", "error rot_log(C_true C^T)", err(0), err(1), err(2));
+      std::printf("%-28s %12.2f %12.2f %12.2f\n", "error / sigma", err(0) / sg(0), err(1) / sg(1), err(2) / sg(2));
+      j["theta_true_arcsec"] = {tt(0), tt(1), tt(2)};
+      j["error_arcsec"] = {err(0), err(1), err(2)};
+      for (const EstimateRow& r : estimates_) {
+        ConvergencePoint pt;
+        pt.t_s = r.e.t_s;
+        pt.markers = static_cast<int>(r.e.markers_processed);
+        pt.error_arcsec = rotation_difference(C_true, r.e.C_EK) * kArcsecPerRad;
+        pt.sigma_arcsec = sigma_arcsec(r.e.P);
+        points.push_back(pt);
+      }
+    }
+    if (have_health_) summarise_health(j);
+    std::printf("logs: %s/{estimates,health,truth}.csv, summary.json\n", out_.c_str());
+    if (opt_.plot && !points.empty()) {
+      try {
+        const std::string title = "calib-task over DDS, run " + run_hex(run_) + ": theta_hat error, +-3 sigma from P";
+        write_convergence_plot(points, title, (out_ / "convergence.csv").string(), (out_ / "convergence.png").string());
+        std::printf("plot: %s/convergence.png\n", out_.c_str());
+        j["plot"] = (out_ / "convergence.png").string();
+      } catch (const std::exception& ex) {
+        std::printf("plot not written: %s\n", ex.what());
+      }
+    } else if (opt_.plot) {
+      std::printf("plot not written: no truth for this run\n");
+    }
+    write_json(j);
+  }
+
+  void summarise_health(nlohmann::json& j) const {
+    const calib_msg_TaskHealth& h = health_;
+    std::printf("task health #%u: link %s, task %s, %u ticks (%u rejected, %u incomplete)\n", h.seq,
+                link_state_name(h.link_state), task_state_name(h.task_state), h.ticks, h.ticks_rejected,
+                h.ticks_incomplete);
+    nlohmann::json jh;
+    jh["link_state"] = link_state_name(h.link_state);
+    jh["end_of_run"] = h.end_of_run;
+    jh["ticks"] = h.ticks;
+    jh["ticks_incomplete"] = h.ticks_incomplete;
+    const std::pair<const char*, const calib_msg_InputHealth*> kinds[] = {
+        {"star_tracker", &h.star_tracker}, {"gps", &h.gps}, {"centroid", &h.centroid}};
+    for (const auto& [name, in] : kinds) {
+      std::printf("  %-13s received %6u  accepted %6u  rejected %6u", name, in->received, in->accepted,
+                  in->rejected_total);
+      nlohmann::json ji{{"received", in->received}, {"accepted", in->accepted}, {"rejected", in->rejected_total}};
+      for (int r = 1; r < kTaskRejectReasonCount; ++r) {
+        if (in->rejected[r] == 0) continue;
+        const char* reason = to_string(static_cast<TaskRejectReason>(r));
+        std::printf("  %s %u", reason, in->rejected[r]);
+        ji["rejected_by_reason"][reason] = in->rejected[r];
+      }
+      std::printf("\n");
+      jh[name] = ji;
+    }
+    std::printf("  centroids applied %u, pending %u, core unconverged %u", h.centroids_applied, h.centroids_pending,
+                h.core_unconverged);
+    jh["centroids_applied"] = h.centroids_applied;
+    for (int s = 1; s < kStatusCount; ++s) {
+      if (h.core_rejected[s] == 0) continue;
+      std::printf(", core %s %u", to_string(static_cast<Status>(s)), h.core_rejected[s]);
+      jh["core_rejected"][to_string(static_cast<Status>(s))] = h.core_rejected[s];
+    }
+    std::printf("\n  link rejections:");
+    bool any = false;
+    for (int r = 1; r < dds::kLinkRejectReasonCount; ++r) {
+      if (h.link_rejected[r] == 0) continue;
+      any = true;
+      const char* reason = dds::to_string(static_cast<dds::LinkRejectReason>(r));
+      std::printf(" %s %u", reason, h.link_rejected[r]);
+      jh["link_rejected"][reason] = h.link_rejected[r];
+    }
+    std::printf(any ? "\n" : " none\n");
+    j["health"] = jh;
+  }
+
+  void write_json(const nlohmann::json& j) const {
+    std::ofstream f(out_ / "summary.json");
+    f << j.dump(2) << "\n";
+  }
+
+  MonitorOptions opt_;
+  std::filesystem::path out_;
+  std::unique_ptr<File> est_csv_, health_csv_, truth_csv_;
+  dds::SignalWatcher signals_;
+  dds::Participant p_;
+  dds::Topic t_est_, t_health_, t_truth_;
+  dds::Reader<calib_msg_CalibrationEstimate> r_est_;
+  dds::Reader<calib_msg_TaskHealth> r_health_;
+  dds::Reader<calib_msg_Truth> r_truth_;
+  dds::ReadCondition c_est_, c_health_, c_truth_;
+  dds::GuardCondition guard_;
+  dds::WaitSet ws_;
+  dds::TakeBuffer<calib_msg_CalibrationEstimate, 64> tb_est_;
+  dds::TakeBuffer<calib_msg_TaskHealth, 64> tb_health_;
+  dds::TakeBuffer<calib_msg_Truth, 4> tb_truth_;
+
+  std::uint32_t run_{0};
+  std::vector<EstimateRow> estimates_;
+  std::map<std::uint32_t, calib_msg_Truth> truth_;
+  calib_msg_TaskHealth health_{};
+  bool have_health_{false};
+  std::size_t health_samples_{0};
+  double last_sample_{0.0};
+};
+
+}  // namespace
+
+int run_monitor(const MonitorOptions& opt) {
+  const char* uri = dds::ensure_cyclone_config();
+  dds::SignalWatcher::block();
+  std::printf("calib-ground monitor: domain %d, CYCLONEDDS_URI=%s%s, out dir %s\n", opt.domain, uri,
+              dds::cyclone_config_from_user() ? " (user)" : " (repository config)", opt.out_dir.c_str());
+  std::fflush(stdout);
+  try {
+    auto m = std::make_unique<Monitor>(opt);
+    return m->run();
+  } catch (const std::exception& e) {
+    std::cerr << "calib-ground monitor: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace calib::ground

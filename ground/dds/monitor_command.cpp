@@ -1,0 +1,23 @@
+#include "ground/dds/monitor_command.hpp"
+
+namespace calib::ground {
+
+MonitorCommand::MonitorCommand(CLI::App& app) {
+  sub_ = app.add_subcommand("monitor", "Subscribe to calib-task's estimate and health and the sim's truth over DDS; "
+                                       "log CSV, print a summary and a convergence plot");
+  sub_->add_option("--domain", opt_.domain, "DDS domain id")->check(CLI::Range(0, 230));
+  sub_->add_option("--out-dir", opt_.out_dir, "Directory for the CSV logs, summary.json and the plot")
+      ->capture_default_str();
+  sub_->add_option("--timeout", opt_.timeout_s, "End when nothing arrived for this many seconds")
+      ->check(CLI::Range(0.1, 86400.0))
+      ->capture_default_str();
+  sub_->add_flag("--no-plot", no_plot_, "Do not run gnuplot");
+  sub_->add_flag("--quiet", opt_.quiet, "No line per estimate");
+}
+
+int MonitorCommand::run() {
+  opt_.plot = !no_plot_;
+  return run_monitor(opt_);
+}
+
+}  // namespace calib::ground

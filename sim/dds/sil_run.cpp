@@ -1,0 +1,85 @@
+#include "sil_run.hpp"
+
+#include <algorithm>
+
+#include "dds/protocol.hpp"
+#include "ground/onboard_replay.hpp"
+#include "ground/sensor_noise.hpp"
+#include "sim/playback.hpp"
+#include "sim/scenario.hpp"
+#include "sim/simulator.hpp"
+
+#ifndef CALIB_SCENARIO_DIR
+#define CALIB_SCENARIO_DIR "sim/scenarios"
+#endif
+
+namespace calib::sil {
+
+std::string default_scenario_path() { return std::string(CALIB_SCENARIO_DIR) + "/table3.toml"; }
+
+std::vector<double> sil_tick_times(const sim::VariantData& v) {
+  const double period = ground::kTickPeriodS;
+  return sim::tick_times(v, period, TaskConfig{}.max_wait_s + period);
+}
+
+SilRun make_sil_run(const SilOptions& opt) {
+  SilRun r;
+  r.cfg = sim::load_scenario(opt.scenario_path);
+  if (opt.n_st) r.cfg.star_tracker.count = *opt.n_st;
+  r.seed = opt.seed ? *opt.seed : r.cfg.seed;
+  r.cfg.seed = r.seed;  // as ground::run_known_marker_experiment does
+  const sim::Simulator simulator(r.cfg);
+  r.v = simulator.run_variant(r.seed, opt.variant);
+  r.setup.camera = r.v.camera_model;
+  r.setup.C_EK_model = r.v.C_EK_model;
+  r.setup.eop = r.v.eop;
+  r.setup.n_trackers = r.v.n_trackers;
+  r.setup.noise = ground::sensor_noise(r.cfg);
+  r.setup.catalogue_count = static_cast<std::uint32_t>(r.v.catalogue.size());
+  r.ticks = sil_tick_times(r.v);
+  return r;
+}
+
+TickLoad max_tick_load(const sim::VariantData& v, const std::vector<double>& ticks) {
+  TickLoad worst;
+  sim::PlaybackCursor cursor;
+  for (const double t : ticks) {
+    TickLoad now;
+    struct Counter {
+      TickLoad& n;
+      void operator()(const StarTrackerSample&) { ++n.star_tracker; }
+      void operator()(const GpsFix&) { ++n.gps; }
+      void operator()(const MarkerCentroid&) { ++n.centroids; }
+    } sink{now};
+    sim::deliver_until(v, t, cursor, sink);
+    worst.star_tracker = std::max(worst.star_tracker, now.star_tracker);
+    worst.gps = std::max(worst.gps, now.gps);
+    worst.centroids = std::max(worst.centroids, now.centroids);
+  }
+  return worst;
+}
+
+std::string check_capacities(const SilRun& run) {
+  std::string err;
+  const TickLoad load = max_tick_load(run.v, run.ticks);
+  const auto check = [&](std::size_t n, int cap, const char* what) {
+    if (n > static_cast<std::size_t>(cap)) {
+      err += std::string(what) + ": " + std::to_string(n) + " samples at one tick, calib-task stages " +
+             std::to_string(cap) + "; ";
+    }
+  };
+  check(load.star_tracker, dds::kStageStarTracker, "star tracker");
+  check(load.gps, dds::kStageGps, "GPS");
+  check(load.centroids, dds::kStageCentroids, "centroids");
+  if (run.v.catalogue.size() > static_cast<std::size_t>(kMaxCatalogueEntries)) {
+    err += "catalogue: " + std::to_string(run.v.catalogue.size()) + " entries, calib-task holds " +
+           std::to_string(kMaxCatalogueEntries) + "; ";
+  }
+  if (run.v.n_trackers < 1 || run.v.n_trackers > kMaxTrackers) {
+    err += "star trackers: " + std::to_string(run.v.n_trackers) + ", calib-task takes 1.." +
+           std::to_string(kMaxTrackers) + "; ";
+  }
+  return err;
+}
+
+}  // namespace calib::sil

@@ -1,0 +1,53 @@
+#pragma once
+// The variant a SIL run plays, built the way the ground tool builds it (same
+// scenario file, seed, variant index and tracker count give the same data as
+// calib-ground's Monte Carlo and as ground::replay_task), plus what calib-sim
+// publishes about it. Shared by calib-sim, the end-to-end tests and the
+// latency benchmark.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dds/convert.hpp"
+#include "sim/config.hpp"
+#include "sim/variant.hpp"
+
+namespace calib::sil {
+
+// Default scenario: the paper's Table 3 (sim/scenarios/table3.toml).
+std::string default_scenario_path();
+
+struct SilOptions {
+  std::string scenario_path{default_scenario_path()};
+  std::optional<std::uint64_t> seed;   // default: the scenario's seed
+  std::uint64_t variant{0};
+  std::optional<int> n_st;             // default: the scenario's star_tracker.count
+};
+
+struct SilRun {
+  sim::ScenarioConfig cfg;             // after the seed and tracker-count overrides
+  std::uint64_t seed{0};
+  sim::VariantData v;
+  dds::RunSetup setup;                 // what calib_config carries
+  std::vector<double> ticks;           // sim::tick_times(v, period, max_wait + period)
+};
+
+// Throws (std::exception) on a bad scenario file or option.
+SilRun make_sil_run(const SilOptions& opt);
+
+// The tick grid of the rig: ground::kTickPeriodS and, for the final flush,
+// the flight default TaskConfig::max_wait_s (the same as ground::replay_task).
+std::vector<double> sil_tick_times(const sim::VariantData& v);
+
+// Largest number of samples of each kind delivered at one tick.
+struct TickLoad {
+  std::size_t star_tracker{0}, gps{0}, centroids{0};
+};
+TickLoad max_tick_load(const sim::VariantData& v, const std::vector<double>& ticks);
+
+// Empty if the run fits calib-task's staging capacities (fsw/dds/protocol.hpp),
+// otherwise a message saying what does not.
+std::string check_capacities(const SilRun& run);
+
+}  // namespace calib::sil
