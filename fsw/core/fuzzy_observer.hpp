@@ -9,7 +9,7 @@
 // There is no prediction step (theta is constant): P- of the next step is P+.
 // With W = 0 it is recursive least squares with measurement variance alpha.
 //
-// The state is theta (the first three components) optionally followed by
+// The state is theta (three components from index T0) and, optionally,
 // nuisance parameters that the onboard filter carries (OnboardCalibrator); the
 // paper's W acts on theta only, nuisances are never inflated.
 //
@@ -71,10 +71,10 @@ Status ud_factorize(const Eigen::Matrix<double, N, N>& P, Eigen::Matrix<double, 
   return Status::kOk;
 }
 
-template <int N>
+template <int N, int T0 = 0>
 class FuzzyObserverN {
  public:
-  static_assert(N >= 3, "theta is the first three states");
+  static_assert(T0 >= 0 && T0 + 3 <= N, "theta is three consecutive states");
   using VecN = Eigen::Matrix<double, N, 1>;
   using MatN = Eigen::Matrix<double, N, N>;
 
@@ -101,54 +101,71 @@ class FuzzyObserverN {
     if (ps != Status::kOk) return ps;
     const double z = y - h.dot(x_);  // innovation, the z of eqs. (8), (9)
 
-    // Bierman's scalar measurement update of U and D for variance alpha.
+    // Bierman's scalar measurement update of U and D for variance alpha. D and
+    // the running sums a_j depend only on f = U^T h and v = D f, so they are
+    // computed and checked first; U is then updated in place (no N x N copy).
     const VecN f = U_.transpose() * h;
     const VecN v = D_.cwiseProduct(f);
-    MatN U = U_;
     VecN D;
-    VecN b;
-    double a = params.alpha + f(0) * v(0);
-    D(0) = D_(0) * params.alpha / a;
+    VecN a_before;  // a_{j-1}
+    double a = params.alpha;
+    for (int j = 0; j < N; ++j) {
+      a_before(j) = a;
+      a += f(j) * v(j);
+      D(j) = D_(j) * a_before(j) / a;
+    }
+    // a = alpha + h^T P- h.
+    const double hPh = a - params.alpha;
+    const Vec3 g = Vec3::Ones() + params.W * (z * z / (params.beta + hPh));
+    if (!D.allFinite() || (D.array() < 0.0).any() || !std::isfinite(a) || !g.allFinite()) {
+      return Status::kSingularGeometry;
+    }
+    VecN b;  // ends as P- h
     b(0) = v(0);
     for (int j = 1; j < N; ++j) {
-      const double a_prev = a;
-      a += f(j) * v(j);
-      const double lambda = -f(j) / a_prev;
-      D(j) = D_(j) * a_prev / a;
+      const double lambda = -f(j) / a_before(j);
       for (int i = 0; i < j; ++i) {
-        const double u_old = U(i, j);
-        U(i, j) = u_old + b(i) * lambda;
+        const double u_old = U_(i, j);
+        U_(i, j) = u_old + b(i) * lambda;
         b(i) += u_old * v(j);
       }
       b(j) = v(j);
     }
-    // a = alpha + h^T P- h; b = P- h.
-    const double hPh = a - params.alpha;
     const VecN K = b / a;
-
-    // Inflation of eq. (9), theta only, applied to the factors.
-    VecN gamma = VecN::Ones();
-    gamma.template head<3>() += params.W * (z * z / (params.beta + hPh));
-    for (int j = 0; j < N; ++j) {
-      for (int i = 0; i < j; ++i) U(i, j) *= gamma(i) / gamma(j);
-    }
-    D = D.cwiseProduct(gamma.cwiseProduct(gamma));
-    if (!D.allFinite() || (D.array() < 0.0).any() || !U.allFinite()) return Status::kSingularGeometry;
-
-    x_ += K * z;
-    U_ = U;
     D_ = D;
+
+    // Inflation of eq. (9), theta only, applied to the factors: only the rows
+    // and columns of theta change.
+    if ((g.array() != 1.0).any()) {
+      VecN gamma = VecN::Ones();
+      gamma.template segment<3>(T0) = g;
+      for (int j = 0; j < N; ++j) {
+        for (int i = 0; i < j; ++i) U_(i, j) *= gamma(i) / gamma(j);
+      }
+      D_ = D_.cwiseProduct(gamma.cwiseProduct(gamma));
+    }
+    x_ += K * z;
     return Status::kOk;
   }
 
-  // Replaces the block [i0, i0 + n) by an independent state with mean zero and
+  // Replaces the block [i0, i0 + M) by an independent state with mean zero and
   // covariance `prior` (diagonal): the old block is marginalised out. Used for
   // nuisances that are renewed (a new image's tracker error, a new marker).
+  // A leading block (i0 == 0) costs O(N M): the trailing part of U D U^T
+  // depends only on the trailing part of U and D, so the factors are edited in
+  // place. Elsewhere P is rebuilt and refactorised, O(N^3).
   template <int M>
   Status renew_block(int i0, const Eigen::Matrix<double, M, 1>& prior_variance) {
     if (!initialised_) return Status::kNotInitialised;
     if (i0 < 0 || i0 + M > N) return Status::kBadParameter;
     if (!prior_variance.allFinite() || (prior_variance.array() < 0.0).any()) return Status::kBadParameter;
+    if (i0 == 0) {
+      U_.template topRows<M>().setZero();
+      U_.template topLeftCorner<M, M>().setIdentity();
+      D_.template head<M>() = prior_variance;
+      x_.template head<M>().setZero();
+      return Status::kOk;
+    }
     MatN P = covariance();
     P.template middleRows<M>(i0).setZero();
     P.template middleCols<M>(i0).setZero();
@@ -164,10 +181,14 @@ class FuzzyObserverN {
   }
 
   [[nodiscard]] const VecN& state() const { return x_; }
-  [[nodiscard]] Vec3 theta() const { return x_.template head<3>(); }
+  [[nodiscard]] Vec3 theta() const { return x_.template segment<3>(T0); }
   void set_state(const VecN& x) { x_ = x; }
   [[nodiscard]] MatN covariance() const { return U_ * D_.asDiagonal() * U_.transpose(); }
-  [[nodiscard]] Mat3 theta_covariance() const { return covariance().template topLeftCorner<3, 3>(); }
+  [[nodiscard]] Mat3 theta_covariance() const {
+    // Rows T0..T0+2 of U D^1/2: no full N x N product.
+    const Eigen::Matrix<double, 3, N> L = U_.template middleRows<3>(T0) * D_.cwiseSqrt().asDiagonal();
+    return L * L.transpose();
+  }
   [[nodiscard]] const MatN& U() const { return U_; }
   [[nodiscard]] const VecN& D() const { return D_; }
   [[nodiscard]] bool initialised() const { return initialised_; }

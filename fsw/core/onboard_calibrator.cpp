@@ -54,7 +54,7 @@ Status OnboardCalibrator::init(const OnboardConfig& config) {
   const Status s = config.validate();
   if (s != Status::kOk) return s;
   MatS P = MatS::Zero();
-  P.topLeftCorner<3, 3>() = config.P0;
+  P.block<3, 3>(kThetaIndex, kThetaIndex) = config.P0;
   P(kFocalIndex, kFocalIndex) = config.nuisance.focal_rel_sigma * config.nuisance.focal_rel_sigma;
   // Tracker, GPS and marker states start switched off; an image or a marker renews them.
   Observer obs;
@@ -187,7 +187,7 @@ Status OnboardCalibrator::update(const MarkerObservation& obs) {
 
   C_EK_ = orthonormalize(rot_exp(delta) * C_EK_);
   VecS x = trial.state();
-  x.head<3>().setZero();
+  x.segment<3>(kThetaIndex).setZero();
   trial.set_state(x);
   observer_ = trial;
   image_id_ = obs.image_id;

@@ -33,10 +33,11 @@ namespace calib {
 
 // Catalogue-error slots: markers whose catalogue error is tracked at once.
 inline constexpr int kMaxMarkerSlots = 16;
-// State layout: theta(3), tracker(3), GPS(3), focal scale(1), markers(3 each).
-inline constexpr int kThetaIndex = 0;
-inline constexpr int kTrackerIndex = 3;
-inline constexpr int kGpsIndex = 6;
+// State layout: tracker(3), GPS(3), theta(3), focal scale(1), markers(3 each).
+// The per-image states lead so that renewing them at each image is O(N).
+inline constexpr int kTrackerIndex = 0;
+inline constexpr int kGpsIndex = 3;
+inline constexpr int kThetaIndex = 6;
 inline constexpr int kFocalIndex = 9;
 inline constexpr int kMarkerIndex = 10;
 inline constexpr int kOnboardStates = kMarkerIndex + 3 * kMaxMarkerSlots;
@@ -87,7 +88,7 @@ struct OnboardCounters {
 
 class OnboardCalibrator {
  public:
-  using Observer = FuzzyObserverN<kOnboardStates>;
+  using Observer = FuzzyObserverN<kOnboardStates, kThetaIndex>;
 
   // Validates the configuration and resets the estimate to C*_EK.
   Status init(const OnboardConfig& config);

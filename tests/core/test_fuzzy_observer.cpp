@@ -216,3 +216,32 @@ TEST(FuzzyObserver, ZeroVarianceStatesTakeNoPart) {
   const Mat3 off = big.covariance().bottomRightCorner<3, 3>();
   EXPECT_EQ(off, Mat3::Zero());
 }
+
+TEST(FuzzyObserver, LeadingBlockRenewalEqualsTheGeneralFormula) {
+  // theta at index 3, a 3-state nuisance block in front renewed in O(N).
+  sim::Rng rng(16);
+  FuzzyObserverN<6, 3> obs;
+  Eigen::Matrix<double, 6, 6> A;
+  for (int k = 0; k < 36; ++k) A.data()[k] = rng.normal();
+  const Eigen::Matrix<double, 6, 6> P0 = A * A.transpose() + Eigen::Matrix<double, 6, 6>::Identity();
+  Eigen::Matrix<double, 6, 1> x0;
+  x0 << 1, 2, 3, 4, 5, 6;
+  ASSERT_EQ(obs.reset(x0, P0), Status::kOk);
+  for (int i = 0; i < 5; ++i) {
+    Eigen::Matrix<double, 6, 1> h;
+    for (int k = 0; k < 6; ++k) h(k) = rng.normal();
+    ASSERT_EQ(obs.update(h, rng.normal(), FuzzyObserverParams{0.1, 1.0, Vec3(0.01, 0.01, 0.01)}), Status::kOk);
+  }
+  const Eigen::Matrix<double, 6, 6> before = obs.covariance();
+  const Vec3 theta = obs.theta();
+  EXPECT_EQ(theta, obs.state().tail<3>());
+  ASSERT_EQ(obs.renew_block<3>(0, Vec3(0.5, 0.0, 2.0)), Status::kOk);
+  Eigen::Matrix<double, 6, 6> expect = Eigen::Matrix<double, 6, 6>::Zero();
+  expect.topLeftCorner<3, 3>() = Vec3(0.5, 0.0, 2.0).asDiagonal();
+  expect.bottomRightCorner<3, 3>() = before.bottomRightCorner<3, 3>();
+  const Eigen::Matrix<double, 6, 6> diff = obs.covariance() - expect;
+  EXPECT_LT(diff.cwiseAbs().maxCoeff(), 1e-12 * expect.cwiseAbs().maxCoeff());
+  EXPECT_EQ(obs.theta(), theta);
+  const Mat3 dth = obs.theta_covariance() - Mat3(before.bottomRightCorner<3, 3>());
+  EXPECT_LT(dth.cwiseAbs().maxCoeff(), 1e-12);
+}
