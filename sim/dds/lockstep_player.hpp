@@ -1,0 +1,69 @@
+#pragma once
+// The sim side of the lock-step protocol (docs/dds.md), as a reusable player:
+// calib-sim is a command line around it; the node's no-heap test and the
+// latency benchmark drive calib-task with it.
+//
+//   LockStepPlayer p(domain);
+//   p.start_run(run);                      // config, catalogue, truth (transient-local)
+//   p.wait_ready(timeout, monitors);       // TickAck(seq 0, READY) + writers matched
+//   for k: p.publish_samples(k); p.publish_tick(k); p.wait_ack(k + 1, timeout);
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "calib_topics.h"
+#include "dds/entities.hpp"
+#include "dds/signals.hpp"
+#include "sil_run.hpp"
+#include "sim/playback.hpp"
+
+namespace calib::sil {
+
+class LockStepPlayer {
+ public:
+  enum class Wait : std::uint8_t { kOk, kTimeout, kInterrupted };
+
+  // Throws std::runtime_error if an entity cannot be created.
+  explicit LockStepPlayer(int domain);
+  ~LockStepPlayer();
+  LockStepPlayer(const LockStepPlayer&) = delete;
+  LockStepPlayer& operator=(const LockStepPlayer&) = delete;
+
+  [[nodiscard]] const dds::Participant& participant() const;
+  [[nodiscard]] dds_entity_t guard() const;  // attach-able; set by a SignalWatcher to interrupt waits
+
+  // Starts a run of `run` (which must outlive the run) with a fresh run id:
+  // publishes config, catalogue and truth. Returns the run id.
+  std::uint32_t start_run(const SilRun& run);
+  [[nodiscard]] std::uint32_t run_id() const;
+
+  // Until calib-task has sent READY for this run, every sensor/tick writer
+  // matched a reader, and (monitors > 0) the task's estimate writer matched
+  // that many readers (from its health).
+  Wait wait_ready(double timeout_s, int monitors = 0, const dds::SignalWatcher* signals = nullptr);
+  [[nodiscard]] std::string readiness() const;  // for error messages
+
+  [[nodiscard]] std::size_t tick_count() const;
+  // The samples sim::deliver_until gives for tick k (0-based), in its order.
+  // Returns the number of centroids written, or -1 on a write error.
+  int publish_samples(std::size_t k);
+  // SimTick k (seq k + 1) with the cumulative counts; last for the final tick.
+  bool publish_tick(std::size_t k);
+  // Until TickAck(seq) of this run arrived.
+  Wait wait_ack(std::uint32_t seq, double timeout_s, const dds::SignalWatcher* signals = nullptr);
+  [[nodiscard]] std::uint8_t last_ack_status() const;
+
+  // Cumulative samples published in this run.
+  [[nodiscard]] std::uint32_t n_star_tracker() const;
+  [[nodiscard]] std::uint32_t n_gps() const;
+  [[nodiscard]] std::uint32_t n_centroids() const;
+
+  // Keeps the transient-local writers' data acknowledged (bounded).
+  void flush(dds_duration_t timeout) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> d_;
+};
+
+}  // namespace calib::sil

@@ -1,0 +1,24 @@
+# Tests of the DDS adapter and of calib-task's node (label dds). In-process
+# Cyclone with the repository's loopback config, a domain per test and a
+# discovery tag per test process.
+add_executable(test_dds test_dds.cpp)
+target_link_libraries(test_dds PRIVATE calib_dds calib_sil calib_ground GTest::gtest_main)
+target_compile_options(test_dds PRIVATE ${CALIB_WARNINGS})
+gtest_discover_tests(test_dds
+  DISCOVERY_TIMEOUT 60
+  TEST_PREFIX "dds."
+  PROPERTIES
+    TIMEOUT 60
+    LABELS dds
+    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+
+# Replaces the global allocation functions (and interposes malloc), so it is
+# its own executable.
+add_executable(test_task_node_no_heap test_task_node_no_heap.cpp)
+target_link_libraries(test_task_node_no_heap PRIVATE calib_task_node calib_sil calib_ground GTest::gtest_main)
+target_compile_options(test_task_node_no_heap PRIVATE ${CALIB_WARNINGS})
+add_test(NAME dds.task_node_no_heap_in_loop COMMAND test_task_node_no_heap)
+set_tests_properties(dds.task_node_no_heap_in_loop PROPERTIES
+  TIMEOUT 120
+  LABELS dds
+  ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")

@@ -1,0 +1,145 @@
+// calib-task's node in-process: a lock-step run of the Table 3 scenario over
+// DDS (the sim side is LockStepPlayer, in the same process, another
+// participant) with the global C++ allocation functions replaced by counting
+// ones. The node's thread must not call operator new once inside run() - the
+// flight rule "no heap in the loop after start" for our code. Cyclone is C
+// and allocates with malloc internally; those calls are counted too (by
+// interposing malloc) and reported, not asserted: they are the library's.
+// The final estimate must equal the in-process replay bit for bit.
+// Own executable, because the replacements are global.
+#include <gtest/gtest.h>
+
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+#include <bit>
+#include <cstdio>
+#include <cstdlib>
+#include <new>
+#include <thread>
+#include <unistd.h>
+
+#include "app/task_node.hpp"
+#include "dds/environment.hpp"
+#include "ground/onboard_replay.hpp"
+#include "ground/sensor_noise.hpp"
+#include "lockstep_player.hpp"
+#include "sil_run.hpp"
+
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+}
+
+namespace {
+thread_local bool t_counting = false;
+thread_local long t_news = 0;
+thread_local long t_mallocs = 0;
+
+void* counted_new(std::size_t n, std::size_t align) {
+  if (t_counting) ++t_news;
+  if (n == 0) n = 1;
+  if (align <= alignof(std::max_align_t)) return __libc_malloc(n);
+  return std::aligned_alloc(align, (n + align - 1) / align * align);
+}
+}  // namespace
+
+extern "C" {
+void* malloc(std::size_t n) {
+  if (t_counting) ++t_mallocs;
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t a, std::size_t b) {
+  if (t_counting) ++t_mallocs;
+  return __libc_calloc(a, b);
+}
+void* realloc(void* p, std::size_t n) {
+  if (t_counting) ++t_mallocs;
+  return __libc_realloc(p, n);
+}
+}
+
+void* operator new(std::size_t n) {
+  void* p = counted_new(n, alignof(std::max_align_t));
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return counted_new(n, alignof(std::max_align_t)); }
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
+  return counted_new(n, alignof(std::max_align_t));
+}
+void* operator new(std::size_t n, std::align_val_t a) {
+  void* p = counted_new(n, static_cast<std::size_t>(a));
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+namespace calib {
+namespace {
+
+app::TaskNode g_node;  // static storage, as in calib-task
+
+TEST(TaskNodeNoHeap, LockStepRunWithoutOperatorNewInTheLoop) {
+  const std::string tag = "noheap-" + std::to_string(getpid());
+  setenv("CALIB_DDS_TAG", tag.c_str(), 1);
+  dds::ensure_cyclone_config();
+  const int domain = 165;
+
+  const sil::SilRun run = sil::make_sil_run(sil::SilOptions{});
+  app::TaskNodeOptions opt;
+  opt.domain = domain;
+  opt.idle_timeout_s = 60.0;
+  opt.verbose = false;
+  ASSERT_TRUE(g_node.init(opt));
+
+  dds::SignalWatcher no_signals;  // never started: the run ends by SimTick.last
+  app::ExitReason why = app::ExitReason::kError;
+  long news = -1, mallocs = -1;
+  std::thread node([&] {
+    t_counting = true;
+    why = g_node.run(no_signals);
+    t_counting = false;
+    news = t_news;
+    mallocs = t_mallocs;
+  });
+
+  {
+    sil::LockStepPlayer player(domain);
+    player.start_run(run);
+    ASSERT_EQ(player.wait_ready(30.0), sil::LockStepPlayer::Wait::kOk) << player.readiness();
+    for (std::size_t k = 0; k < player.tick_count(); ++k) {
+      ASSERT_GE(player.publish_samples(k), 0);
+      ASSERT_TRUE(player.publish_tick(k));
+      ASSERT_EQ(player.wait_ack(static_cast<std::uint32_t>(k + 1), 10.0), sil::LockStepPlayer::Wait::kOk) << k;
+      ASSERT_EQ(player.last_ack_status(), calib_msg_ACK_OK) << k;
+    }
+  }
+  node.join();
+  EXPECT_EQ(why, app::ExitReason::kEndOfRun);
+  EXPECT_EQ(news, 0) << "operator new called on the task's thread inside the loop";
+  std::printf("[ info ] %zu ticks: %ld malloc/calloc/realloc calls on the task thread inside Cyclone "
+              "(%.1f per tick), 0 operator new\n",
+              run.ticks.size(), mallocs, static_cast<double>(mallocs) / static_cast<double>(run.ticks.size()));
+
+  const OnboardConfig onboard = make_onboard_config(ground::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model);
+  const ground::ReplayResult ref = ground::replay_task(run.v, ground::task_config_for(run.v, onboard));
+  const CalibrationEstimate& e = g_node.task().estimate();
+  EXPECT_EQ(e.sequence, ref.estimate.sequence);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(e.theta_hat(i)), std::bit_cast<std::uint64_t>(ref.estimate.theta_hat(i)));
+  }
+  EXPECT_EQ(g_node.link().ticks_incomplete, 0u);
+}
+
+}  // namespace
+}  // namespace calib

@@ -1,0 +1,298 @@
+// End-to-end tests of the SIL rig: calib-task, calib-sim and calib-ground
+// monitor as separate processes over loopback DDS (the repository's Cyclone
+// config, a domain per test and a discovery tag per test process, so
+// concurrent test runs never see each other). Every wait is bounded and every
+// child is killed if a test fails early (Process's destructor).
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dds/entities.hpp"
+#include "dds/environment.hpp"
+#include "dds/protocol.hpp"
+#include "ground/onboard_replay.hpp"
+#include "ground/sensor_noise.hpp"
+#include "process.hpp"
+#include "sil_run.hpp"
+#include "task/onboard_tuning.hpp"
+
+using calib::test::now_s;
+using calib::test::Process;
+namespace fs = std::filesystem;
+
+namespace {
+
+class SilE2E : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    name_ = info->name();
+    // Discovery tag: this test's processes see each other and nothing else.
+    const std::string tag = "e2e-" + std::to_string(getpid()) + "-" + name_;
+    setenv("CALIB_DDS_TAG", tag.c_str(), 1);
+    calib::dds::ensure_cyclone_config();  // CTest sets CYCLONEDDS_URI; this covers a manual run
+    out_ = fs::path(CALIB_E2E_OUT_DIR) / name_;
+    fs::remove_all(out_);
+    fs::create_directories(out_);
+  }
+
+  std::string log(const char* what) const { return (out_ / (std::string(what) + ".log")).string(); }
+
+  Process task(int domain, std::vector<std::string> extra) const {
+    std::vector<std::string> a{CALIB_TASK_EXE, "--domain", std::to_string(domain)};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return Process(a, log("task"));
+  }
+  Process monitor(int domain, const std::string& sub, double timeout_s) const {
+    return Process({CALIB_GROUND_EXE, "monitor", "--domain", std::to_string(domain), "--out-dir", (out_ / sub).string(),
+                    "--timeout", std::to_string(timeout_s), "--quiet"},
+                   log(sub.c_str()));
+  }
+  Process sim(int domain, std::vector<std::string> extra) const {
+    std::vector<std::string> a{CALIB_SIM_EXE, "--domain", std::to_string(domain), "--progress-every", "0"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return Process(a, log("sim"));
+  }
+
+  static nlohmann::json read_json(const fs::path& p) {
+    std::ifstream f(p);
+    if (!f) return {};
+    return nlohmann::json::parse(f, nullptr, false);
+  }
+
+  std::string name_;
+  fs::path out_;
+};
+
+// The in-process run of the same scenario, seed and variant: ground::replay_task
+// with the TaskConfig the ground tool builds (not the one calib-task builds
+// from the config topic: the comparison checks that path too).
+struct Reference {
+  calib::sil::SilRun run;
+  calib::ground::ReplayResult replay;
+};
+const Reference& reference() {
+  static const Reference ref = [] {
+    Reference r;
+    r.run = calib::sil::make_sil_run(calib::sil::SilOptions{});
+    const calib::sim::VariantData& v = r.run.v;
+    const calib::OnboardConfig onboard =
+        calib::make_onboard_config(calib::ground::sensor_noise(r.run.cfg), v.camera_model, v.C_EK_model);
+    r.replay = calib::ground::replay_task(v, calib::ground::task_config_for(v, onboard), true);
+    return r;
+  }();
+  return ref;
+}
+
+std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v); }
+double from_hex(const std::string& s) { return std::strtod(s.c_str(), nullptr); }
+
+// estimates.csv: seq -> theta_hat (rad), parsed from %.17g (round-trips exactly).
+std::vector<std::pair<std::uint32_t, calib::Vec3>> read_estimates(const fs::path& p) {
+  std::vector<std::pair<std::uint32_t, calib::Vec3>> rows;
+  std::ifstream f(p);
+  std::string line;
+  std::getline(f, line);  // header
+  while (std::getline(f, line)) {
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) c.push_back(cell);
+    if (c.size() < 8) continue;
+    rows.emplace_back(static_cast<std::uint32_t>(std::stoul(c[1])),
+                      calib::Vec3(std::strtod(c[5].c_str(), nullptr), std::strtod(c[6].c_str(), nullptr),
+                                  std::strtod(c[7].c_str(), nullptr)));
+  }
+  return rows;
+}
+
+void expect_final_matches_replay(const nlohmann::json& s) {
+  const Reference& ref = reference();
+  const calib::CalibrationEstimate& e = ref.replay.estimate;
+  ASSERT_TRUE(s.contains("final")) << s.dump(2);
+  const auto& fin = s["final"];
+  EXPECT_EQ(fin["seq"].get<std::uint32_t>(), e.sequence);
+  EXPECT_EQ(fin["markers_processed"].get<std::uint32_t>(), e.markers_processed);
+  EXPECT_EQ(fin["accepted"].get<std::uint32_t>(), e.accepted);
+  for (int i = 0; i < 3; ++i) {
+    const double got = from_hex(fin["theta_hat_hex"][i].get<std::string>());
+    EXPECT_EQ(bits(got), bits(e.theta_hat(i)))
+        << "theta_hat(" << i << "): DDS " << fin["theta_hat_hex"][i].get<std::string>() << " vs in-process "
+        << std::hexfloat << e.theta_hat(i);
+  }
+  for (int k = 0; k < 9; ++k) {
+    EXPECT_EQ(bits(from_hex(fin["C_EK_hex"][k].get<std::string>())), bits(e.C_EK(k / 3, k % 3))) << "C_EK " << k;
+  }
+}
+
+// (a) The three processes, the Table 3 scenario, variant 0: the task's final
+// theta_hat (and every intermediate estimate) is bit-identical to the
+// in-process replay; the health counters equal the replay's.
+TEST_F(SilE2E, TaskOverDdsIsBitIdenticalToInProcessReplay) {
+  const int domain = 151;
+  const Reference& ref = reference();
+  Process t = task(domain, {"--idle-timeout-s", "60"});
+  Process m = monitor(domain, "monitor", 60.0);
+  Process s = sim(domain, {"--wait-monitors", "1", "--discovery-timeout-s", "30"});
+  ASSERT_TRUE(t.started() && m.started() && s.started());
+  const auto rs = s.wait_for(90.0);
+  ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
+  EXPECT_EQ(*rs, 0) << s.log();
+  const auto rt = t.wait_for(15.0);
+  ASSERT_TRUE(rt.has_value()) << "calib-task did not exit at the end of the run\n" << t.log();
+  EXPECT_EQ(*rt, 0) << t.log();
+  const auto rm = m.wait_for(15.0);
+  ASSERT_TRUE(rm.has_value()) << "monitor did not end\n" << m.log();
+  EXPECT_EQ(*rm, 0) << m.log();
+
+  const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
+  ASSERT_FALSE(summary.is_null()) << m.log();
+  EXPECT_EQ(summary["ended"], "end_of_run");
+  expect_final_matches_replay(summary);
+
+  // Every estimate the monitor logged equals the replay's history bit for bit.
+  const auto rows = read_estimates(out_ / "monitor" / "estimates.csv");
+  EXPECT_EQ(rows.size(), ref.replay.history.size());
+  for (const auto& [seq, theta] : rows) {
+    ASSERT_GE(seq, 1u);
+    ASSERT_LE(seq, ref.replay.history.size());
+    const calib::Vec3& want = ref.replay.history[seq - 1].theta_hat;
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(theta(i)), bits(want(i))) << "estimate " << seq << " axis " << i;
+  }
+
+  // Health: the task counted exactly what the in-process task counted.
+  const auto& h = summary["health"];
+  const calib::TaskHealth& rh = ref.replay.health;
+  EXPECT_EQ(h["ticks"].get<std::uint32_t>(), rh.ticks);
+  EXPECT_EQ(h["ticks_incomplete"].get<std::uint32_t>(), 0u);
+  EXPECT_EQ(h["star_tracker"]["received"].get<std::uint32_t>(), rh.star_tracker.received);
+  EXPECT_EQ(h["star_tracker"]["rejected"].get<std::uint32_t>(), rh.star_tracker.rejected_total);
+  EXPECT_EQ(h["gps"]["received"].get<std::uint32_t>(), rh.gps.received);
+  EXPECT_EQ(h["centroid"]["received"].get<std::uint32_t>(), rh.centroid.received);
+  EXPECT_EQ(h["centroid"]["rejected"].get<std::uint32_t>(), rh.centroid.rejected_total);
+  EXPECT_EQ(h["centroids_applied"].get<std::uint32_t>(), rh.centroids_applied);
+  EXPECT_FALSE(h.contains("link_rejected")) << h.dump(2);
+  EXPECT_TRUE(fs::exists(out_ / "monitor" / "convergence.png")) << m.log();
+  EXPECT_TRUE(summary.contains("error_arcsec"));
+}
+
+// (b) A monitor that joins after the run still gets the latest estimate
+// (transient-local + durability service keep-last 1) and the final health.
+TEST_F(SilE2E, LateJoiningMonitorReceivesLatestEstimate) {
+  const int domain = 152;
+  Process t = task(domain, {"--idle-timeout-s", "60", "--linger-s", "40"});
+  Process s = sim(domain, {"--discovery-timeout-s", "30"});
+  const auto rs = s.wait_for(90.0);
+  ASSERT_TRUE(rs.has_value()) << s.log();
+  ASSERT_EQ(*rs, 0) << s.log();
+  ASSERT_TRUE(t.running()) << "calib-task should linger\n" << t.log();
+
+  Process m = monitor(domain, "late_monitor", 15.0);
+  const auto rm = m.wait_for(30.0);
+  ASSERT_TRUE(rm.has_value()) << m.log();
+  EXPECT_EQ(*rm, 0) << m.log();
+  const nlohmann::json summary = read_json(out_ / "late_monitor" / "summary.json");
+  ASSERT_FALSE(summary.is_null()) << m.log();
+  EXPECT_EQ(summary["ended"], "end_of_run") << m.log();
+  EXPECT_EQ(summary["estimates_received"].get<int>(), 1) << "durability service keep-last 1: only the latest";
+  expect_final_matches_replay(summary);
+
+  t.signal(SIGTERM);
+  const auto rt = t.wait_for(10.0);
+  ASSERT_TRUE(rt.has_value()) << "calib-task did not exit on SIGTERM\n" << t.log();
+  EXPECT_EQ(*rt, 0) << t.log();
+}
+
+// (c) Killing the sim mid-run leaves the task alive, publishing health that
+// reports the stalled link; SIGTERM then ends it cleanly.
+TEST_F(SilE2E, KilledSimLeavesTaskAliveAndReporting) {
+  const int domain = 153;
+  Process t = task(domain, {"--idle-timeout-s", "0", "--stall-s", "1", "--health-period-s", "0.25"});
+  // Paced so that the run is still in progress when it is killed.
+  Process s = sim(domain, {"--realtime-factor", "1", "--discovery-timeout-s", "30"});
+
+  calib::dds::Participant p(domain);
+  ASSERT_TRUE(p.ok());
+  calib::dds::Topic topic = calib::dds::Topic::of<calib_msg_TaskHealth>(p);
+  calib::dds::Reader<calib_msg_TaskHealth> reader(p, topic);
+  ASSERT_TRUE(reader.ok());
+  calib::dds::TakeBuffer<calib_msg_TaskHealth, 32> buf;
+  calib_msg_TaskHealth last{};
+  int received = 0;
+  const auto take = [&] {
+    const dds_return_t n = buf.take(reader);
+    for (int i = 0; i < n; ++i) {
+      if (!buf.valid(i)) continue;
+      last = buf[i];
+      ++received;
+    }
+  };
+
+  // Wait until the task has stepped a few ticks.
+  double end = now_s() + 60.0;
+  while (now_s() < end && !(last.last_tick_seq >= 8)) {
+    take();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_GE(last.last_tick_seq, 8u) << s.log() << t.log();
+  s.signal(SIGKILL);
+  ASSERT_TRUE(s.wait_for(5.0).has_value());
+  const std::uint32_t tick_at_kill = last.last_tick_seq;
+
+  // The task stays alive and keeps reporting; the link goes to "stalled".
+  const int before = received;
+  end = now_s() + 20.0;
+  while (now_s() < end && last.link_state != static_cast<std::uint8_t>(calib::dds::LinkState::kStalled)) {
+    take();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_EQ(last.link_state, static_cast<std::uint8_t>(calib::dds::LinkState::kStalled)) << t.log();
+  const double stalled_at = now_s();
+  while (now_s() < stalled_at + 1.5) {
+    take();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_TRUE(t.running()) << t.log();
+  EXPECT_GE(received - before, 4) << "health must keep coming after the sim died";
+  EXPECT_GT(last.seconds_since_tick, 1.0);
+  EXPECT_LE(last.last_tick_seq, tick_at_kill + 1);
+  EXPECT_FALSE(last.end_of_run);
+
+  t.signal(SIGTERM);
+  const auto rt = t.wait_for(10.0);
+  ASSERT_TRUE(rt.has_value()) << "calib-task did not exit on SIGTERM\n" << t.log();
+  EXPECT_EQ(*rt, 0) << t.log();
+  // Its last word is the shutdown state.
+  end = now_s() + 2.0;
+  while (now_s() < end && last.link_state != static_cast<std::uint8_t>(calib::dds::LinkState::kShutdown)) {
+    take();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(last.link_state, static_cast<std::uint8_t>(calib::dds::LinkState::kShutdown));
+}
+
+// The task alone ends by itself after its idle timeout (exit code 3).
+TEST_F(SilE2E, TaskExitsAfterIdleTimeout) {
+  Process t = task(154, {"--idle-timeout-s", "1.5"});
+  const auto rt = t.wait_for(20.0);
+  ASSERT_TRUE(rt.has_value()) << t.log();
+  EXPECT_EQ(*rt, 3) << t.log();
+}
+
+// The sim alone gives up after its discovery timeout (exit code 3).
+TEST_F(SilE2E, SimExitsWhenNoTaskAppears) {
+  Process s = sim(155, {"--discovery-timeout-s", "2"});
+  const auto rs = s.wait_for(60.0);
+  ASSERT_TRUE(rs.has_value()) << s.log();
+  EXPECT_EQ(*rs, 3) << s.log();
+}
+
+}  // namespace
