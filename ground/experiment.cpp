@@ -93,4 +93,55 @@ ExperimentResult run_known_marker_experiment(const sim::ScenarioConfig& base, co
   return result;
 }
 
+std::vector<TableRow> run_observer_ablation(const sim::ScenarioConfig& base, const ExperimentOptions& opt) {
+  struct Variant {
+    const char* name;
+    bool nuisances;
+    bool fuzzy;         // the paper's W
+    int iterations;
+    bool prior_from_theta;  // P-(0) = sigma_theta^2, else the flight default
+  };
+  static constexpr Variant kVariants[] = {
+      {"paper_observer", false, true, 1, true},
+      {"3state_W0_1it", false, false, 1, true},
+      {"3state_W0_1it_wideP0", false, false, 1, false},
+      {"3state_W_6it", false, true, 6, true},
+      {"3state_W0_6it_wideP0", false, false, 6, false},
+      {"onboard_1it", true, false, 1, false},
+      {"onboard", true, false, 6, false},
+  };
+  std::vector<TableRow> rows;
+  for (const int n_st : opt.n_st) {
+    sim::ScenarioConfig cfg = base;
+    cfg.star_tracker.count = n_st;
+    const sim::Simulator simulator(cfg);
+    const SensorNoise noise = sensor_noise(cfg);
+    const auto one_variant = [&](std::uint64_t k) {
+      VariantOutcome out;
+      const sim::VariantData v = simulator.run_variant(opt.seed, k);
+      for (const Variant& x : kVariants) {
+        OnboardConfig c;
+        if (x.nuisances) {
+          c = make_onboard_config(noise, v.camera_model, v.C_EK_model);
+        } else {
+          c = make_paper_observer_config(noise, v.camera_model, v.C_EK_model,
+                                         x.prior_from_theta ? cfg.misalignment.sigma_theta_rad
+                                                            : OnboardTuning{}.prior_sigma_rad);
+          if (!x.fuzzy) c.observer.W.setZero();
+        }
+        c.max_iterations = x.iterations;
+        out[x.name] = theta_error_arcsec(v.truth.C_EK, replay_task(v, task_config_for(v, c)).estimate.C_EK);
+      }
+      return out;
+    };
+    const auto outcomes = run_monte_carlo(opt.runs, opt.threads, one_variant,
+                                          ProgressOptions{opt.progress, cfg.name + " ablation N_ST=" + std::to_string(n_st)});
+    for (const Variant& x : kVariants) {
+      const Statistics s = statistics(column(outcomes, x.name));
+      rows.push_back(TableRow{x.name, n_st, s.mean, s.std, s.n, "arcsec"});
+    }
+  }
+  return rows;
+}
+
 }  // namespace calib::ground

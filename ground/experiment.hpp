@@ -41,4 +41,9 @@ struct ExperimentResult {
 // r(est) - r(true) in J, metres.
 ExperimentResult run_known_marker_experiment(const sim::ScenarioConfig& cfg, const ExperimentOptions& opt);
 
+// Which ingredient of the onboard filter matters (docs/onboard_filter.md): the
+// flight task replayed with variants of its configuration, from the paper's
+// observer to the flight default. Rows are named after the variant.
+std::vector<TableRow> run_observer_ablation(const sim::ScenarioConfig& cfg, const ExperimentOptions& opt);
+
 }  // namespace calib::ground
