@@ -14,14 +14,14 @@ void print_table(std::ostream& os, int table, const std::string& title, const st
   const std::string u = rows.empty() ? "" : rows.front().units;
   const bool metres = u == "m";
   os << title << "\n";
-  os << std::left << std::setw(16) << "method" << std::right << std::setw(5) << "N_ST";
+  os << std::left << std::setw(22) << "method" << std::right << std::setw(5) << "N_ST";
   static constexpr const char* kAngleCols[] = {"M1", "M2", "M3", "s1", "s2", "s3"};
   static constexpr const char* kMetreCols[] = {"Mx", "My", "Mz", "sx", "sy", "sz"};
   for (const char* c : metres ? kMetreCols : kAngleCols) os << std::setw(8) << c;
   os << "   | paper: " << (metres ? "Mx My Mz sx sy sz" : "M1 M2 M3 s1 s2 s3") << "\n";
   os << std::fixed << std::setprecision(1);
   for (const auto& r : rows) {
-    os << std::left << std::setw(16) << r.method << std::right << std::setw(5) << r.n_st;
+    os << std::left << std::setw(22) << r.method << std::right << std::setw(5) << r.n_st;
     for (int i = 0; i < 3; ++i) os << std::setw(8) << r.mean(i);
     for (int i = 0; i < 3; ++i) os << std::setw(8) << r.std(i);
     if (const auto p = paper_row(table, r.method, r.n_st)) {
