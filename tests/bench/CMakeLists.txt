@@ -3,3 +3,15 @@ find_package(benchmark REQUIRED)
 add_executable(bench_core bench_core.cpp)
 target_link_libraries(bench_core PRIVATE calib_core benchmark::benchmark)
 target_include_directories(bench_core PRIVATE ${CMAKE_SOURCE_DIR}/tests/core)
+
+# Latency over loopback DDS: calib-task spawned, the sim side in-process, and
+# Cyclone's ddsperf ping/pong as the reference (docs/dds.md).
+find_program(CALIB_DDSPERF ddsperf)
+add_executable(bench_dds_latency bench_dds_latency.cpp)
+target_link_libraries(bench_dds_latency PRIVATE calib_sil calib_ground calib_dds benchmark::benchmark)
+target_include_directories(bench_dds_latency PRIVATE ${CMAKE_SOURCE_DIR}/tests/e2e)
+target_compile_definitions(bench_dds_latency PRIVATE CALIB_TASK_EXE="$<TARGET_FILE:calib-task>")
+if(CALIB_DDSPERF)
+  target_compile_definitions(bench_dds_latency PRIVATE CALIB_DDSPERF_EXE="${CALIB_DDSPERF}")
+endif()
+add_dependencies(bench_dds_latency calib-task)

@@ -1,0 +1,312 @@
+// Latency over loopback DDS (docs/dds.md "Latency"). Not a unit test: figures,
+// never assertions.
+//
+//   ./build/tests/bench/bench_dds_latency
+//
+// BM_CentroidToEstimate  a real calib-task process (spawned, --serve) and the
+//     sim side in this process (LockStepPlayer), the Table 3 scenario, variant
+//     0: for every tick with an image, the time from the first write of the
+//     tick's samples (its star-tracker/GPS samples, the image's 16 centroids,
+//     then the SimTick) to the arrival of the estimate that tick produced.
+//     The other ticks are played untimed in between.
+// BM_TickRoundTrip       the same rig, every tick: samples + SimTick -> TickAck.
+// BM_InProcessImageTick  the same image ticks without DDS: CalibrationTask
+//     on_* + step() in this process (the compute share of the latency above).
+// BM_DdsperfRoundTrip    Cyclone's own `ddsperf ping` / `ddsperf pong` between
+//     two processes on the same machine, with the same config (the reference).
+//
+// Counters p50_us / p90_us / p99_us / max_us are over every timed iteration.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include "dds/entities.hpp"
+#include "dds/environment.hpp"
+#include "ground/onboard_replay.hpp"
+#include "ground/sensor_noise.hpp"
+#include "lockstep_player.hpp"
+#include "process.hpp"
+#include "sil_run.hpp"
+#include "sim/playback.hpp"
+
+using namespace calib;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr int kDomain = 170;
+
+void set_env() {
+  static const bool once = [] {
+    const std::string tag = "bench-" + std::to_string(getpid());
+    setenv("CALIB_DDS_TAG", tag.c_str(), 1);
+    dds::ensure_cyclone_config();
+    return true;
+  }();
+  (void)once;
+}
+
+void percentiles(benchmark::State& state, std::vector<double> us) {
+  if (us.empty()) return;
+  std::sort(us.begin(), us.end());
+  const auto at = [&](double q) { return us[std::min(us.size() - 1, static_cast<std::size_t>(q * static_cast<double>(us.size())))]; };
+  state.counters["p50_us"] = at(0.50);
+  state.counters["p90_us"] = at(0.90);
+  state.counters["p99_us"] = at(0.99);
+  state.counters["max_us"] = us.back();
+  state.counters["samples"] = static_cast<double>(us.size());
+}
+
+const sil::SilRun& table3() {
+  static const sil::SilRun run = sil::make_sil_run(sil::SilOptions{});
+  return run;
+}
+
+// calib-task serving runs, and the sim side + an estimate reader in this process.
+struct Rig {
+  test::Process task;
+  sil::LockStepPlayer player{kDomain};
+  dds::Topic t_est;
+  dds::Reader<calib_msg_CalibrationEstimate> r_est;
+  dds::ReadCondition c_est;
+  dds::WaitSet ws;
+  dds::TakeBuffer<calib_msg_CalibrationEstimate, 8> buf;
+  std::size_t k{0};
+  bool ok{false};
+
+  Rig()
+      : task({CALIB_TASK_EXE, "--domain", std::to_string(kDomain), "--serve", "--quiet", "--idle-timeout-s", "120"},
+             "/tmp/bench_dds_latency_task.log") {
+    t_est = dds::Topic::of<calib_msg_CalibrationEstimate>(player.participant());
+    r_est = dds::Reader<calib_msg_CalibrationEstimate>(player.participant(), t_est);
+    c_est = dds::ReadCondition(r_est);
+    ws = dds::WaitSet(player.participant());
+    ok = task.started() && r_est.ok() && c_est.ok() && ws.ok() && ws.attach(c_est, 0) == DDS_RETCODE_OK &&
+         start();
+  }
+  ~Rig() {
+    task.signal(SIGTERM);
+    (void)task.wait_for(5.0);
+  }
+
+  bool start() {
+    player.start_run(table3());
+    k = 0;
+    return player.wait_ready(30.0) == sil::LockStepPlayer::Wait::kOk;
+  }
+  // Plays tick k (samples, tick, ack); returns false on a failure.
+  bool play_tick() {
+    if (player.publish_samples(k) < 0 || !player.publish_tick(k)) return false;
+    const bool acked = player.wait_ack(static_cast<std::uint32_t>(k + 1), 10.0) == sil::LockStepPlayer::Wait::kOk;
+    ++k;
+    return acked;
+  }
+  bool next_run_if_done() { return k < player.tick_count() || start(); }
+  bool wait_estimate(std::uint32_t tick_seq) {
+    const auto end = Clock::now() + std::chrono::seconds(10);
+    while (Clock::now() < end) {
+      const dds_return_t n = buf.take(r_est);
+      for (int i = 0; i < n; ++i)
+        if (buf.valid(i) && buf[i].run_id == player.run_id() && buf[i].tick_seq == tick_seq) return true;
+      if (n <= 0) (void)ws.wait(DDS_MSECS(100));
+    }
+    return false;
+  }
+};
+
+// Ticks (0-based) whose samples include centroids of a known marker, i.e. that produce an estimate.
+std::vector<bool> image_ticks(const sil::SilRun& run) {
+  std::vector<bool> image(run.ticks.size(), false);
+  sim::PlaybackCursor c;
+  for (std::size_t k = 0; k < run.ticks.size(); ++k) {
+    struct S {
+      bool any{false};
+      void operator()(const StarTrackerSample&) {}
+      void operator()(const GpsFix&) {}
+      void operator()(const MarkerCentroid&) { any = true; }
+    } s;
+    sim::deliver_until(run.v, run.ticks[k], c, s);
+    image[k] = s.any;
+  }
+  return image;
+}
+
+void BM_CentroidToEstimate(benchmark::State& state) {
+  set_env();
+  Rig rig;
+  if (!rig.ok) {
+    state.SkipWithError("rig set-up failed (see /tmp/bench_dds_latency_task.log)");
+    return;
+  }
+  const std::vector<bool> image = image_ticks(table3());
+  std::vector<double> us;
+  for (auto _ : state) {
+    // Untimed: play up to the next image tick.
+    for (;;) {
+      if (!rig.next_run_if_done()) {
+        state.SkipWithError("restart failed");
+        return;
+      }
+      if (image[rig.k]) break;
+      if (!rig.play_tick()) {
+        state.SkipWithError("tick failed");
+        return;
+      }
+    }
+    const std::uint32_t seq = static_cast<std::uint32_t>(rig.k + 1);
+    const auto t0 = Clock::now();
+    if (rig.player.publish_samples(rig.k) < 0 || !rig.player.publish_tick(rig.k) || !rig.wait_estimate(seq)) {
+      state.SkipWithError("no estimate");
+      return;
+    }
+    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.SetIterationTime(dt);
+    us.push_back(dt * 1e6);
+    if (rig.player.wait_ack(seq, 10.0) != sil::LockStepPlayer::Wait::kOk) {
+      state.SkipWithError("no ack");
+      return;
+    }
+    ++rig.k;
+  }
+  percentiles(state, us);
+}
+BENCHMARK(BM_CentroidToEstimate)->UseManualTime()->Unit(benchmark::kMicrosecond)->Iterations(360);
+
+void BM_TickRoundTrip(benchmark::State& state) {
+  set_env();
+  Rig rig;
+  if (!rig.ok) {
+    state.SkipWithError("rig set-up failed");
+    return;
+  }
+  std::vector<double> us;
+  for (auto _ : state) {
+    if (!rig.next_run_if_done()) {
+      state.SkipWithError("restart failed");
+      return;
+    }
+    const auto t0 = Clock::now();
+    if (!rig.play_tick()) {
+      state.SkipWithError("tick failed");
+      return;
+    }
+    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.SetIterationTime(dt);
+    us.push_back(dt * 1e6);
+  }
+  percentiles(state, us);
+}
+BENCHMARK(BM_TickRoundTrip)->UseManualTime()->Unit(benchmark::kMicrosecond)->Iterations(5000);
+
+void BM_InProcessImageTick(benchmark::State& state) {
+  const sil::SilRun& run = table3();
+  const std::vector<bool> image = image_ticks(run);
+  const OnboardConfig onboard = make_onboard_config(ground::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model);
+  const TaskConfig config = ground::task_config_for(run.v, onboard);
+  auto task = std::make_unique<CalibrationTask>();
+  sim::PlaybackCursor cursor;
+  std::size_t k = run.ticks.size();
+  std::vector<double> us;
+  struct Sink {
+    CalibrationTask& t;
+    void operator()(const StarTrackerSample& x) { t.on_star_tracker(x); }
+    void operator()(const GpsFix& x) { t.on_gps(x); }
+    void operator()(const MarkerCentroid& x) { t.on_centroid(x); }
+  } sink{*task};
+  for (auto _ : state) {
+    for (;;) {
+      if (k >= run.ticks.size()) {
+        task->init(config);
+        task->load_catalogue(run.v.catalogue.data(), static_cast<int>(run.v.catalogue.size()));
+        cursor = sim::PlaybackCursor{};
+        k = 0;
+      }
+      if (image[k]) break;
+      sim::deliver_until(run.v, run.ticks[k], cursor, sink);
+      task->step(run.ticks[k]);
+      ++k;
+    }
+    const auto t0 = Clock::now();
+    sim::deliver_until(run.v, run.ticks[k], cursor, sink);
+    task->step(run.ticks[k]);
+    benchmark::DoNotOptimize(task->estimate().theta_hat);
+    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.SetIterationTime(dt);
+    us.push_back(dt * 1e6);
+    ++k;
+  }
+  percentiles(state, us);
+}
+BENCHMARK(BM_InProcessImageTick)->UseManualTime()->Unit(benchmark::kMicrosecond)->Iterations(360);
+
+// ddsperf ping/pong (Debian cyclonedds-tools), same config, its own domain:
+//   ddsperf -i D pong          and      ddsperf -i D -D 10 ping
+// The per-second lines of the ping side give mean/50%/90%/99% round-trip times;
+// reported: the median over the seconds of each statistic.
+void BM_DdsperfRoundTrip(benchmark::State& state) {
+  set_env();
+#ifndef CALIB_DDSPERF_EXE
+  state.SkipWithError("ddsperf not found at configure time");
+  return;
+#else
+  const int seconds = static_cast<int>(state.range(0));
+  std::map<std::string, std::vector<double>> stats;
+  for (auto _ : state) {
+    test::Process pong({CALIB_DDSPERF_EXE, "-i", std::to_string(kDomain + 1), "pong"}, "/tmp/bench_ddsperf_pong.log");
+    test::Process ping({CALIB_DDSPERF_EXE, "-i", std::to_string(kDomain + 1), "-D", std::to_string(seconds), "ping"},
+                       "/tmp/bench_ddsperf_ping.log");
+    const auto rc = ping.wait_for(seconds + 20.0);
+    pong.signal(SIGTERM);
+    (void)pong.wait_for(5.0);
+    if (!rc.has_value()) {
+      state.SkipWithError("ddsperf ping did not finish");
+      return;
+    }
+    const std::regex line(R"(size (\d+) mean ([0-9.]+)us min ([0-9.]+)us 50% ([0-9.]+)us 90% ([0-9.]+)us 99% ([0-9.]+)us max ([0-9.]+)us cnt (\d+))");
+    std::stringstream ss(ping.log());
+    std::string l;
+    double total_cnt = 0;
+    while (std::getline(ss, l)) {
+      std::smatch m;
+      if (!std::regex_search(l, m, line)) continue;
+      stats["mean"].push_back(std::stod(m[2]));
+      stats["p50"].push_back(std::stod(m[4]));
+      stats["p90"].push_back(std::stod(m[5]));
+      stats["p99"].push_back(std::stod(m[6]));
+      stats["max"].push_back(std::stod(m[7]));
+      total_cnt += std::stod(m[8]);
+    }
+    if (stats["p50"].empty()) {
+      state.SkipWithError("no ddsperf latency lines (see /tmp/bench_ddsperf_ping.log)");
+      return;
+    }
+    const auto med = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      return v[v.size() / 2];
+    };
+    state.SetIterationTime(med(stats["p50"]) * 1e-6);
+    state.counters["mean_us"] = med(stats["mean"]);
+    state.counters["p50_us"] = med(stats["p50"]);
+    state.counters["p90_us"] = med(stats["p90"]);
+    state.counters["p99_us"] = med(stats["p99"]);
+    state.counters["max_us"] = *std::max_element(stats["max"].begin(), stats["max"].end());
+    state.counters["samples"] = total_cnt;
+  }
+#endif
+}
+BENCHMARK(BM_DdsperfRoundTrip)->Arg(10)->UseManualTime()->Unit(benchmark::kMicrosecond)->Iterations(1);
+
+}  // namespace
+
+BENCHMARK_MAIN();
