@@ -130,7 +130,9 @@ std::vector<TableRow> run_observer_ablation(const sim::ScenarioConfig& base, con
           if (!x.fuzzy) c.observer.W.setZero();
         }
         c.max_iterations = x.iterations;
-        out[x.name] = theta_error_arcsec(v.truth.C_EK, replay_task(v, task_config_for(v, c)).estimate.C_EK);
+        const CalibrationEstimate e = replay_task(v, task_config_for(v, c)).estimate;
+        out[x.name] = theta_error_arcsec(v.truth.C_EK, e.C_EK);
+        out[std::string(x.name) + ":P"] = e.P.diagonal() * kArcsecPerRad * kArcsecPerRad;
       }
       return out;
     };
@@ -139,6 +141,9 @@ std::vector<TableRow> run_observer_ablation(const sim::ScenarioConfig& base, con
     for (const Variant& x : kVariants) {
       const Statistics s = statistics(column(outcomes, x.name));
       rows.push_back(TableRow{x.name, n_st, s.mean, s.std, s.n, "arcsec"});
+      // What the filter claims: the root of its mean variance, in the std columns.
+      const Statistics p = statistics(column(outcomes, std::string(x.name) + ":P"));
+      rows.push_back(TableRow{std::string(x.name) + " (P)", n_st, Vec3::Zero(), p.mean.cwiseSqrt(), p.n, "arcsec"});
     }
   }
   return rows;

@@ -43,7 +43,9 @@ ExperimentResult run_known_marker_experiment(const sim::ScenarioConfig& cfg, con
 
 // Which ingredient of the onboard filter matters (docs/onboard_filter.md): the
 // flight task replayed with variants of its configuration, from the paper's
-// observer to the flight default. Rows are named after the variant.
+// observer to the flight default. Rows are named after the variant; a row
+// "<variant> (P)" follows each, its std columns the root of the mean variance
+// the filter's P claims (zero mean columns).
 std::vector<TableRow> run_observer_ablation(const sim::ScenarioConfig& cfg, const ExperimentOptions& opt);
 
 }  // namespace calib::ground
