@@ -3,6 +3,7 @@
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Ceres REQUIRED)
 
 add_library(calib_ground STATIC
   calibration_data.cpp
@@ -15,9 +16,13 @@ add_library(calib_ground STATIC
   paper_reference.cpp
   report.cpp
   plot.cpp
+  unknown_markers.cpp
+  bundle_adjustment.cpp
+  unknown_experiment.cpp
 )
 target_include_directories(calib_ground PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(calib_ground PUBLIC calib_core calib_task calib_sim nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(calib_ground PRIVATE Ceres::ceres)
 target_compile_options(calib_ground PRIVATE ${CALIB_WARNINGS})
 
 add_executable(calib-ground main.cpp)
