@@ -1,5 +1,5 @@
 // calib-ground: the ground tool. Subcommands:
-//   paper       --table 3|4|5   the paper's tables, ours next to theirs
+//   paper       --table 1|2|3|4|5   the paper's tables, ours next to theirs
 //   montecarlo  --scenario FILE any scenario, every estimator
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -12,6 +12,7 @@
 #include "ground/plot.hpp"
 #include "ground/report.hpp"
 #include "ground/sensor_noise.hpp"
+#include "ground/unknown_experiment.hpp"
 #include "sim/simulator.hpp"
 #include "sim/scenario.hpp"
 #ifdef CALIB_HAVE_MONITOR
@@ -28,13 +29,16 @@ using namespace calib::ground;
 namespace {
 
 std::string title_for(int table, const ExperimentResult& r, const ExperimentOptions& o) {
-  const char* what = table == 3   ? "Table 3 - known markers, theta ~ N(0, 10')"
+  const char* what = table == 1   ? "Table 1 - unknown markers, three areas"
+                     : table == 2 ? "Table 2 - referencing object No 7 of area B after Table 1's calibration"
+                     : table == 3 ? "Table 3 - known markers, theta ~ N(0, 10')"
                      : table == 4 ? "Table 4 - referencing object No 7 of area B after Table 3's calibration"
                      : table == 5 ? "Table 5 - known markers, theta ~ N(0, 1 deg)"
                                   : "Monte Carlo";
   char buf[256];
   std::snprintf(buf, sizeof buf, "%s. scenario %s, %d variants, seed %llu, %.1f s. %s", what, r.scenario.c_str(),
-                o.runs, static_cast<unsigned long long>(o.seed), r.wall_s, table == 4 ? "metres" : "arcsec");
+                o.runs, static_cast<unsigned long long>(o.seed), r.wall_s,
+                (table == 2 || table == 4) ? "metres" : "arcsec");
   return buf;
 }
 
@@ -45,6 +49,53 @@ int run_experiment(int table, const std::string& scenario_path, ExperimentOption
   const auto& rows = table == 4 ? r.referencing : r.calibration;
   print_table(std::cout, table, title_for(table, r, opt), rows);
   if (!json.empty()) write_json(json, table, r.scenario, opt.runs, opt.seed, rows);
+  return 0;
+}
+
+// Every marker of every area used for calibration instead of the scenario's list.
+void use_all_markers(sim::ScenarioConfig& cfg) {
+  cfg.markers.for_calibration.clear();
+  for (int k = 1; k <= cfg.markers.grid_size * cfg.markers.grid_size; ++k) cfg.markers.for_calibration.push_back(k);
+  cfg.name += "+all_markers";
+}
+
+// Unknown markers (Tables 1, 2): lsq_once, paper_observer, bundle_adjustment, bound.
+int run_unknown_experiment(int table, sim::ScenarioConfig cfg, ExperimentOptions opt, const std::string& json) {
+  opt.referencing = opt.referencing || table == 2;
+  const UnknownExperimentResult r = run_unknown_marker_experiment(cfg, opt);
+  const bool ref = table == 2;
+  const auto& rows = ref ? r.table.referencing : r.table.calibration;
+  print_table(std::cout, table, title_for(table, r.table, opt), rows);
+  for (std::size_t i = 0; i < r.ba_converged.size(); ++i) {
+    std::printf("bundle_adjustment N_ST=%d: converged %d/%d, covariance %d/%d, %.1f iterations on average\n",
+                opt.n_st[i], r.ba_converged[i], opt.runs, r.ba_covariance_ok[i], opt.runs,
+                r.ba_mean_iterations[i]);
+  }
+  if (!ref && table != 0) {
+    // The target: bundle_adjustment std within 15 % of the bound on each axis.
+    for (const int n : opt.n_st) {
+      const TableRow* ba = nullptr;
+      const TableRow* bound = nullptr;
+      for (const auto& row : r.table.calibration) {
+        if (row.n_st != n) continue;
+        if (row.method == "bundle_adjustment") ba = &row;
+        if (row.method == "bound") bound = &row;
+      }
+      if (!ba || !bound) continue;
+      const Vec3 q = ba->std.cwiseQuotient(bound->std);
+      const bool met = ((q.array() - 1.0).abs() <= 0.15).all();
+      std::printf("bundle_adjustment std / bound N_ST=%d: %.3f %.3f %.3f (target: within 15 %% on each axis: %s)\n", n,
+                  q(0), q(1), q(2), met ? "met" : "NOT met");
+    }
+  }
+  if (opt.referencing) {
+    if (table == 0) print_table(std::cout, 2, "Geo-referencing of the object, metres", r.table.referencing);
+    print_area_markers(std::cout,
+                       "Every marker of the referencing area, pooled over markers and variants, metres "
+                       "(bound: predicted rms)",
+                       r);
+  }
+  if (!json.empty()) write_json(json, table, r.table.scenario, opt.runs, opt.seed, rows);
   return 0;
 }
 
@@ -86,11 +137,14 @@ int main(int argc, char** argv) {
   std::vector<int> n_st;
 
   auto* paper = app.add_subcommand("paper", "Reproduce one of the paper's tables (ours next to theirs)");
-  paper->add_option("--table", table, "Table number")->required()->check(CLI::IsMember({3, 4, 5}));
+  paper->add_option("--table", table, "Table number")->required()->check(CLI::IsMember({1, 2, 3, 4, 5}));
   paper->add_option("--runs", opt.runs, "Monte Carlo variants per tracker count")->check(CLI::Range(2, 100000));
   paper->add_option("--seed", opt.seed, "Random seed");
   paper->add_option("--threads", opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
   paper->add_option("--json", json, "Write the rows as JSON to this file");
+  std::string markers = "calibration";
+  paper->add_option("--markers", markers, "Tables 1, 2: markers used, 'calibration' (the scenario's, 1 and 16) or 'all'")
+      ->check(CLI::IsMember({"calibration", "all"}));
 
   auto* mc = app.add_subcommand("montecarlo", "Monte Carlo of any scenario file with every estimator");
   mc->add_option("--scenario", scenario, "Scenario TOML file")->required()->check(CLI::ExistingFile);
@@ -100,6 +154,8 @@ int main(int argc, char** argv) {
   mc->add_option("--n-st", n_st, "Tracker counts to run (default: 1 3)");
   mc->add_flag("--referencing", opt.referencing, "Also geo-reference the scenario's object");
   mc->add_option("--json", json, "Write the rows as JSON to this file");
+  mc->add_option("--markers", markers, "Unknown-marker scenarios: 'calibration' (the scenario's) or 'all'")
+      ->check(CLI::IsMember({"calibration", "all"}));
 
   std::uint64_t variant = 0;
   int conv_n_st = 1;
@@ -120,6 +176,11 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     if (!n_st.empty()) opt.n_st = n_st;
+    if (*paper && table <= 2) {
+      sim::ScenarioConfig cfg = sim::load_scenario(std::string(CALIB_SCENARIO_DIR) + "/table1.toml");
+      if (markers == "all") use_all_markers(cfg);
+      return run_unknown_experiment(table, cfg, opt, json);
+    }
     if (*paper) {
       const std::string file = std::string(CALIB_SCENARIO_DIR) + (table == 5 ? "/table5.toml" : "/table3.toml");
       return run_experiment(table, file, opt, json);
@@ -130,6 +191,10 @@ int main(int argc, char** argv) {
     if (*conv) return run_convergence(conv_scenario, opt.seed, variant, conv_n_st, out);
     if (*mc) {
       sim::ScenarioConfig cfg = sim::load_scenario(scenario);
+      if (!cfg.catalogue.enabled) {
+        if (markers == "all") use_all_markers(cfg);
+        return run_unknown_experiment(0, cfg, opt, json);
+      }
       const ExperimentResult r = run_known_marker_experiment(cfg, opt);
       print_table(std::cout, 0, title_for(0, r, opt), r.calibration);
       if (opt.referencing) print_table(std::cout, 0, "Geo-referencing, metres", r.referencing);
