@@ -280,6 +280,16 @@ class Monitor {
     last_sample_ = wall_now();
     adopt_run(m.run_id);
     ++health_samples_;
+    if (!warned_counts_ && (m.task_reason_count != static_cast<std::uint32_t>(kTaskRejectReasonCount) ||
+                            m.core_status_count != static_cast<std::uint32_t>(kStatusCount) ||
+                            m.link_reason_count != static_cast<std::uint32_t>(dds::kLinkRejectReasonCount))) {
+      warned_counts_ = true;
+      std::fprintf(stderr,
+                   "calib-ground monitor: warning: calib-task counts %u task reasons, %u core statuses, %u link "
+                   "reasons; this monitor knows %d, %d, %d (built from another version?): reason names may be off\n",
+                   m.task_reason_count, m.core_status_count, m.link_reason_count, kTaskRejectReasonCount,
+                   kStatusCount, dds::kLinkRejectReasonCount);
+    }
     std::FILE* f = health_csv_->get();
     std::fprintf(f, "%s", run_hex(m.run_id).c_str());
     put_u(f, m.seq);
@@ -499,6 +509,7 @@ class Monitor {
   std::map<std::uint32_t, calib_msg_Truth> truth_;
   calib_msg_TaskHealth health_{};
   bool have_health_{false};
+  bool warned_counts_{false};
   std::size_t health_samples_{0};
   double last_sample_{0.0};
 };
