@@ -88,11 +88,10 @@ class Adjustment {
         }
       }
     }
-    theta_ = {theta0(0), theta0(1), theta0(2)};
-    dr_.assign(marker_ids_.size(), {0.0, 0.0, 0.0});
-    eps_.assign(images.size(), {0.0, 0.0, 0.0});
-    dR_.assign(images.size(), {0.0, 0.0, 0.0});
-    s_ = 0.0;
+    n_markers_ = marker_ids_.size();
+    n_images_ = images.size();
+    x_.assign(3 + 3 * n_markers_ + 6 * n_images_ + 1, 0.0);
+    for (int k = 0; k < 3; ++k) theta()[k] = theta0(k);
 
     ceres::Problem::Options po;
     problem_ = std::make_unique<ceres::Problem>(po);
@@ -107,48 +106,50 @@ class Adjustment {
         auto* cost = new ceres::AutoDiffCostFunction<CentroidResidual, 2, 3, 3, 3, 3, 1>(new CentroidResidual{
             C_KE_model, im.C_JE.transpose(), im.R_J - r0_[k], d.camera.focal_length_m, s.x_m, s.y_m, 1.0 / sigma});
         ceres::LossFunction* loss = robust ? new ceres::HuberLoss(huber_scale) : nullptr;
-        problem_->AddResidualBlock(cost, loss, theta_.data(), dr_[k].data(), eps_[i].data(), dR_[i].data(), &s_);
+        problem_->AddResidualBlock(cost, loss, theta(), dr(k), eps(i), dR(i), focal());
         ++residual_blocks_;
       }
       if ((noise.star_tracker_sigma_rad.array() > 0.0).all()) {
-        problem_->AddResidualBlock(prior3(noise.star_tracker_sigma_rad), nullptr, eps_[i].data());
+        problem_->AddResidualBlock(prior3(noise.star_tracker_sigma_rad), nullptr, eps(i));
       } else {
-        problem_->SetParameterBlockConstant(eps_[i].data());
+        problem_->SetParameterBlockConstant(eps(i));
       }
       if (noise.gps_sigma_m > 0.0) {
-        problem_->AddResidualBlock(prior(3, noise.gps_sigma_m), nullptr, dR_[i].data());
+        problem_->AddResidualBlock(prior(3, noise.gps_sigma_m), nullptr, dR(i));
       } else {
-        problem_->SetParameterBlockConstant(dR_[i].data());
+        problem_->SetParameterBlockConstant(dR(i));
       }
     }
     if (residual_blocks_ == 0) throw std::runtime_error("bundle adjustment: no sighting of the markers used");
     if (noise.focal_rel_sigma > 0.0) {
-      problem_->AddResidualBlock(prior(1, noise.focal_rel_sigma), nullptr, &s_);
+      problem_->AddResidualBlock(prior(1, noise.focal_rel_sigma), nullptr, focal());
     } else {
-      problem_->SetParameterBlockConstant(&s_);
+      problem_->SetParameterBlockConstant(focal());
     }
   }
 
   ceres::Problem& problem() { return *problem_; }
-  double* theta() { return theta_.data(); }
-  [[nodiscard]] Vec3 theta_vec() const { return Vec3(theta_[0], theta_[1], theta_[2]); }
+  [[nodiscard]] Vec3 theta_vec() const { return Vec3(x_[0], x_[1], x_[2]); }
   [[nodiscard]] std::size_t residual_blocks() const { return residual_blocks_; }
-  [[nodiscard]] double focal_scale() const { return s_; }
+  [[nodiscard]] double focal_scale() const { return x_.back(); }
   [[nodiscard]] std::map<std::uint32_t, Vec3> markers() const {
     std::map<std::uint32_t, Vec3> out;
     for (std::size_t k = 0; k < marker_ids_.size(); ++k) {
-      out[marker_ids_[k]] = r0_[k] + Vec3(dr_[k][0], dr_[k][1], dr_[k][2]);
+      const double* r = x_.data() + 3 + 3 * k;
+      out[marker_ids_[k]] = r0_[k] + Vec3(r[0], r[1], r[2]);
     }
     return out;
   }
   // Markers first: the Schur complement eliminates them.
   void order(ceres::Solver::Options& o) {
     auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-    for (auto& r : dr_) ordering->AddElementToGroup(r.data(), 0);
-    ordering->AddElementToGroup(theta_.data(), 1);
-    for (auto& e : eps_) ordering->AddElementToGroup(e.data(), 1);
-    for (auto& r : dR_) ordering->AddElementToGroup(r.data(), 1);
-    ordering->AddElementToGroup(&s_, 1);
+    for (std::size_t k = 0; k < n_markers_; ++k) ordering->AddElementToGroup(dr(k), 0);
+    ordering->AddElementToGroup(theta(), 1);
+    for (std::size_t i = 0; i < n_images_; ++i) {
+      ordering->AddElementToGroup(eps(i), 1);
+      ordering->AddElementToGroup(dR(i), 1);
+    }
+    ordering->AddElementToGroup(focal(), 1);
     o.linear_solver_ordering = ordering;
   }
 
@@ -158,10 +159,10 @@ class Adjustment {
     co.algorithm_type = ceres::SPARSE_QR;
     co.num_threads = 1;
     ceres::Covariance cov(co);
-    std::vector<std::pair<const double*, const double*>> blocks{{theta_.data(), theta_.data()}};
+    std::vector<std::pair<const double*, const double*>> blocks{{theta(), theta()}};
     if (!cov.Compute(blocks, problem_.get())) return false;
     double c[9];
-    if (!cov.GetCovarianceBlock(theta_.data(), theta_.data(), c)) return false;
+    if (!cov.GetCovarianceBlock(theta(), theta(), c)) return false;
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) out(i, j) = c[3 * i + j];  // row-major
     return true;
@@ -171,9 +172,19 @@ class Adjustment {
   std::vector<std::uint32_t> marker_ids_;
   std::map<std::uint32_t, int> marker_index_;
   std::vector<Vec3> r0_;
-  std::array<double, 3> theta_{};
-  std::vector<std::array<double, 3>> dr_, eps_, dR_;
-  double s_{0.0};
+  // Every parameter in one buffer, in a fixed order (theta, markers, then per
+  // image tracker and GPS errors, focal scale). Ceres keeps parameter blocks in
+  // address-ordered sets (the elimination ordering among them): blocks spread
+  // over the stack and the heap would be ordered differently in different
+  // threads, changing the floating-point summation order of the solve.
+  std::vector<double> x_;
+  std::size_t n_markers_{0};
+  std::size_t n_images_{0};
+  double* theta() { return x_.data(); }
+  double* dr(std::size_t k) { return x_.data() + 3 + 3 * k; }
+  double* eps(std::size_t i) { return x_.data() + 3 + 3 * n_markers_ + 6 * i; }
+  double* dR(std::size_t i) { return eps(i) + 3; }
+  double* focal() { return x_.data() + x_.size() - 1; }
   std::unique_ptr<ceres::Problem> problem_;
   std::size_t residual_blocks_{0};
 };

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <thread>
 
 #include "core/rotations.hpp"
 #include "ground/bundle_adjustment.hpp"
@@ -195,6 +196,33 @@ TEST(UnknownMarkers, RobustLossBoundsAGrossCentroidError) {
   const Vec3 sigma = ref.covariance.diagonal().cwiseSqrt() * kArcsecPerRad;
   for (int i = 0; i < 3; ++i) EXPECT_LT(std::abs(d_robust(i)), sigma(i)) << i << ": " << d_robust.transpose();
   EXPECT_GT(d_l2.cwiseQuotient(sigma).cwiseAbs().maxCoeff(), 3.0) << d_l2.transpose();
+}
+
+TEST(UnknownMarkers, BundleAdjustmentIsBitIdenticalInOtherThreads) {
+  // The Monte Carlo runs variants on worker threads: the result must not depend
+  // on which thread (stack, heap arena) the problem was built in. (Parameter
+  // blocks spread over stack and heap were ordered differently by Ceres in
+  // concurrent threads: ~1e-4 arcsec differences, and other iteration counts.)
+  sim::ScenarioConfig cfg = table1();
+  const sim::Simulator simulator(cfg);
+  const SensorNoise noise = sensor_noise(cfg);
+  for (const std::uint64_t k : {2u, 5u}) {
+    const sim::VariantData v = simulator.run_variant(cfg.seed, k);
+    const CalibrationData d = assemble(v);
+    const BundleAdjustmentResult here = bundle_adjust(d, v.calibration_marker_ids, noise);
+    BundleAdjustmentResult there[3];
+    const auto run = [&](int i) { there[i] = bundle_adjust(d, v.calibration_marker_ids, noise); };
+    std::thread a(run, 0), b(run, 1);
+    a.join();
+    b.join();
+    std::thread c(run, 2);
+    c.join();
+    for (const auto& x : there) {
+      EXPECT_EQ(here.theta, x.theta) << k;
+      EXPECT_EQ(here.covariance, x.covariance) << k;
+      EXPECT_EQ(here.iterations, x.iterations) << k;
+    }
+  }
 }
 
 TEST(UnknownMarkers, GeoreferencingOfAreaBIsExactWithoutNoise) {
