@@ -47,8 +47,10 @@ struct TaskConfig {
   double max_wait_s{10.0};
   // An input stamped more than max_lead_s after the last tick is rejected
   // (kTooFarAhead): one wild time stamp would otherwise make every later sample
-  // of that sensor "out of order". Not applied before the first tick.
-  double max_lead_s{60.0};
+  // of that sensor "out of order". Not applied before the first tick. Inputs of
+  // tick T arrive before step(T), when the last tick may be an orbit earlier (the
+  // next imaging pass), so the bound is a day, not seconds.
+  double max_lead_s{86400.0};
 
   [[nodiscard]] Status validate() const;
 };

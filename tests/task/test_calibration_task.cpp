@@ -239,7 +239,7 @@ TEST_F(TaskTest, InputRejectionsAreCountedAndLeaveTheEstimateUnchanged) {
     s.tracker_id = 255;
     EXPECT_EQ(task.on_star_tracker(s), R::kBadTrackerId);
     EXPECT_EQ(task.on_star_tracker(st(T - 5.0)), R::kOutOfOrder);
-    EXPECT_EQ(task.on_star_tracker(st(T + 61.0)), R::kTooFarAhead);  // max_lead_s 60
+    EXPECT_EQ(task.on_star_tracker(st(T + 86401.0)), R::kTooFarAhead);  // max_lead_s one day
     s = st(T);
     s.t_s = NAN;
     EXPECT_EQ(task.on_star_tracker(s), R::kNonFinite);
@@ -263,7 +263,7 @@ TEST_F(TaskTest, InputRejectionsAreCountedAndLeaveTheEstimateUnchanged) {
     c.marker_id = 999;
     EXPECT_EQ(task.on_centroid(c), R::kUnknownMarker);
     EXPECT_EQ(task.on_centroid(cen(sc.t_c - 30.0, 91, 2)), R::kOutOfOrder);  // before image 1
-    EXPECT_EQ(task.on_centroid(raw_cen(T + 100.0, 92, 2)), R::kTooFarAhead);
+    EXPECT_EQ(task.on_centroid(raw_cen(T + 1e6, 92, 2)), R::kTooFarAhead);
     // Image 1 (exposure t_c - 21 + 0.0437) was resolved: its markers again are
     // late (slot passed) or, for the last one processed (marker 16), a duplicate.
     const double t1 = sc.t_c - 21.0 + 0.0437;
