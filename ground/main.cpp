@@ -135,6 +135,7 @@ int main(int argc, char** argv) {
   int table = 3;
   std::string scenario;
   std::vector<int> n_st;
+  bool ablation = false;
 
   auto* paper = app.add_subcommand("paper", "Reproduce one of the paper's tables (ours next to theirs)");
   paper->add_option("--table", table, "Table number")->required()->check(CLI::IsMember({1, 2, 3, 4, 5}));
@@ -154,6 +155,7 @@ int main(int argc, char** argv) {
   mc->add_option("--n-st", n_st, "Tracker counts to run (default: 1 3)");
   mc->add_flag("--referencing", opt.referencing, "Also geo-reference the scenario's object");
   mc->add_option("--json", json, "Write the rows as JSON to this file");
+  mc->add_flag("--ablation", ablation, "Instead: the onboard filter's ingredients one by one (docs/onboard_filter.md)");
   mc->add_option("--markers", markers, "Unknown-marker scenarios: 'calibration' (the scenario's) or 'all'")
       ->check(CLI::IsMember({"calibration", "all"}));
 
@@ -191,6 +193,13 @@ int main(int argc, char** argv) {
     if (*conv) return run_convergence(conv_scenario, opt.seed, variant, conv_n_st, out);
     if (*mc) {
       sim::ScenarioConfig cfg = sim::load_scenario(scenario);
+      if (ablation) {
+        const auto rows = run_observer_ablation(cfg, opt);
+        print_table(std::cout, 0, "Onboard filter ablation, scenario " + cfg.name + ", " + std::to_string(opt.runs) +
+                                      " variants, seed " + std::to_string(opt.seed) + ", arcsec", rows);
+        if (!json.empty()) write_json(json, 0, cfg.name, opt.runs, opt.seed, rows);
+        return 0;
+      }
       if (!cfg.catalogue.enabled) {
         if (markers == "all") use_all_markers(cfg);
         return run_unknown_experiment(0, cfg, opt, json);
