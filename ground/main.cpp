@@ -42,8 +42,7 @@ std::string title_for(int table, const ExperimentResult& r, const ExperimentOpti
   return buf;
 }
 
-int run_experiment(int table, const std::string& scenario_path, ExperimentOptions opt, const std::string& json) {
-  sim::ScenarioConfig cfg = sim::load_scenario(scenario_path);
+int run_experiment(int table, const sim::ScenarioConfig& cfg, ExperimentOptions opt, const std::string& json) {
   opt.referencing = table == 4;
   const ExperimentResult r = run_known_marker_experiment(cfg, opt);
   const auto& rows = table == 4 ? r.referencing : r.calibration;
@@ -100,9 +99,8 @@ int run_unknown_experiment(int table, sim::ScenarioConfig cfg, ExperimentOptions
 }
 
 // One variant through the onboard filter, its convergence plotted.
-int run_convergence(const std::string& scenario_path, std::uint64_t seed, std::uint64_t variant, int n_st,
+int run_convergence(sim::ScenarioConfig cfg, std::uint64_t seed, std::uint64_t variant, int n_st,
                     const std::string& out) {
-  sim::ScenarioConfig cfg = sim::load_scenario(scenario_path);
   cfg.star_tracker.count = n_st;
   const sim::Simulator simulator(cfg);
   const sim::VariantData v = simulator.run_variant(seed, variant);
@@ -139,8 +137,11 @@ int main(int argc, char** argv) {
 
   auto* paper = app.add_subcommand("paper", "Reproduce one of the paper's tables (ours next to theirs)");
   paper->add_option("--table", table, "Table number")->required()->check(CLI::IsMember({1, 2, 3, 4, 5}));
-  paper->add_option("--runs", opt.runs, "Monte Carlo variants per tracker count")->check(CLI::Range(2, 100000));
-  paper->add_option("--seed", opt.seed, "Random seed");
+  // --runs and --seed default to the scenario file's `runs` and `seed`.
+  CLI::Option* paper_runs =
+      paper->add_option("--runs", opt.runs, "Monte Carlo variants per tracker count (default: the scenario's)")
+          ->check(CLI::Range(2, 100000));
+  CLI::Option* paper_seed = paper->add_option("--seed", opt.seed, "Random seed (default: the scenario's)");
   paper->add_option("--threads", opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
   paper->add_option("--json", json, "Write the rows as JSON to this file");
   std::string markers = "calibration";
@@ -149,8 +150,10 @@ int main(int argc, char** argv) {
 
   auto* mc = app.add_subcommand("montecarlo", "Monte Carlo of any scenario file with every estimator");
   mc->add_option("--scenario", scenario, "Scenario TOML file")->required()->check(CLI::ExistingFile);
-  mc->add_option("--runs", opt.runs, "Monte Carlo variants per tracker count")->check(CLI::Range(2, 100000));
-  mc->add_option("--seed", opt.seed, "Random seed");
+  CLI::Option* mc_runs =
+      mc->add_option("--runs", opt.runs, "Monte Carlo variants per tracker count (default: the scenario's)")
+          ->check(CLI::Range(2, 100000));
+  CLI::Option* mc_seed = mc->add_option("--seed", opt.seed, "Random seed (default: the scenario's)");
   mc->add_option("--threads", opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
   mc->add_option("--n-st", n_st, "Tracker counts to run (default: 1 3)");
   mc->add_flag("--referencing", opt.referencing, "Also geo-reference the scenario's object");
@@ -165,7 +168,7 @@ int main(int argc, char** argv) {
   std::string conv_scenario = std::string(CALIB_SCENARIO_DIR) + "/table3.toml";
   auto* conv = app.add_subcommand("convergence", "Plot one variant's onboard convergence with +-3 sigma from P");
   conv->add_option("--scenario", conv_scenario, "Scenario TOML file")->check(CLI::ExistingFile);
-  conv->add_option("--seed", opt.seed, "Random seed");
+  CLI::Option* conv_seed = conv->add_option("--seed", opt.seed, "Random seed (default: the scenario's)");
   conv->add_option("--variant", variant, "Variant number");
   conv->add_option("--n-st", conv_n_st, "Number of star trackers")->check(CLI::Range(1, 4));
   conv->add_option("--out", out, "Output prefix: PREFIX.csv and PREFIX.png");
@@ -178,21 +181,26 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     if (!n_st.empty()) opt.n_st = n_st;
-    if (*paper && table <= 2) {
-      sim::ScenarioConfig cfg = sim::load_scenario(std::string(CALIB_SCENARIO_DIR) + "/table1.toml");
+    // The scenario's own seed and run count unless given on the command line.
+    const auto load = [&](const std::string& path, const CLI::Option* seed_opt, const CLI::Option* runs_opt) {
+      sim::ScenarioConfig cfg = sim::load_scenario(path);
+      if (seed_opt->count() == 0) opt.seed = cfg.seed;
+      if (runs_opt != nullptr && runs_opt->count() == 0) opt.runs = cfg.runs;
+      return cfg;
+    };
+    if (*paper) {
+      const char* file = table <= 2 ? "/table1.toml" : table == 5 ? "/table5.toml" : "/table3.toml";
+      sim::ScenarioConfig cfg = load(std::string(CALIB_SCENARIO_DIR) + file, paper_seed, paper_runs);
+      if (table >= 3) return run_experiment(table, cfg, opt, json);
       if (markers == "all") use_all_markers(cfg);
       return run_unknown_experiment(table, cfg, opt, json);
-    }
-    if (*paper) {
-      const std::string file = std::string(CALIB_SCENARIO_DIR) + (table == 5 ? "/table5.toml" : "/table3.toml");
-      return run_experiment(table, file, opt, json);
     }
 #ifdef CALIB_HAVE_MONITOR
     if (monitor.parsed()) return monitor.run();
 #endif
-    if (*conv) return run_convergence(conv_scenario, opt.seed, variant, conv_n_st, out);
+    if (*conv) return run_convergence(load(conv_scenario, conv_seed, nullptr), opt.seed, variant, conv_n_st, out);
     if (*mc) {
-      sim::ScenarioConfig cfg = sim::load_scenario(scenario);
+      sim::ScenarioConfig cfg = load(scenario, mc_seed, mc_runs);
       if (ablation) {
         const auto rows = run_observer_ablation(cfg, opt);
         print_table(std::cout, 0, "Onboard filter ablation, scenario " + cfg.name + ", " + std::to_string(opt.runs) +
