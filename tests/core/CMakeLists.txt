@@ -12,7 +12,8 @@ gtest_discover_tests(test_core DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 LABEL
 
 # Allocation counting replaces the global operator new for the whole binary, so
 # it lives in its own executable.
-add_executable(test_core_no_heap test_no_heap.cpp)
+add_executable(test_core_no_heap ${CMAKE_SOURCE_DIR}/tests/common/allocation_counter.cpp test_no_heap.cpp)
+target_include_directories(test_core_no_heap PRIVATE ${CMAKE_SOURCE_DIR}/tests/common)
 target_link_libraries(test_core_no_heap PRIVATE calib_core GTest::gtest)
 add_test(NAME core.no_heap_in_onboard_update COMMAND test_core_no_heap)
 set_tests_properties(core.no_heap_in_onboard_update PROPERTIES TIMEOUT 120 LABELS core)

@@ -2,34 +2,19 @@
 // onboard updates after initialisation: the flight core must make none.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "allocation_counter.hpp"
 #include "core/onboard_calibrator.hpp"
 #include "synthetic.hpp"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(n == 0 ? 1 : n);
-}
-void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-
 using namespace calib;
+
+TEST(NoHeap, TheCounterSeesAnAllocation) {
+  testing_support::start_counting_allocations();
+  auto* v = new std::vector<double>(100);
+  const long n = testing_support::stop_counting_allocations();
+  delete v;
+  EXPECT_GE(n, 2);  // the vector and its buffer
+}
 
 TEST(NoHeap, OnboardUpdateDoesNotAllocate) {
   const auto s = synth::make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerArcmin * 10.0);
@@ -53,13 +38,13 @@ TEST(NoHeap, OnboardUpdateDoesNotAllocate) {
   OnboardCalibrator cal;
   ASSERT_EQ(cal.init(c), Status::kOk);
 
-  const long before = g_allocations.load();
+  testing_support::start_counting_allocations();
   int ok = 0;
   for (int k = 0; k < 10000; ++k) {
     if (cal.update(obs[static_cast<size_t>(k) % obs.size()]) == Status::kOk) ++ok;
   }
-  const long after = g_allocations.load();
-  EXPECT_EQ(after - before, 0) << "allocations inside the onboard update";
+  const long allocations = testing_support::stop_counting_allocations();
+  EXPECT_EQ(allocations, 0) << "allocations inside the onboard update";
   EXPECT_GT(ok, 9000);
   EXPECT_GT(cal.counters().rejected_total, 0u);
 }

@@ -12,7 +12,8 @@ gtest_discover_tests(test_task DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABEL
 
 # Allocation counting replaces the global operator new/delete for the whole
 # binary, so it lives in its own executable.
-add_executable(test_task_no_heap test_task_no_heap.cpp)
+add_executable(test_task_no_heap ${CMAKE_SOURCE_DIR}/tests/common/allocation_counter.cpp test_task_no_heap.cpp)
+target_include_directories(test_task_no_heap PRIVATE ${CMAKE_SOURCE_DIR}/tests/common)
 target_link_libraries(test_task_no_heap PRIVATE calib_task GTest::gtest)
 target_include_directories(test_task_no_heap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(test_task_no_heap PRIVATE ${CALIB_WARNINGS})

@@ -4,9 +4,6 @@
 // must not call them once. Own executable, because the replacement is global.
 #include <gtest/gtest.h>
 
-// free() on memory from the replaced operator new is intended here.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
@@ -14,53 +11,10 @@
 #include <new>
 #include <vector>
 
+#include "allocation_counter.hpp"
 #include "core/rotations.hpp"
 #include "synthetic_scenario.hpp"
 #include "task/calibration_task.hpp"
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-
-void* counted_alloc(std::size_t n, std::size_t align) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (n == 0) n = 1;
-  void* p = nullptr;
-  if (align <= alignof(std::max_align_t)) {
-    p = std::malloc(n);
-  } else {
-    p = std::aligned_alloc(align, (n + align - 1) / align * align);
-  }
-  return p;
-}
-}  // namespace
-
-void* operator new(std::size_t n) {
-  void* p = counted_alloc(n, alignof(std::max_align_t));
-  if (p == nullptr) throw std::bad_alloc();
-  return p;
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  return counted_alloc(n, alignof(std::max_align_t));
-}
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-  return counted_alloc(n, alignof(std::max_align_t));
-}
-void* operator new(std::size_t n, std::align_val_t a) {
-  void* p = counted_alloc(n, static_cast<std::size_t>(a));
-  if (p == nullptr) throw std::bad_alloc();
-  return p;
-}
-void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace calib {
 namespace {
@@ -105,8 +59,7 @@ TEST(NoHeap, TenThousandTaskStepsAfterInit) {
   ASSERT_EQ(g_task.init(cfg), Status::kOk);
   ASSERT_EQ(g_task.load_catalogue(sc.markers.data(), static_cast<int>(sc.markers.size())), Status::kOk);
 
-  g_allocations = 0;
-  g_counting = true;
+  testing_support::start_counting_allocations();
   std::uint32_t image_id = 0;
   for (int i = 0; i < kSteps; ++i) {
     const double T = t0 + i * kTick;
@@ -137,9 +90,9 @@ TEST(NoHeap, TenThousandTaskStepsAfterInit) {
     }
     g_task.step(T);
   }
-  g_counting = false;
+  const long allocations = testing_support::stop_counting_allocations();
 
-  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(allocations, 0);
   const TaskHealth& h = g_task.health();
   EXPECT_EQ(h.ticks, static_cast<std::uint32_t>(kSteps));
   EXPECT_GT(h.centroids_applied, 2000u);  // the update path really ran
