@@ -13,7 +13,7 @@ TEST(NoHeap, TheCounterSeesAnAllocation) {
   auto* v = new std::vector<double>(100);
   const long n = testing_support::stop_counting_allocations();
   delete v;
-  EXPECT_GE(n, 2);  // the vector and its buffer
+  EXPECT_GE(n, 1);  // at least the vector's buffer (the compiler may merge allocations)
 }
 
 TEST(NoHeap, OnboardUpdateDoesNotAllocate) {
