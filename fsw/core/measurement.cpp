@@ -50,52 +50,51 @@ Result<KnownMarkerRows> known_marker_rows(const Mat3& C_JE, const Mat3& C_EK, co
   return Result<KnownMarkerRows>::success(rows);
 }
 
-Result<Vec3> triangulate(const LineOfSight* lines, int n) {
-  if (lines == nullptr || n < 2 || n > kMaxLinesOfSight) {
-    return Result<Vec3>::failure(Status::kBadParameter);
-  }
-  Mat3 A = Mat3::Zero();
-  Vec3 c = Vec3::Zero();
+namespace {
+
+// The normal matrix of eq. (2), A = S^T S = sum (E3 - e_k e_k^T), with the
+// checks every triangulation needs; `each(k, e)` sees every unit direction.
+template <class Each>
+Status normal_matrix(const LineOfSight* lines, int n, Mat3& A, Each&& each) {
+  if (lines == nullptr || n < 2 || n > kMaxLinesOfSight) return Status::kBadParameter;
+  A = Mat3::Zero();
   for (int k = 0; k < n; ++k) {
     const LineOfSight& l = lines[k];
-    if (!finite(l)) return Result<Vec3>::failure(Status::kNonFinite);
+    if (!finite(l)) return Status::kNonFinite;
     const double en = l.e_J.norm();
-    if (!(en > kMinNorm)) return Result<Vec3>::failure(Status::kZeroVector);
+    if (!(en > kMinNorm)) return Status::kZeroVector;
     // Phi(e)^T Phi(e) = |e|^2 E3 - e e^T, for the unit direction.
     const Vec3 e = l.e_J / en;
-    const Mat3 Pk = Mat3::Identity() - e * e.transpose();
-    A += Pk;
-    c += Pk * l.R_J;
+    A += Mat3::Identity() - e * e.transpose();
+    each(k, e);
   }
   const Eigen::SelfAdjointEigenSolver<Mat3> eig(A, Eigen::EigenvaluesOnly);
-  if (!(eig.eigenvalues()(0) > kMinTriangulationEigenvalue)) {
-    return Result<Vec3>::failure(Status::kSingularGeometry);
-  }
+  if (!(eig.eigenvalues()(0) > kMinTriangulationEigenvalue)) return Status::kSingularGeometry;
+  return Status::kOk;
+}
+
+}  // namespace
+
+Result<Vec3> triangulate(const LineOfSight* lines, int n) {
+  Mat3 A;
+  Vec3 c = Vec3::Zero();
+  const Status s = normal_matrix(lines, n, A, [&](int k, const Vec3& e) {
+    c += (Mat3::Identity() - e * e.transpose()) * lines[k].R_J;
+  });
+  if (s != Status::kOk) return Result<Vec3>::failure(s);
   return Result<Vec3>::success(A.ldlt().solve(c));
 }
 
 Result<Mat3> triangulation_sensitivity(const LineOfSight* lines, int n, const Vec3& r_star) {
-  if (lines == nullptr || n < 2 || n > kMaxLinesOfSight) {
-    return Result<Mat3>::failure(Status::kBadParameter);
-  }
   if (!r_star.allFinite()) return Result<Mat3>::failure(Status::kNonFinite);
-  Mat3 A = Mat3::Zero();
+  Mat3 A;
   Mat3 B = Mat3::Zero();
-  for (int k = 0; k < n; ++k) {
-    const LineOfSight& l = lines[k];
-    if (!finite(l)) return Result<Mat3>::failure(Status::kNonFinite);
-    const double en = l.e_J.norm();
-    if (!(en > kMinNorm)) return Result<Mat3>::failure(Status::kZeroVector);
-    const Vec3 e = l.e_J / en;
-    A += Mat3::Identity() - e * e.transpose();
-    const Vec3 d = l.R_J - r_star;
+  const Status s = normal_matrix(lines, n, A, [&](int k, const Vec3& e) {
+    const Vec3 d = lines[k].R_J - r_star;
     // d/dtheta of (E3 - e e^T) d with de = G dtheta: -(e.d) G - e (d^T G).
-    B += e.dot(d) * l.G + e * (d.transpose() * l.G);
-  }
-  const Eigen::SelfAdjointEigenSolver<Mat3> eig(A, Eigen::EigenvaluesOnly);
-  if (!(eig.eigenvalues()(0) > kMinTriangulationEigenvalue)) {
-    return Result<Mat3>::failure(Status::kSingularGeometry);
-  }
+    B += e.dot(d) * lines[k].G + e * (d.transpose() * lines[k].G);
+  });
+  if (s != Status::kOk) return Result<Mat3>::failure(s);
   return Result<Mat3>::success(-A.ldlt().solve(B));
 }
 
