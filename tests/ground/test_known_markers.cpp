@@ -147,3 +147,33 @@ TEST(Experiment, SmallKnownMarkerRunIsDeterministicAndSane) {
   }
   for (const auto& r : a.referencing) EXPECT_LT(r.std.maxCoeff(), 40.0) << r.method;
 }
+
+TEST(KnownMarkers, OnboardCovarianceIsConsistentWithItsErrors) {
+  // Normalised squared errors (error / sigma from P)^2, averaged over variants:
+  // near 1 for a consistent filter. 40 variants: chi-square(40)/40 lies in
+  // [0.52, 1.59] with probability 99.8 %.
+  const sim::ScenarioConfig cfg = scenario("table3.toml");
+  const sim::Simulator simulator(cfg);
+  const SensorNoise noise = sensor_noise(cfg);
+  constexpr int kRuns = 40;
+  Vec3 nees = Vec3::Zero();
+  Vec3 nees_paper = Vec3::Zero();
+  for (int k = 0; k < kRuns; ++k) {
+    const sim::VariantData v = simulator.run_variant(cfg.seed + 1000, static_cast<std::uint64_t>(k));
+    const auto r = replay_task(v, task_config_for(v, make_onboard_config(noise, v.camera_model, v.C_EK_model)));
+    const Vec3 e = rotation_difference(r.estimate.C_EK, v.truth.C_EK);
+    nees += e.cwiseAbs2().cwiseQuotient(r.estimate.P.diagonal());
+    // The paper's observer folds the shared errors into alpha: its P is not its error.
+    const auto p = replay_task(v, task_config_for(v, make_paper_observer_config(noise, v.camera_model, v.C_EK_model,
+                                                                              cfg.misalignment.sigma_theta_rad)));
+    const Vec3 ep = rotation_difference(p.estimate.C_EK, v.truth.C_EK);
+    nees_paper += ep.cwiseAbs2().cwiseQuotient(p.estimate.P.diagonal());
+  }
+  nees /= kRuns;
+  nees_paper /= kRuns;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GT(nees(i), 0.52) << "axis " << i;
+    EXPECT_LT(nees(i), 1.59) << "axis " << i;
+  }
+  EXPECT_LT(nees_paper(2), 0.2);  // claims a theta3 sigma several times its error
+}
