@@ -1,6 +1,8 @@
 // calib-ground: the ground tool. Subcommands:
-//   paper       --table 1|2|3|4|5   the paper's tables, ours next to theirs
-//   montecarlo  --scenario FILE any scenario, every estimator
+//   paper        --table 1|2|3|4|5   the paper's tables, ours next to theirs
+//   montecarlo   --scenario FILE     any scenario, every estimator (--ablation: the onboard filter's ingredients)
+//   convergence  one variant's onboard convergence, plotted with +-3 sigma from P
+//   monitor      the DDS monitor/logger of the SIL rig (ground/dds)
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
