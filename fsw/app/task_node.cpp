@@ -102,27 +102,27 @@ bool TaskNode::init(const TaskNodeOptions& opt) {
   return true;
 }
 
+template <class Msg, int N, class Fn>
+void TaskNode::drain(dds::TakeBuffer<Msg, N>& tb, const dds::Reader<Msg>& r, Fn&& fn) {
+  for (int round = 0; round < kMaxTakeRounds; ++round) {
+    const dds_return_t n = tb.take(r);
+    if (n < 0) count(LinkRejectReason::kTakeError);
+    if (n <= 0) break;
+    for (int i = 0; i < n; ++i) {
+      if (tb.valid(i)) fn(tb[i]);
+    }
+  }
+}
+
 void TaskNode::poll_config() {
-  for (int round = 0; round < kMaxTakeRounds; ++round) {
-    const dds_return_t n = tb_cfg_.take(r_cfg_);
-    if (n < 0) count(LinkRejectReason::kTakeError);
-    if (n <= 0) break;
-    for (int i = 0; i < n; ++i) {
-      if (!tb_cfg_.valid(i)) continue;
-      cfg_latest_ = tb_cfg_[i];
-      have_cfg_ = true;
-    }
-  }
-  for (int round = 0; round < kMaxTakeRounds; ++round) {
-    const dds_return_t n = tb_cat_.take(r_cat_);
-    if (n < 0) count(LinkRejectReason::kTakeError);
-    if (n <= 0) break;
-    for (int i = 0; i < n; ++i) {
-      if (!tb_cat_.valid(i)) continue;
-      cat_latest_ = tb_cat_[i];
-      have_cat_ = true;
-    }
-  }
+  drain(tb_cfg_, r_cfg_, [&](const calib_msg_CalibrationConfig& m) {
+    cfg_latest_ = m;
+    have_cfg_ = true;
+  });
+  drain(tb_cat_, r_cat_, [&](const calib_msg_MarkerCatalogue& m) {
+    cat_latest_ = m;
+    have_cat_ = true;
+  });
   try_configure();
 }
 
@@ -199,62 +199,37 @@ void TaskNode::accept_sample(Stage<Msg, N>& stage, const Msg& m) {
 }
 
 void TaskNode::drain_inputs() {
-  for (int round = 0; round < kMaxTakeRounds; ++round) {
-    const dds_return_t n = tb_st_.take(r_st_);
-    if (n < 0) count(LinkRejectReason::kTakeError);
-    if (n <= 0) break;
-    for (int i = 0; i < n; ++i)
-      if (tb_st_.valid(i)) accept_sample(st_, tb_st_[i]);
-  }
-  for (int round = 0; round < kMaxTakeRounds; ++round) {
-    const dds_return_t n = tb_gps_.take(r_gps_);
-    if (n < 0) count(LinkRejectReason::kTakeError);
-    if (n <= 0) break;
-    for (int i = 0; i < n; ++i)
-      if (tb_gps_.valid(i)) accept_sample(gps_, tb_gps_[i]);
-  }
-  for (int round = 0; round < kMaxTakeRounds; ++round) {
-    const dds_return_t n = tb_cen_.take(r_cen_);
-    if (n < 0) count(LinkRejectReason::kTakeError);
-    if (n <= 0) break;
-    for (int i = 0; i < n; ++i)
-      if (tb_cen_.valid(i)) accept_sample(cen_, tb_cen_[i]);
-  }
+  drain(tb_st_, r_st_, [&](const calib_msg_StarTrackerAttitude& m) { accept_sample(st_, m); });
+  drain(tb_gps_, r_gps_, [&](const calib_msg_GpsFix& m) { accept_sample(gps_, m); });
+  drain(tb_cen_, r_cen_, [&](const calib_msg_MarkerCentroid& m) { accept_sample(cen_, m); });
 }
 
 void TaskNode::drain_ticks() {
-  for (int round = 0; round < kMaxTakeRounds; ++round) {
-    const dds_return_t n = tb_tick_.take(r_tick_);
-    if (n < 0) count(LinkRejectReason::kTakeError);
-    if (n <= 0) break;
-    for (int i = 0; i < n; ++i) {
-      if (!tb_tick_.valid(i)) continue;
-      const calib_msg_SimTick& t = tb_tick_[i];
-      if (!configured_) {
-        count(LinkRejectReason::kNotConfigured);
-        continue;
-      }
-      if (t.run_id != link_.run_id) {
-        count(LinkRejectReason::kForeignRun);
-        continue;
-      }
-      if (t.seq <= last_queued_tick_) {  // a repeat or older tick: dropped
-        count(LinkRejectReason::kTickOutOfOrder);
-        continue;
-      }
-      if (t.seq != last_queued_tick_ + 1) {  // ticks lost: counted, this one is processed
-        count(LinkRejectReason::kTickOutOfOrder);
-        lossy_ = true;
-      }
-      if (n_ticks_ == dds::kStageTicks) {
-        count(LinkRejectReason::kTickQueueFull);
-        continue;
-      }
-      if (n_ticks_ == 0) tick_pending_since_ = now();
-      ticks_[n_ticks_++] = t;
-      last_queued_tick_ = t.seq;
+  drain(tb_tick_, r_tick_, [&](const calib_msg_SimTick& t) {
+    if (!configured_) {
+      count(LinkRejectReason::kNotConfigured);
+      return;
     }
-  }
+    if (t.run_id != link_.run_id) {
+      count(LinkRejectReason::kForeignRun);
+      return;
+    }
+    if (t.seq <= last_queued_tick_) {  // a repeat or older tick: dropped
+      count(LinkRejectReason::kTickOutOfOrder);
+      return;
+    }
+    if (t.seq != last_queued_tick_ + 1) {  // ticks lost: counted, this one is processed
+      count(LinkRejectReason::kTickOutOfOrder);
+      lossy_ = true;
+    }
+    if (n_ticks_ == dds::kStageTicks) {
+      count(LinkRejectReason::kTickQueueFull);
+      return;
+    }
+    if (n_ticks_ == 0) tick_pending_since_ = now();
+    ticks_[n_ticks_++] = t;
+    last_queued_tick_ = t.seq;
+  });
 }
 
 bool TaskNode::tick_complete(const calib_msg_SimTick& t) const {

@@ -70,6 +70,10 @@ class TaskNode {
   double now() const;
   void count(dds::LinkRejectReason r);
   void set_state(dds::LinkState s);
+  // Takes everything available from `r` (at most kMaxTakeRounds buffers full)
+  // and calls fn on each valid sample; take errors are counted.
+  template <class Msg, int N, class Fn>
+  void drain(dds::TakeBuffer<Msg, N>& tb, const dds::Reader<Msg>& r, Fn&& fn);
   void poll_config();
   void try_configure();
   template <class Msg, int N>
