@@ -111,7 +111,7 @@ int run_convergence(sim::ScenarioConfig cfg, std::uint64_t seed, std::uint64_t v
   std::vector<ConvergencePoint> points;
   for (const auto& e : r.history) {
     points.push_back(ConvergencePoint{e.t_s, static_cast<int>(e.accepted),
-                                      rotation_difference(e.C_EK, v.truth.C_EK) * kArcsecPerRad,
+                                      rotation_difference(v.truth.C_EK, e.C_EK) * kArcsecPerRad,
                                       e.P.diagonal().cwiseSqrt() * kArcsecPerRad});
   }
   const std::string title = "onboard filter, scenario " + cfg.name + ", N_ST " + std::to_string(n_st) +

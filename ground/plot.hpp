@@ -11,7 +11,7 @@ namespace calib::ground {
 struct ConvergencePoint {
   double t_s{0.0};
   int markers{0};        // marker updates so far
-  Vec3 error_arcsec{Vec3::Zero()};   // theta_hat - theta_true (rot_log(C_est C_true^T))
+  Vec3 error_arcsec{Vec3::Zero()};   // the residual error rot_log(C_true C_est^T), as in every report
   Vec3 sigma_arcsec{Vec3::Zero()};   // sqrt(diag P)
 };
 
