@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(tracker_camera_calibration VERSION 0.1.0 LANGUAGES C CXX)
 # C is enabled because idlc_generate compiles its generated .c files inside the
-# targets that link the topic library (see ../shared/spec/dds-notes.md).
+# targets that link the topic library (docs/dds.md, "code generation").
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -17,9 +17,38 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ERFA REQUIRED IMPORTED_TARGET erfa)
 
-# Flight-code rules (../shared/spec/design.md): no exceptions, no RTTI.
+# Flight-code rules (docs/architecture.md): no exceptions, no RTTI.
 set(CALIB_FSW_FLAGS -fno-exceptions -fno-rtti)
+# Warnings are errors for the project's own code. -Wsign-conversion stays off:
+# Eigen's Index is signed and our counters are unsigned, and the casts it would
+# demand at every container access hide more than they show.
+option(CALIB_WERROR "Treat warnings in the project's own targets as errors" ON)
 set(CALIB_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+if(CALIB_WERROR)
+  list(APPEND CALIB_WARNINGS -Werror)
+endif()
+
+# Include roots with a project prefix, one per library: calib_public_headers(T P [DIR])
+# links every header of DIR (default: the calling folder) into BUILD/include/T/calib/P/, and
+# makes that T's only public include directory. A target therefore sees
+# "calib/P/x.hpp" of exactly the libraries it links, and an include edge that
+# goes up the layers fails to compile (tools/check_layers.py checks the same
+# from the sources, docs/architecture.md shows the graph).
+function(calib_public_headers target prefix)
+  set(root ${CMAKE_BINARY_DIR}/include/${target})
+  file(REMOVE_RECURSE ${root})
+  file(MAKE_DIRECTORY ${root}/calib/${prefix})
+  set(dir ${CMAKE_CURRENT_SOURCE_DIR})
+  if(ARGC GREATER 2)
+    set(dir ${ARGV2})
+  endif()
+  file(GLOB headers CONFIGURE_DEPENDS ${dir}/*.hpp)
+  foreach(h IN LISTS headers)
+    get_filename_component(name ${h} NAME)
+    file(CREATE_LINK ${h} ${root}/calib/${prefix}/${name} SYMBOLIC)
+  endforeach()
+  target_include_directories(${target} PUBLIC ${root})
+endfunction()
 
 add_subdirectory(fsw)
 # sim/dds holds the calib-sim DDS process (it needs idl/ and sim/).

@@ -7,7 +7,7 @@ add_library(calib_core STATIC
   core/onboard_calibrator.cpp
   core/earth_orientation.cpp
 )
-target_include_directories(calib_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+calib_public_headers(calib_core core ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_link_libraries(calib_core PUBLIC Eigen3::Eigen PkgConfig::ERFA)
 target_compile_options(calib_core PRIVATE ${CALIB_FSW_FLAGS} ${CALIB_WARNINGS})
 

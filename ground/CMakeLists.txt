@@ -7,7 +7,6 @@ find_package(Ceres REQUIRED)
 
 add_library(calib_ground STATIC
   calibration_data.cpp
-  sensor_noise.cpp
   known_marker_lsq.cpp
   georeference.cpp
   onboard_replay.cpp
@@ -20,7 +19,7 @@ add_library(calib_ground STATIC
   bundle_adjustment.cpp
   unknown_experiment.cpp
 )
-target_include_directories(calib_ground PUBLIC ${CMAKE_SOURCE_DIR})
+calib_public_headers(calib_ground ground)
 target_link_libraries(calib_ground PUBLIC calib_core calib_task calib_sim nlohmann_json::nlohmann_json Threads::Threads)
 target_link_libraries(calib_ground PRIVATE Ceres::ceres)
 target_compile_options(calib_ground PRIVATE ${CALIB_WARNINGS})

@@ -1,4 +1,4 @@
-#include "ground/bundle_adjustment.hpp"
+#include "calib/ground/bundle_adjustment.hpp"
 
 #include <ceres/ceres.h>
 #include <ceres/normal_prior.h>
@@ -9,8 +9,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "core/measurement.hpp"
-#include "core/rotations.hpp"
+#include "calib/core/measurement.hpp"
+#include "calib/core/rotations.hpp"
 
 namespace calib::ground {
 

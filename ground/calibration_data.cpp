@@ -1,10 +1,10 @@
-#include "ground/calibration_data.hpp"
+#include "calib/ground/calibration_data.hpp"
 
 #include <stdexcept>
 
-#include "core/earth_orientation.hpp"
-#include "core/rotations.hpp"
-#include "task/interpolation.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/task/interpolation.hpp"
 
 namespace calib::ground {
 

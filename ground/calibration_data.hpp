@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "core/camera.hpp"
-#include "core/types.hpp"
-#include "sim/variant.hpp"
+#include "calib/core/camera.hpp"
+#include "calib/core/types.hpp"
+#include "calib/sim/variant.hpp"
 
 namespace calib::ground {
 

@@ -1,18 +1,18 @@
-#include "ground/experiment.hpp"
+#include "calib/ground/experiment.hpp"
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
-#include "core/rotations.hpp"
-#include "ground/calibration_data.hpp"
-#include "ground/georeference.hpp"
-#include "ground/known_marker_lsq.hpp"
-#include "ground/monte_carlo.hpp"
-#include "ground/onboard_replay.hpp"
-#include "ground/sensor_noise.hpp"
-#include "sim/simulator.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/ground/calibration_data.hpp"
+#include "calib/ground/georeference.hpp"
+#include "calib/ground/known_marker_lsq.hpp"
+#include "calib/ground/monte_carlo.hpp"
+#include "calib/ground/onboard_replay.hpp"
+#include "calib/sim/sensor_noise.hpp"
+#include "calib/sim/simulator.hpp"
 
 namespace calib::ground {
 

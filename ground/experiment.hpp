@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "core/types.hpp"
-#include "sim/config.hpp"
+#include "calib/core/types.hpp"
+#include "calib/sim/config.hpp"
 
 namespace calib::ground {
 

@@ -1,8 +1,8 @@
-#include "ground/georeference.hpp"
+#include "calib/ground/georeference.hpp"
 
 #include <vector>
 
-#include "core/measurement.hpp"
+#include "calib/core/measurement.hpp"
 
 namespace calib::ground {
 

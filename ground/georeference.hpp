@@ -6,8 +6,8 @@
 #include <cstdint>
 #include <optional>
 
-#include "core/types.hpp"
-#include "ground/calibration_data.hpp"
+#include "calib/core/types.hpp"
+#include "calib/ground/calibration_data.hpp"
 
 namespace calib::ground {
 

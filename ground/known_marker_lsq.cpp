@@ -1,11 +1,11 @@
-#include "ground/known_marker_lsq.hpp"
+#include "calib/ground/known_marker_lsq.hpp"
 
 #include <Eigen/Cholesky>
 #include <map>
 #include <stdexcept>
 
-#include "core/measurement.hpp"
-#include "core/rotations.hpp"
+#include "calib/core/measurement.hpp"
+#include "calib/core/rotations.hpp"
 
 namespace calib::ground {
 

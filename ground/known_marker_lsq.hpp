@@ -17,9 +17,9 @@
 // two unit vectors orthogonal to e_J (the third row of (10) is the dependent one).
 #include <Eigen/Core>
 
-#include "core/types.hpp"
-#include "ground/calibration_data.hpp"
-#include "ground/sensor_noise.hpp"
+#include "calib/core/types.hpp"
+#include "calib/ground/calibration_data.hpp"
+#include "calib/sim/sensor_noise.hpp"
 
 namespace calib::ground {
 

@@ -8,17 +8,17 @@
 #include <exception>
 #include <iostream>
 
-#include "core/rotations.hpp"
-#include "ground/experiment.hpp"
-#include "ground/onboard_replay.hpp"
-#include "ground/plot.hpp"
-#include "ground/report.hpp"
-#include "ground/sensor_noise.hpp"
-#include "ground/unknown_experiment.hpp"
-#include "sim/simulator.hpp"
-#include "sim/scenario.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/ground/experiment.hpp"
+#include "calib/ground/onboard_replay.hpp"
+#include "calib/ground/plot.hpp"
+#include "calib/ground/report.hpp"
+#include "calib/sim/sensor_noise.hpp"
+#include "calib/ground/unknown_experiment.hpp"
+#include "calib/sim/simulator.hpp"
+#include "calib/sim/scenario.hpp"
 #ifdef CALIB_HAVE_MONITOR
-#include "ground/dds/monitor_command.hpp"
+#include "calib/ground/dds/monitor_command.hpp"
 #endif
 
 #ifndef CALIB_SCENARIO_DIR

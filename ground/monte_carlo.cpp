@@ -1,4 +1,4 @@
-#include "ground/monte_carlo.hpp"
+#include "calib/ground/monte_carlo.hpp"
 
 #include <atomic>
 #include <chrono>

@@ -1,10 +1,10 @@
-#include "ground/onboard_replay.hpp"
+#include "calib/ground/onboard_replay.hpp"
 
 #include <memory>
 #include <stdexcept>
 #include <string>
 
-#include "sim/playback.hpp"
+#include "calib/sim/playback.hpp"
 
 namespace calib::ground {
 
@@ -32,7 +32,7 @@ ReplayResult replay_task(const sim::VariantData& v, const TaskConfig& config, bo
     void operator()(const GpsFix& x) { t.on_gps(x); }
     void operator()(const MarkerCentroid& x) { t.on_centroid(x); }
   } sink{*task};
-  for (const double tick : sim::tick_times(v, kTickPeriodS, config.max_wait_s + kTickPeriodS)) {
+  for (const double tick : sim::rig_tick_times(v, config.max_wait_s)) {
     sim::deliver_until(v, tick, cursor, sink);
     task->step(tick);
     if (keep_history && task->has_new_estimate()) out.history.push_back(task->estimate());

@@ -4,12 +4,10 @@
 // the result is the one calib-task computes in the SIL rig.
 #include <vector>
 
-#include "sim/variant.hpp"
-#include "task/calibration_task.hpp"
+#include "calib/sim/variant.hpp"
+#include "calib/task/calibration_task.hpp"
 
 namespace calib::ground {
-
-inline constexpr double kTickPeriodS = 0.25;
 
 struct ReplayResult {
   CalibrationEstimate estimate;              // after the last tick

@@ -1,4 +1,4 @@
-#include "ground/paper_reference.hpp"
+#include "calib/ground/paper_reference.hpp"
 
 namespace calib::ground {
 

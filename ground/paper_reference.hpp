@@ -3,7 +3,7 @@
 #include <optional>
 #include <string>
 
-#include "core/types.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib::ground {
 

@@ -1,4 +1,4 @@
-#include "ground/plot.hpp"
+#include "calib/ground/plot.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "core/types.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib::ground {
 

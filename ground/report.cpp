@@ -1,4 +1,4 @@
-#include "ground/report.hpp"
+#include "calib/ground/report.hpp"
 
 #include <fstream>
 #include <iomanip>
@@ -6,7 +6,7 @@
 #include <ostream>
 #include <stdexcept>
 
-#include "ground/paper_reference.hpp"
+#include "calib/ground/paper_reference.hpp"
 
 namespace calib::ground {
 

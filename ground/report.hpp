@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "ground/experiment.hpp"
+#include "calib/ground/experiment.hpp"
 
 namespace calib::ground {
 

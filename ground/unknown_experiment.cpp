@@ -1,4 +1,4 @@
-#include "ground/unknown_experiment.hpp"
+#include "calib/ground/unknown_experiment.hpp"
 
 #include <Eigen/Cholesky>
 #include <chrono>
@@ -8,13 +8,13 @@
 #include <ostream>
 #include <stdexcept>
 
-#include "core/camera.hpp"
-#include "core/rotations.hpp"
-#include "ground/calibration_data.hpp"
-#include "ground/georeference.hpp"
-#include "ground/monte_carlo.hpp"
-#include "ground/sensor_noise.hpp"
-#include "sim/simulator.hpp"
+#include "calib/core/camera.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/ground/calibration_data.hpp"
+#include "calib/ground/georeference.hpp"
+#include "calib/ground/monte_carlo.hpp"
+#include "calib/sim/sensor_noise.hpp"
+#include "calib/sim/simulator.hpp"
 
 namespace calib::ground {
 

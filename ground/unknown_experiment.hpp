@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "ground/bundle_adjustment.hpp"
-#include "ground/experiment.hpp"
-#include "ground/unknown_markers.hpp"
-#include "sim/config.hpp"
+#include "calib/ground/bundle_adjustment.hpp"
+#include "calib/ground/experiment.hpp"
+#include "calib/ground/unknown_markers.hpp"
+#include "calib/sim/config.hpp"
 
 namespace calib::ground {
 

@@ -1,4 +1,4 @@
-#include "ground/unknown_markers.hpp"
+#include "calib/ground/unknown_markers.hpp"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -6,10 +6,10 @@
 #include <stdexcept>
 #include <string>
 
-#include "core/camera.hpp"
-#include "core/fuzzy_observer.hpp"
-#include "core/measurement.hpp"
-#include "core/rotations.hpp"
+#include "calib/core/camera.hpp"
+#include "calib/core/fuzzy_observer.hpp"
+#include "calib/core/measurement.hpp"
+#include "calib/core/rotations.hpp"
 
 namespace calib::ground {
 

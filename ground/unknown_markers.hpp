@@ -24,9 +24,9 @@
 #include <utility>
 #include <vector>
 
-#include "core/types.hpp"
-#include "ground/calibration_data.hpp"
-#include "ground/sensor_noise.hpp"
+#include "calib/core/types.hpp"
+#include "calib/ground/calibration_data.hpp"
+#include "calib/sim/sensor_noise.hpp"
 
 namespace calib::ground {
 

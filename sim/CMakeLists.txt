@@ -15,11 +15,11 @@ add_library(calib_sim STATIC
   pass.cpp
   sensors.cpp
   simulator.cpp
+  sensor_noise.cpp
 )
-# Headers are included as "sim/...".
-target_include_directories(calib_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+calib_public_headers(calib_sim sim)
 target_include_directories(calib_sim SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_link_libraries(calib_sim
-  PUBLIC calib_core
+  PUBLIC calib_core calib_task
   PRIVATE ${GeographicLib_LIBRARIES} tomlplusplus::tomlplusplus)
 target_compile_options(calib_sim PRIVATE ${CALIB_WARNINGS})

@@ -1,4 +1,4 @@
-#include "sim/area.hpp"
+#include "calib/sim/area.hpp"
 
 #include <GeographicLib/Geocentric.hpp>
 #include <GeographicLib/Geodesic.hpp>
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "sim/earth.hpp"
+#include "calib/sim/earth.hpp"
 
 namespace calib::sim {
 

@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
-#include "core/earth_orientation.hpp"
-#include "core/types.hpp"
-#include "sim/config.hpp"
-#include "sim/orbit.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/core/types.hpp"
+#include "calib/sim/config.hpp"
+#include "calib/sim/orbit.hpp"
 
 namespace calib::sim {
 

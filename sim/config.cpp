@@ -1,4 +1,4 @@
-#include "sim/config.hpp"
+#include "calib/sim/config.hpp"
 
 #include <algorithm>
 #include <cmath>

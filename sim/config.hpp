@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "core/earth_orientation.hpp"
-#include "core/types.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib::sim {
 

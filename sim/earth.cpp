@@ -1,4 +1,4 @@
-#include "sim/earth.hpp"
+#include "calib/sim/earth.hpp"
 
 #include <GeographicLib/Geocentric.hpp>
 #include <GeographicLib/Geodesic.hpp>

@@ -6,10 +6,10 @@
 // and pole_I = C_JI^T z_J, the pole at that instant. This ignores the rate of
 // precession-nutation and polar motion (~1e-11 rad/s, i.e. < 0.1 mm/s at 7000 km)
 // and length-of-day variations (~1e-12 relative): both far below GPS velocity noise.
-#include "core/earth_orientation.hpp"
-#include "core/types.hpp"
-#include "sim/config.hpp"
-#include "sim/orbit.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/core/types.hpp"
+#include "calib/sim/config.hpp"
+#include "calib/sim/orbit.hpp"
 
 namespace calib::sim {
 

@@ -1,4 +1,4 @@
-#include "sim/guidance.hpp"
+#include "calib/sim/guidance.hpp"
 
 #include <algorithm>
 #include <cmath>

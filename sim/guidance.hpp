@@ -14,7 +14,7 @@
 // exposure's attitude.
 #include <vector>
 
-#include "core/types.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib::sim {
 

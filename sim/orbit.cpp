@@ -1,4 +1,4 @@
-#include "sim/orbit.hpp"
+#include "calib/sim/orbit.hpp"
 
 #include <cmath>
 #include <stdexcept>

@@ -10,8 +10,8 @@
 // tests/sim/test_orbit.cpp checks the default against a 0.5 s step.
 #include <vector>
 
-#include "core/types.hpp"
-#include "sim/config.hpp"
+#include "calib/core/types.hpp"
+#include "calib/sim/config.hpp"
 
 namespace calib::sim {
 

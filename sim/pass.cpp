@@ -1,4 +1,4 @@
-#include "sim/pass.hpp"
+#include "calib/sim/pass.hpp"
 
 #include <algorithm>
 #include <cmath>

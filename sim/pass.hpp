@@ -12,10 +12,10 @@
 // tracker and a GPS sample, so interpolating at an exposure returns that sample.
 #include <vector>
 
-#include "sim/area.hpp"
-#include "sim/config.hpp"
-#include "sim/earth.hpp"
-#include "sim/orbit.hpp"
+#include "calib/sim/area.hpp"
+#include "calib/sim/config.hpp"
+#include "calib/sim/earth.hpp"
+#include "calib/sim/orbit.hpp"
 
 namespace calib::sim {
 

@@ -15,7 +15,7 @@
 #include <cstddef>
 #include <vector>
 
-#include "sim/variant.hpp"
+#include "calib/sim/variant.hpp"
 
 namespace calib::sim {
 
@@ -29,6 +29,14 @@ inline std::vector<double> tick_times(const VariantData& v, double period_s, dou
   t.erase(std::unique(t.begin(), t.end()), t.end());
   if (!t.empty()) t.push_back(grid(t.back() + flush_s));
   return t;
+}
+
+// The rig's sim clock: calib-sim ticks every kTickPeriodS, and the final flush
+// comes one period after the task's max_wait_s, so everything pending has
+// resolved or timed out. The in-process replay and calib-sim both use this.
+inline constexpr double kTickPeriodS = 0.25;
+inline std::vector<double> rig_tick_times(const VariantData& v, double max_wait_s) {
+  return tick_times(v, kTickPeriodS, max_wait_s + kTickPeriodS);
 }
 
 struct PlaybackCursor {

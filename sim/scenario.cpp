@@ -1,4 +1,4 @@
-#include "sim/scenario.hpp"
+#include "calib/sim/scenario.hpp"
 
 #include <cmath>
 #include <fstream>

@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-#include "sim/config.hpp"
+#include "calib/sim/config.hpp"
 
 namespace calib::sim {
 

@@ -1,8 +1,8 @@
-#include "sim/sensors.hpp"
+#include "calib/sim/sensors.hpp"
 
 #include <cmath>
 
-#include "core/rotations.hpp"
+#include "calib/core/rotations.hpp"
 
 namespace calib::sim {
 

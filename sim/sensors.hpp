@@ -4,10 +4,10 @@
 // rejected measurement never shifts the noise of the next.
 #include <optional>
 
-#include "core/camera.hpp"
-#include "core/sensor_samples.hpp"
-#include "core/types.hpp"
-#include "sim/random.hpp"
+#include "calib/core/camera.hpp"
+#include "calib/core/sensor_samples.hpp"
+#include "calib/core/types.hpp"
+#include "calib/sim/random.hpp"
 
 namespace calib::sim {
 

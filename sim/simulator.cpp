@@ -1,16 +1,16 @@
-#include "sim/simulator.hpp"
+#include "calib/sim/simulator.hpp"
 
 #include <algorithm>
 #include <stdexcept>
 #include <tuple>
 #include <utility>
 
-#include "core/rotations.hpp"
-#include "sim/area.hpp"
-#include "sim/earth.hpp"
-#include "sim/guidance.hpp"
-#include "sim/random.hpp"
-#include "sim/sensors.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/sim/area.hpp"
+#include "calib/sim/earth.hpp"
+#include "calib/sim/guidance.hpp"
+#include "calib/sim/random.hpp"
+#include "calib/sim/sensors.hpp"
 
 namespace calib::sim {
 

@@ -19,10 +19,10 @@
 #include <string>
 #include <vector>
 
-#include "sim/config.hpp"
-#include "sim/orbit.hpp"
-#include "sim/pass.hpp"
-#include "sim/variant.hpp"
+#include "calib/sim/config.hpp"
+#include "calib/sim/orbit.hpp"
+#include "calib/sim/pass.hpp"
+#include "calib/sim/variant.hpp"
 
 namespace calib::sim {
 

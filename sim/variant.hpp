@@ -7,10 +7,10 @@
 #include <utility>
 #include <vector>
 
-#include "core/camera.hpp"
-#include "core/earth_orientation.hpp"
-#include "core/sensor_samples.hpp"
-#include "core/types.hpp"
+#include "calib/core/camera.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/core/sensor_samples.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib::sim {
 

@@ -8,3 +8,11 @@ foreach(dir core task sim ground dds e2e bench)
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# The layer check (tools/check_layers.py) proves it catches a bad edge.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME tools.check_layers_self_test COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/check_layers.py --self-test)
+  add_test(NAME tools.check_layers COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/check_layers.py ${CMAKE_SOURCE_DIR})
+  set_tests_properties(tools.check_layers_self_test tools.check_layers PROPERTIES LABELS tools TIMEOUT 60)
+endif()

@@ -1,7 +1,7 @@
 # calib-task: the flight calibration task as a DDS process. Flight rules
 # (-fno-exceptions -fno-rtti) for the node library and the executable.
 add_library(calib_task_node STATIC task_node.cpp)
-target_include_directories(calib_task_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+calib_public_headers(calib_task_node app)
 target_link_libraries(calib_task_node PUBLIC calib_dds calib_task)
 target_compile_options(calib_task_node PRIVATE ${CALIB_FSW_FLAGS} ${CALIB_WARNINGS})
 

@@ -16,9 +16,9 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "app/task_node.hpp"
-#include "dds/environment.hpp"
-#include "dds/signals.hpp"
+#include "calib/app/task_node.hpp"
+#include "calib/dds/environment.hpp"
+#include "calib/dds/signals.hpp"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "app/task_node.hpp"
+#include "calib/app/task_node.hpp"
 
 #include <cstdarg>
 #include <cstdio>

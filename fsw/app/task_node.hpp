@@ -23,11 +23,11 @@
 #include <cstdint>
 
 #include "calib_topics.h"
-#include "dds/convert.hpp"
-#include "dds/entities.hpp"
-#include "dds/protocol.hpp"
-#include "dds/signals.hpp"
-#include "task/calibration_task.hpp"
+#include "calib/dds/convert.hpp"
+#include "calib/dds/entities.hpp"
+#include "calib/dds/protocol.hpp"
+#include "calib/dds/signals.hpp"
+#include "calib/task/calibration_task.hpp"
 
 namespace calib::app {
 

@@ -1,4 +1,4 @@
-#include "core/camera.hpp"
+#include "calib/core/camera.hpp"
 
 #include <cmath>
 

@@ -3,8 +3,8 @@
 // pointing away from the scene. The image of a ground point lies on the focal
 // plane z = +f, and the unit vector from the point to the projection centre is
 //   e_K = [x, y, f]^T / |[x, y, f]|.
-#include "core/status.hpp"
-#include "core/types.hpp"
+#include "calib/core/status.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib {
 

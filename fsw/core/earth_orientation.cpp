@@ -1,4 +1,4 @@
-#include "core/earth_orientation.hpp"
+#include "calib/core/earth_orientation.hpp"
 
 #include <erfa.h>
 

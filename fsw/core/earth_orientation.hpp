@@ -5,7 +5,7 @@
 //
 // Time: the sim clock counts seconds t from an epoch given as a UTC Julian date.
 // TT = UTC + (TAI - UTC) + 32.184 s; UT1 = UTC + (UT1 - UTC). Polar motion xp, yp.
-#include "core/types.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib {
 

@@ -20,8 +20,8 @@
 // is allowed: its D entry stays zero and it takes no part in the updates.
 #include <cmath>
 
-#include "core/status.hpp"
-#include "core/types.hpp"
+#include "calib/core/status.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib {
 

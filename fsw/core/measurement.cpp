@@ -1,9 +1,9 @@
-#include "core/measurement.hpp"
+#include "calib/core/measurement.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
-#include "core/rotations.hpp"
+#include "calib/core/rotations.hpp"
 
 namespace calib {
 

@@ -3,8 +3,8 @@
 // small rotation, in frame E, that takes the model C*_EK to the true C_EK:
 //   C_EK = [E3 + Phi(theta)] C*_EK.
 // Every Jacobian here has a finite-difference test in tests/core.
-#include "core/status.hpp"
-#include "core/types.hpp"
+#include "calib/core/status.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib {
 

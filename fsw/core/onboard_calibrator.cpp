@@ -1,9 +1,9 @@
-#include "core/onboard_calibrator.hpp"
+#include "calib/core/onboard_calibrator.hpp"
 
 #include <cmath>
 
-#include "core/measurement.hpp"
-#include "core/rotations.hpp"
+#include "calib/core/measurement.hpp"
+#include "calib/core/rotations.hpp"
 
 namespace calib {
 

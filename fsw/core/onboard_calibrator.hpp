@@ -24,10 +24,10 @@
 #include <array>
 #include <cstdint>
 
-#include "core/camera.hpp"
-#include "core/fuzzy_observer.hpp"
-#include "core/status.hpp"
-#include "core/types.hpp"
+#include "calib/core/camera.hpp"
+#include "calib/core/fuzzy_observer.hpp"
+#include "calib/core/status.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib {
 

@@ -1,4 +1,4 @@
-#include "core/rotations.hpp"
+#include "calib/core/rotations.hpp"
 
 #include <algorithm>
 #include <cmath>

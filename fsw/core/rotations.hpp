@@ -5,8 +5,8 @@
 //  - rot_exp(v) = exp(Phi(v)): for a small v, rot_exp(v) ~ E3 + Phi(v).
 //  - A quaternion q_AB (Hamilton, scalar w first in storage/IDL) has
 //    dcm_from_quaternion(q_AB) == C_AB, i.e. v_A = q_AB * v_B * conj(q_AB).
-#include "core/status.hpp"
-#include "core/types.hpp"
+#include "calib/core/status.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib {
 

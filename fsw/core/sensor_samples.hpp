@@ -4,7 +4,7 @@
 // Times are sim-clock seconds since the scenario epoch (core/earth_orientation.hpp).
 #include <cstdint>
 
-#include "core/types.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib {
 

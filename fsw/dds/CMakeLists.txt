@@ -15,7 +15,7 @@ add_library(calib_dds STATIC
   environment.cpp
   signals.cpp
 )
-target_include_directories(calib_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+calib_public_headers(calib_dds dds)
 target_link_libraries(calib_dds PUBLIC calib_idl calib_task calib_core CycloneDDS::ddsc Threads::Threads)
 target_compile_definitions(calib_dds PRIVATE CALIB_CYCLONEDDS_CONFIG="${CALIB_CYCLONEDDS_CONFIG}")
 target_compile_options(calib_dds PRIVATE ${CALIB_FSW_FLAGS} ${CALIB_WARNINGS})

@@ -1,4 +1,4 @@
-#include "dds/convert.hpp"
+#include "calib/dds/convert.hpp"
 
 #include <cmath>
 #include <cstring>

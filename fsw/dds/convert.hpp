@@ -6,14 +6,14 @@
 #include <cstdint>
 
 #include "calib_topics.h"
-#include "core/camera.hpp"
-#include "core/earth_orientation.hpp"
-#include "core/sensor_samples.hpp"
-#include "core/status.hpp"
-#include "core/types.hpp"
-#include "dds/protocol.hpp"
-#include "task/calibration_task.hpp"
-#include "task/onboard_tuning.hpp"
+#include "calib/core/camera.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/core/sensor_samples.hpp"
+#include "calib/core/status.hpp"
+#include "calib/core/types.hpp"
+#include "calib/dds/protocol.hpp"
+#include "calib/task/calibration_task.hpp"
+#include "calib/task/onboard_tuning.hpp"
 
 namespace calib::dds {
 

@@ -6,9 +6,9 @@
 // created from it (members are destroyed in reverse order).
 #include <cstdint>
 
-#include "dds/dds.h"
-#include "dds/qos.hpp"
-#include "dds/topics.hpp"
+#include <dds/dds.h>
+#include "calib/dds/qos.hpp"
+#include "calib/dds/topics.hpp"
 
 namespace calib::dds {
 

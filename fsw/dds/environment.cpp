@@ -1,4 +1,4 @@
-#include "dds/environment.hpp"
+#include "calib/dds/environment.hpp"
 
 #include <cstdio>
 #include <cstdlib>

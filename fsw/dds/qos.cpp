@@ -1,4 +1,4 @@
-#include "dds/qos.hpp"
+#include "calib/dds/qos.hpp"
 
 namespace calib::dds {
 

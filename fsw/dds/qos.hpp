@@ -3,8 +3,8 @@
 // The table (and the reasons) is in qos.cpp and docs/dds.md.
 #include <cstdint>
 
-#include "dds/dds.h"
-#include "dds/topics.hpp"
+#include <dds/dds.h>
+#include "calib/dds/topics.hpp"
 
 namespace calib::dds {
 

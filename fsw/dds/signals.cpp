@@ -1,4 +1,4 @@
-#include "dds/signals.hpp"
+#include "calib/dds/signals.hpp"
 
 namespace calib::dds {
 

@@ -13,7 +13,7 @@
 #include <pthread.h>
 #include <signal.h>
 
-#include "dds/dds.h"
+#include <dds/dds.h>
 
 namespace calib::dds {
 

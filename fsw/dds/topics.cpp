@@ -1,4 +1,4 @@
-#include "dds/topics.hpp"
+#include "calib/dds/topics.hpp"
 
 namespace calib::dds {
 

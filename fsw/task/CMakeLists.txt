@@ -4,6 +4,6 @@ add_library(calib_task STATIC
   interpolation.cpp
   calibration_task.cpp
 )
-# Headers are included as "task/..." through calib_core's include directory (fsw/).
+calib_public_headers(calib_task task)
 target_link_libraries(calib_task PUBLIC calib_core)
 target_compile_options(calib_task PRIVATE ${CALIB_FSW_FLAGS} ${CALIB_WARNINGS})

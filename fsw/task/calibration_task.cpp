@@ -1,9 +1,9 @@
-#include "task/calibration_task.hpp"
+#include "calib/task/calibration_task.hpp"
 
 #include <cmath>
 
-#include "core/camera.hpp"
-#include "core/rotations.hpp"
+#include "calib/core/camera.hpp"
+#include "calib/core/rotations.hpp"
 
 namespace calib {
 

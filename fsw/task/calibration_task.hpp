@@ -15,14 +15,14 @@
 #include <array>
 #include <cstdint>
 
-#include "core/earth_orientation.hpp"
-#include "core/onboard_calibrator.hpp"
-#include "core/sensor_samples.hpp"
-#include "core/status.hpp"
-#include "core/types.hpp"
-#include "task/interpolation.hpp"
-#include "task/ring_buffer.hpp"
-#include "task/task_status.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/core/onboard_calibrator.hpp"
+#include "calib/core/sensor_samples.hpp"
+#include "calib/core/status.hpp"
+#include "calib/core/types.hpp"
+#include "calib/task/interpolation.hpp"
+#include "calib/task/ring_buffer.hpp"
+#include "calib/task/task_status.hpp"
 
 namespace calib {
 

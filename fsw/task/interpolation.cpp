@@ -1,9 +1,9 @@
-#include "task/interpolation.hpp"
+#include "calib/task/interpolation.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-#include "core/rotations.hpp"
+#include "calib/core/rotations.hpp"
 
 namespace calib {
 

@@ -18,11 +18,11 @@
 #include <cmath>
 #include <limits>
 
-#include "core/earth_orientation.hpp"
-#include "core/onboard_calibrator.hpp"
-#include "core/sensor_samples.hpp"
-#include "core/types.hpp"
-#include "task/task_status.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/core/onboard_calibrator.hpp"
+#include "calib/core/sensor_samples.hpp"
+#include "calib/core/types.hpp"
+#include "calib/task/task_status.hpp"
 
 namespace calib {
 

@@ -18,8 +18,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/onboard_calibrator.hpp"
-#include "core/types.hpp"
+#include "calib/core/onboard_calibrator.hpp"
+#include "calib/core/types.hpp"
 
 namespace calib {
 

@@ -9,7 +9,7 @@
 // its calib::Status.
 #include <cstdint>
 
-#include "core/status.hpp"
+#include "calib/core/status.hpp"
 
 namespace calib {
 

@@ -4,6 +4,6 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
 add_library(calib_ground_dds STATIC monitor.cpp monitor_command.cpp)
-target_include_directories(calib_ground_dds PUBLIC ${CMAKE_SOURCE_DIR})
+calib_public_headers(calib_ground_dds ground/dds)
 target_link_libraries(calib_ground_dds PUBLIC calib_ground calib_dds CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(calib_ground_dds PRIVATE ${CALIB_WARNINGS})

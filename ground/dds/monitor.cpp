@@ -1,4 +1,4 @@
-#include "ground/dds/monitor.hpp"
+#include "calib/ground/dds/monitor.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -13,14 +13,14 @@
 #include <string>
 #include <vector>
 
-#include "core/rotations.hpp"
-#include "dds/convert.hpp"
-#include "dds/entities.hpp"
-#include "dds/environment.hpp"
-#include "dds/protocol.hpp"
-#include "dds/signals.hpp"
-#include "ground/plot.hpp"
-#include "task/calibration_task.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/dds/convert.hpp"
+#include "calib/dds/entities.hpp"
+#include "calib/dds/environment.hpp"
+#include "calib/dds/protocol.hpp"
+#include "calib/dds/signals.hpp"
+#include "calib/ground/plot.hpp"
+#include "calib/task/calibration_task.hpp"
 
 namespace calib::ground {
 

@@ -1,4 +1,4 @@
-#include "ground/dds/monitor_command.hpp"
+#include "calib/ground/dds/monitor_command.hpp"
 
 namespace calib::ground {
 

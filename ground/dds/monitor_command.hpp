@@ -3,7 +3,7 @@
 // ground tool's CLI11 app (ground/main.cpp).
 #include <CLI/CLI.hpp>
 
-#include "ground/dds/monitor.hpp"
+#include "calib/ground/dds/monitor.hpp"
 
 namespace calib::ground {
 

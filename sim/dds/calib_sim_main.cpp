@@ -13,11 +13,11 @@
 #include <string>
 #include <thread>
 
-#include "dds/environment.hpp"
-#include "dds/protocol.hpp"
-#include "dds/signals.hpp"
-#include "lockstep_player.hpp"
-#include "sil_run.hpp"
+#include "calib/dds/environment.hpp"
+#include "calib/dds/protocol.hpp"
+#include "calib/dds/signals.hpp"
+#include "calib/sim/dds/lockstep_player.hpp"
+#include "calib/sim/dds/sil_run.hpp"
 
 using namespace calib;
 

@@ -1,4 +1,4 @@
-#include "lockstep_player.hpp"
+#include "calib/sim/dds/lockstep_player.hpp"
 
 #include <chrono>
 #include <cstdio>
@@ -6,8 +6,8 @@
 #include <stdexcept>
 #include <unistd.h>
 
-#include "dds/convert.hpp"
-#include "dds/protocol.hpp"
+#include "calib/dds/convert.hpp"
+#include "calib/dds/protocol.hpp"
 
 namespace calib::sil {
 

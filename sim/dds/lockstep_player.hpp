@@ -12,10 +12,10 @@
 #include <string>
 
 #include "calib_topics.h"
-#include "dds/entities.hpp"
-#include "dds/signals.hpp"
-#include "sil_run.hpp"
-#include "sim/playback.hpp"
+#include "calib/dds/entities.hpp"
+#include "calib/dds/signals.hpp"
+#include "calib/sim/dds/sil_run.hpp"
+#include "calib/sim/playback.hpp"
 
 namespace calib::sil {
 

@@ -1,13 +1,13 @@
-#include "sil_run.hpp"
+#include "calib/sim/dds/sil_run.hpp"
 
 #include <algorithm>
 
-#include "dds/protocol.hpp"
-#include "ground/onboard_replay.hpp"
-#include "ground/sensor_noise.hpp"
-#include "sim/playback.hpp"
-#include "sim/scenario.hpp"
-#include "sim/simulator.hpp"
+#include "calib/dds/protocol.hpp"
+#include "calib/task/calibration_task.hpp"
+#include "calib/sim/sensor_noise.hpp"
+#include "calib/sim/playback.hpp"
+#include "calib/sim/scenario.hpp"
+#include "calib/sim/simulator.hpp"
 
 #ifndef CALIB_SCENARIO_DIR
 #define CALIB_SCENARIO_DIR "sim/scenarios"
@@ -18,8 +18,7 @@ namespace calib::sil {
 std::string default_scenario_path() { return std::string(CALIB_SCENARIO_DIR) + "/table3.toml"; }
 
 std::vector<double> sil_tick_times(const sim::VariantData& v) {
-  const double period = ground::kTickPeriodS;
-  return sim::tick_times(v, period, TaskConfig{}.max_wait_s + period);
+  return sim::rig_tick_times(v, TaskConfig{}.max_wait_s);
 }
 
 SilRun make_sil_run(const SilOptions& opt) {
@@ -34,7 +33,7 @@ SilRun make_sil_run(const SilOptions& opt) {
   r.setup.C_EK_model = r.v.C_EK_model;
   r.setup.eop = r.v.eop;
   r.setup.n_trackers = r.v.n_trackers;
-  r.setup.noise = ground::sensor_noise(r.cfg);
+  r.setup.noise = sim::sensor_noise(r.cfg);
   r.setup.catalogue_count = static_cast<std::uint32_t>(r.v.catalogue.size());
   r.ticks = sil_tick_times(r.v);
   return r;

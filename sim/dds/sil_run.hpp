@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "dds/convert.hpp"
-#include "sim/config.hpp"
-#include "sim/variant.hpp"
+#include "calib/dds/convert.hpp"
+#include "calib/sim/config.hpp"
+#include "calib/sim/variant.hpp"
 
 namespace calib::sil {
 
@@ -36,7 +36,7 @@ struct SilRun {
 // Throws (std::exception) on a bad scenario file or option.
 SilRun make_sil_run(const SilOptions& opt);
 
-// The tick grid of the rig: ground::kTickPeriodS and, for the final flush,
+// The tick grid of the rig (sim::rig_tick_times) with, for the final flush,
 // the flight default TaskConfig::max_wait_s (the same as ground::replay_task).
 std::vector<double> sil_tick_times(const sim::VariantData& v);
 

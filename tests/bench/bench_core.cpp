@@ -4,8 +4,8 @@
 
 #include <vector>
 
-#include "core/fuzzy_observer.hpp"
-#include "core/onboard_calibrator.hpp"
+#include "calib/core/fuzzy_observer.hpp"
+#include "calib/core/onboard_calibrator.hpp"
 #include "synthetic.hpp"
 
 using namespace calib;

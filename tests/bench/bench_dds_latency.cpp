@@ -31,14 +31,14 @@
 #include <unistd.h>
 #include <vector>
 
-#include "dds/entities.hpp"
-#include "dds/environment.hpp"
-#include "ground/onboard_replay.hpp"
-#include "ground/sensor_noise.hpp"
-#include "lockstep_player.hpp"
+#include "calib/dds/entities.hpp"
+#include "calib/dds/environment.hpp"
+#include "calib/ground/onboard_replay.hpp"
+#include "calib/sim/sensor_noise.hpp"
+#include "calib/sim/dds/lockstep_player.hpp"
 #include "process.hpp"
-#include "sil_run.hpp"
-#include "sim/playback.hpp"
+#include "calib/sim/dds/sil_run.hpp"
+#include "calib/sim/playback.hpp"
 
 using namespace calib;
 using Clock = std::chrono::steady_clock;
@@ -212,7 +212,7 @@ BENCHMARK(BM_TickRoundTrip)->UseManualTime()->Unit(benchmark::kMicrosecond)->Ite
 void BM_InProcessImageTick(benchmark::State& state) {
   const sil::SilRun& run = table3();
   const std::vector<bool> image = image_ticks(run);
-  const OnboardConfig onboard = make_onboard_config(ground::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model);
+  const OnboardConfig onboard = make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model);
   const TaskConfig config = ground::task_config_for(run.v, onboard);
   auto task = std::make_unique<CalibrationTask>();
   sim::PlaybackCursor cursor;

@@ -6,11 +6,11 @@
 #include <cmath>
 #include <vector>
 
-#include "core/camera.hpp"
-#include "core/onboard_calibrator.hpp"
-#include "core/rotations.hpp"
-#include "core/types.hpp"
-#include "../../sim/random.hpp"
+#include "calib/core/camera.hpp"
+#include "calib/core/onboard_calibrator.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/core/types.hpp"
+#include "calib/sim/random.hpp"
 
 namespace calib::synth {
 

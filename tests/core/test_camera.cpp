@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "core/camera.hpp"
+#include "calib/core/camera.hpp"
 
 using namespace calib;
 

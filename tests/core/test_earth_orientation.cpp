@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "core/earth_orientation.hpp"
-#include "core/rotations.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/core/rotations.hpp"
 
 using namespace calib;
 

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <vector>
 
-#include "core/fuzzy_observer.hpp"
-#include "../../sim/random.hpp"
+#include "calib/core/fuzzy_observer.hpp"
+#include "calib/sim/random.hpp"
 
 using namespace calib;
 

@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "core/measurement.hpp"
-#include "core/rotations.hpp"
+#include "calib/core/measurement.hpp"
+#include "calib/core/rotations.hpp"
 #include "fd.hpp"
 #include "synthetic.hpp"
 

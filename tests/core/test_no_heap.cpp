@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "allocation_counter.hpp"
-#include "core/onboard_calibrator.hpp"
+#include "calib/core/onboard_calibrator.hpp"
 #include "synthetic.hpp"
 
 using namespace calib;

@@ -2,9 +2,9 @@
 
 #include <cmath>
 
-#include "core/measurement.hpp"
-#include "core/onboard_calibrator.hpp"
-#include "core/rotations.hpp"
+#include "calib/core/measurement.hpp"
+#include "calib/core/onboard_calibrator.hpp"
+#include "calib/core/rotations.hpp"
 #include "synthetic.hpp"
 
 using namespace calib;

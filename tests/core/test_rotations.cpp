@@ -2,9 +2,9 @@
 
 #include <cmath>
 
-#include "core/rotations.hpp"
+#include "calib/core/rotations.hpp"
 #include "fd.hpp"
-#include "../../sim/random.hpp"
+#include "calib/sim/random.hpp"
 
 using namespace calib;
 
@@ -51,7 +51,9 @@ TEST(Rotations, LogInvertsExpOverTheWholeRange) {
     const Vec3 v = angle * axis;
     const Vec3 back = rot_log(rot_exp(v));
     EXPECT_LT((rot_exp(back) - rot_exp(v)).cwiseAbs().maxCoeff(), 1e-9) << "angle " << angle;
-    if (angle < kPi - 1e-3) EXPECT_LT((back - v).norm(), 1e-12 + 1e-12 * angle) << "angle " << angle;
+    if (angle < kPi - 1e-3) {
+      EXPECT_LT((back - v).norm(), 1e-12 + 1e-12 * angle) << "angle " << angle;
+    }
   }
 }
 

@@ -11,15 +11,15 @@
 #include <thread>
 #include <unistd.h>
 
-#include "core/rotations.hpp"
-#include "dds/convert.hpp"
-#include "dds/entities.hpp"
-#include "dds/environment.hpp"
-#include "dds/protocol.hpp"
-#include "dds/qos.hpp"
-#include "ground/onboard_replay.hpp"
-#include "ground/sensor_noise.hpp"
-#include "sil_run.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/dds/convert.hpp"
+#include "calib/dds/entities.hpp"
+#include "calib/dds/environment.hpp"
+#include "calib/dds/protocol.hpp"
+#include "calib/dds/qos.hpp"
+#include "calib/ground/onboard_replay.hpp"
+#include "calib/sim/sensor_noise.hpp"
+#include "calib/sim/dds/sil_run.hpp"
 
 namespace calib::dds {
 namespace {
@@ -104,7 +104,7 @@ TEST(Convert, ConfigTopicGivesTheGroundToolsTaskConfig) {
   ASSERT_EQ(from_msg(m, back), Status::kOk);
   const TaskConfig got = task_config(back);
   const TaskConfig want = ground::task_config_for(
-      run.v, make_onboard_config(ground::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model));
+      run.v, make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model));
   EXPECT_EQ(bits(got.onboard.camera.focal_length_m), bits(want.onboard.camera.focal_length_m));
   EXPECT_TRUE(got.onboard.C_EK_model == want.onboard.C_EK_model);
   EXPECT_TRUE(got.onboard.P0 == want.onboard.P0);

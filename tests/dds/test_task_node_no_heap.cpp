@@ -18,12 +18,12 @@
 #include <thread>
 #include <unistd.h>
 
-#include "app/task_node.hpp"
-#include "dds/environment.hpp"
-#include "ground/onboard_replay.hpp"
-#include "ground/sensor_noise.hpp"
-#include "lockstep_player.hpp"
-#include "sil_run.hpp"
+#include "calib/app/task_node.hpp"
+#include "calib/dds/environment.hpp"
+#include "calib/ground/onboard_replay.hpp"
+#include "calib/sim/sensor_noise.hpp"
+#include "calib/sim/dds/lockstep_player.hpp"
+#include "calib/sim/dds/sil_run.hpp"
 
 extern "C" {
 void* __libc_malloc(std::size_t);
@@ -131,7 +131,7 @@ TEST(TaskNodeNoHeap, LockStepRunWithoutOperatorNewInTheLoop) {
               "(%.1f per tick), 0 operator new\n",
               run.ticks.size(), mallocs, static_cast<double>(mallocs) / static_cast<double>(run.ticks.size()));
 
-  const OnboardConfig onboard = make_onboard_config(ground::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model);
+  const OnboardConfig onboard = make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model);
   const ground::ReplayResult ref = ground::replay_task(run.v, ground::task_config_for(run.v, onboard));
   const CalibrationEstimate& e = g_node.task().estimate();
   EXPECT_EQ(e.sequence, ref.estimate.sequence);

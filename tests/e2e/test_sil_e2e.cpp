@@ -15,14 +15,14 @@
 #include <string>
 #include <vector>
 
-#include "dds/entities.hpp"
-#include "dds/environment.hpp"
-#include "dds/protocol.hpp"
-#include "ground/onboard_replay.hpp"
-#include "ground/sensor_noise.hpp"
+#include "calib/dds/entities.hpp"
+#include "calib/dds/environment.hpp"
+#include "calib/dds/protocol.hpp"
+#include "calib/ground/onboard_replay.hpp"
+#include "calib/sim/sensor_noise.hpp"
 #include "process.hpp"
-#include "sil_run.hpp"
-#include "task/onboard_tuning.hpp"
+#include "calib/sim/dds/sil_run.hpp"
+#include "calib/task/onboard_tuning.hpp"
 
 using calib::test::now_s;
 using calib::test::Process;
@@ -85,7 +85,7 @@ const Reference& reference() {
     r.run = calib::sil::make_sil_run(calib::sil::SilOptions{});
     const calib::sim::VariantData& v = r.run.v;
     const calib::OnboardConfig onboard =
-        calib::make_onboard_config(calib::ground::sensor_noise(r.run.cfg), v.camera_model, v.C_EK_model);
+        calib::make_onboard_config(calib::sim::sensor_noise(r.run.cfg), v.camera_model, v.C_EK_model);
     r.replay = calib::ground::replay_task(v, calib::ground::task_config_for(v, onboard), true);
     return r;
   }();

@@ -3,17 +3,17 @@
 
 #include <cmath>
 
-#include "core/rotations.hpp"
-#include "ground/calibration_data.hpp"
-#include "ground/experiment.hpp"
-#include "ground/georeference.hpp"
-#include "ground/known_marker_lsq.hpp"
-#include "ground/monte_carlo.hpp"
-#include "ground/onboard_replay.hpp"
-#include "ground/sensor_noise.hpp"
-#include "sim/random.hpp"
-#include "sim/scenario.hpp"
-#include "sim/simulator.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/ground/calibration_data.hpp"
+#include "calib/ground/experiment.hpp"
+#include "calib/ground/georeference.hpp"
+#include "calib/ground/known_marker_lsq.hpp"
+#include "calib/ground/monte_carlo.hpp"
+#include "calib/ground/onboard_replay.hpp"
+#include "calib/sim/sensor_noise.hpp"
+#include "calib/sim/random.hpp"
+#include "calib/sim/scenario.hpp"
+#include "calib/sim/simulator.hpp"
 
 using namespace calib;
 using namespace calib::ground;

@@ -5,15 +5,15 @@
 #include <cmath>
 #include <thread>
 
-#include "core/rotations.hpp"
-#include "ground/bundle_adjustment.hpp"
-#include "ground/calibration_data.hpp"
-#include "ground/georeference.hpp"
-#include "ground/sensor_noise.hpp"
-#include "ground/unknown_experiment.hpp"
-#include "ground/unknown_markers.hpp"
-#include "sim/scenario.hpp"
-#include "sim/simulator.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/ground/bundle_adjustment.hpp"
+#include "calib/ground/calibration_data.hpp"
+#include "calib/ground/georeference.hpp"
+#include "calib/sim/sensor_noise.hpp"
+#include "calib/ground/unknown_experiment.hpp"
+#include "calib/ground/unknown_markers.hpp"
+#include "calib/sim/scenario.hpp"
+#include "calib/sim/simulator.hpp"
 
 using namespace calib;
 using namespace calib::ground;

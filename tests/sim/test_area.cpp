@@ -2,9 +2,9 @@
 
 #include <cmath>
 
-#include "sim/area.hpp"
-#include "sim/earth.hpp"
-#include "sim/simulator.hpp"
+#include "calib/sim/area.hpp"
+#include "calib/sim/earth.hpp"
+#include "calib/sim/simulator.hpp"
 
 using namespace calib;
 using namespace calib::sim;

@@ -2,9 +2,9 @@
 
 #include <cmath>
 
-#include "core/earth_orientation.hpp"
-#include "sim/earth.hpp"
-#include "sim/orbit.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/sim/earth.hpp"
+#include "calib/sim/orbit.hpp"
 
 using namespace calib;
 using namespace calib::sim;

@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include "sim/random.hpp"
+#include "calib/sim/random.hpp"
 
 using calib::sim::Rng;
 

@@ -5,8 +5,8 @@
 #include <sstream>
 #include <string>
 
-#include "sim/scenario.hpp"
-#include "sim/simulator.hpp"
+#include "calib/sim/scenario.hpp"
+#include "calib/sim/simulator.hpp"
 
 using namespace calib;
 using namespace calib::sim;

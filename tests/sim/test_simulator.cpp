@@ -6,11 +6,11 @@
 #include <thread>
 #include <vector>
 
-#include "core/camera.hpp"
-#include "core/measurement.hpp"
-#include "core/rotations.hpp"
-#include "sim/earth.hpp"
-#include "sim/simulator.hpp"
+#include "calib/core/camera.hpp"
+#include "calib/core/measurement.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/sim/earth.hpp"
+#include "calib/sim/simulator.hpp"
 
 using namespace calib;
 using namespace calib::sim;

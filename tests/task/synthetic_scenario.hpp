@@ -19,12 +19,12 @@
 #include <cstdint>
 #include <vector>
 
-#include "core/camera.hpp"
-#include "core/earth_orientation.hpp"
-#include "core/rotations.hpp"
-#include "core/sensor_samples.hpp"
-#include "core/types.hpp"
-#include "task/calibration_task.hpp"
+#include "calib/core/camera.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/core/sensor_samples.hpp"
+#include "calib/core/types.hpp"
+#include "calib/task/calibration_task.hpp"
 
 namespace calib::test {
 

@@ -7,9 +7,9 @@
 #include <cstring>
 #include <vector>
 
-#include "core/earth_orientation.hpp"
-#include "core/rotations.hpp"
-#include "task/interpolation.hpp"
+#include "calib/core/earth_orientation.hpp"
+#include "calib/core/rotations.hpp"
+#include "calib/task/interpolation.hpp"
 
 namespace calib {
 namespace {

@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
-#include "core/sensor_samples.hpp"
-#include "task/interpolation.hpp"
-#include "task/ring_buffer.hpp"
+#include "calib/core/sensor_samples.hpp"
+#include "calib/task/interpolation.hpp"
+#include "calib/task/ring_buffer.hpp"
 
 namespace calib {
 namespace {

@@ -9,9 +9,9 @@
 #include <random>
 #include <vector>
 
-#include "core/rotations.hpp"
+#include "calib/core/rotations.hpp"
 #include "synthetic_scenario.hpp"
-#include "task/calibration_task.hpp"
+#include "calib/task/calibration_task.hpp"
 
 namespace calib {
 namespace {

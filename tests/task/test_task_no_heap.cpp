@@ -12,9 +12,9 @@
 #include <vector>
 
 #include "allocation_counter.hpp"
-#include "core/rotations.hpp"
+#include "calib/core/rotations.hpp"
 #include "synthetic_scenario.hpp"
-#include "task/calibration_task.hpp"
+#include "calib/task/calibration_task.hpp"
 
 namespace calib {
 namespace {

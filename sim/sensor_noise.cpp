@@ -1,10 +1,10 @@
-#include "ground/sensor_noise.hpp"
+#include "calib/sim/sensor_noise.hpp"
 
 #include <cmath>
 
-namespace calib::ground {
+namespace calib::sim {
 
-SensorNoise sensor_noise(const sim::ScenarioConfig& cfg) {
+SensorNoise sensor_noise(const ScenarioConfig& cfg) {
   SensorNoise n;
   n.star_tracker_sigma_rad = cfg.star_tracker.sigma_rad / std::sqrt(static_cast<double>(cfg.star_tracker.count));
   n.gps_sigma_m = cfg.gps.position_sigma_m;
@@ -14,4 +14,4 @@ SensorNoise sensor_noise(const sim::ScenarioConfig& cfg) {
   return n;
 }
 
-}  // namespace calib::ground
+}  // namespace calib::sim
