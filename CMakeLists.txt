@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(tracker_camera_calibration VERSION 0.1.0 LANGUAGES C CXX)
+project(tracker_camera_calibration VERSION 0.2.0 LANGUAGES C CXX)
 # C is enabled because idlc_generate compiles its generated .c files inside the
 # targets that link the topic library (docs/dds.md, "code generation").
 
@@ -13,6 +13,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(CALIB_BUILD_TESTS "Build unit, end-to-end tests and benchmarks" ON)
 
+include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ERFA REQUIRED IMPORTED_TARGET erfa)
@@ -47,7 +48,10 @@ function(calib_public_headers target prefix)
     get_filename_component(name ${h} NAME)
     file(CREATE_LINK ${h} ${root}/calib/${prefix}/${name} SYMBOLIC)
   endforeach()
-  target_include_directories(${target} PUBLIC ${root})
+  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${root}>
+                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  # For cmake/install.cmake: installed libraries take their headers to include/calib/P/.
+  set_target_properties(${target} PROPERTIES CALIB_HEADERS "${headers}" CALIB_HEADER_PREFIX "${prefix}")
 endfunction()
 
 add_subdirectory(fsw)
@@ -57,6 +61,8 @@ foreach(dir idl sim sim/dds ground)
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+include(cmake/install.cmake)
 
 if(CALIB_BUILD_TESTS)
   enable_testing()

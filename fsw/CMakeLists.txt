@@ -11,7 +11,7 @@ calib_public_headers(calib_core core ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_link_libraries(calib_core PUBLIC Eigen3::Eigen PkgConfig::ERFA)
 target_compile_options(calib_core PRIVATE ${CALIB_FSW_FLAGS} ${CALIB_WARNINGS})
 
-foreach(dir task dds app)
+foreach(dir common task dds app)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

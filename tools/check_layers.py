@@ -18,20 +18,22 @@ import tempfile
 
 # folder -> include layers it may use (its own included).
 ALLOWED = {
+    "fsw/common": {"common"},
     "fsw/core": {"core"},
     "fsw/task": {"core", "task"},
-    "fsw/dds": {"core", "task", "dds"},
-    "fsw/app": {"core", "task", "dds", "app"},
-    "sim": {"core", "task", "sim"},
-    "sim/dds": {"core", "task", "dds", "sim", "sim/dds"},
-    "ground": {"core", "task", "sim", "ground"},
-    "ground/dds": {"core", "task", "dds", "sim", "ground", "ground/dds"},
+    "fsw/dds": {"common", "core", "task", "dds"},
+    "fsw/app": {"common", "core", "task", "dds", "app"},
+    "sim": {"common", "core", "task", "sim"},
+    "sim/dds": {"common", "core", "task", "dds", "sim", "sim/dds"},
+    "ground": {"common", "core", "task", "sim", "ground"},
+    "ground/dds": {"common", "core", "task", "dds", "sim", "ground", "ground/dds"},
 }
 # The calib-ground executable registers the monitor subcommand: the top of the tree.
 FILE_EXTRA = {"ground/main.cpp": {"ground/dds"}}
 # Headers of other projects a layer must not pull in (flight code stays DDS-,
 # file- and heap-library-free below the adapter).
 FORBIDDEN_SYSTEM = {
+    "fsw/common": ("dds/", "ceres", "toml", "nlohmann", "CLI/", "GeographicLib"),
     "fsw/core": ("dds/", "ceres", "toml", "nlohmann", "CLI/", "GeographicLib"),
     "fsw/task": ("dds/", "ceres", "toml", "nlohmann", "CLI/", "GeographicLib"),
 }
