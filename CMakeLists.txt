@@ -33,7 +33,8 @@ endif()
 # makes that T's only public include directory. A target therefore sees
 # "calib/P/x.hpp" of exactly the libraries it links, and an include edge that
 # goes up the layers fails to compile (tools/check_layers.py checks the same
-# from the sources, docs/architecture.md shows the graph).
+# from the sources; docs/architecture.md shows the graph and how to add a
+# header or a library).
 function(calib_public_headers target prefix)
   set(root ${CMAKE_BINARY_DIR}/include/${target})
   file(REMOVE_RECURSE ${root})
