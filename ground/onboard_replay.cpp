@@ -26,12 +26,7 @@ ReplayResult replay_task(const sim::VariantData& v, const TaskConfig& config, bo
 
   ReplayResult out;
   sim::PlaybackCursor cursor;
-  struct Sink {
-    CalibrationTask& t;
-    void operator()(const StarTrackerSample& x) { t.on_star_tracker(x); }
-    void operator()(const GpsFix& x) { t.on_gps(x); }
-    void operator()(const MarkerCentroid& x) { t.on_centroid(x); }
-  } sink{*task};
+  const TaskSink sink{*task};
   for (const double tick : sim::rig_tick_times(v, config.max_wait_s)) {
     sim::deliver_until(v, tick, cursor, sink);
     task->step(tick);

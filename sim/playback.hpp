@@ -9,22 +9,36 @@
 // between imaging passes cost nothing. A final tick at the last sample time +
 // `flush_s` lets the task resolve or time out whatever is still pending.
 // At a tick every not-yet-delivered sample with time <= tick is delivered,
-// star tracker first, then GPS, then centroids, each in the variant's order.
+// the inputs in the order of calib/task/input_channels.hpp (star tracker
+// first, then GPS, then centroids), each in the variant's order.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
+#include <tuple>
+#include <type_traits>
 #include <vector>
 
 #include "calib/sim/variant.hpp"
+#include "calib/task/input_channels.hpp"
 
 namespace calib::sim {
+
+// Where a variant records each input (time-sorted).
+inline constexpr auto kRecordedInputs =
+    std::make_tuple(&VariantData::star_tracker, &VariantData::gps, &VariantData::centroids);
+
+template <InputSample S>
+const std::vector<S>& recorded(const VariantData& v) {
+  return v.*std::get<std::vector<S> VariantData::*>(kRecordedInputs);
+}
 
 inline std::vector<double> tick_times(const VariantData& v, double period_s, double flush_s) {
   std::vector<double> t;
   const auto grid = [&](double ts) { return std::ceil(ts / period_s - 1e-9) * period_s; };
-  for (const auto& s : v.star_tracker) t.push_back(grid(s.t_s));
-  for (const auto& g : v.gps) t.push_back(grid(g.t_s));
-  for (const auto& c : v.centroids) t.push_back(grid(c.t_exposure_s));
+  for_each_input([&]<class S>(std::type_identity<S>) {
+    for (const S& s : recorded<S>(v)) t.push_back(grid(InputTraits<S>::time_of(s)));
+  });
   std::sort(t.begin(), t.end());
   t.erase(std::unique(t.begin(), t.end()), t.end());
   if (!t.empty()) t.push_back(grid(t.back() + flush_s));
@@ -39,23 +53,20 @@ inline std::vector<double> rig_tick_times(const VariantData& v, double max_wait_
   return tick_times(v, kTickPeriodS, max_wait_s + kTickPeriodS);
 }
 
+// Per input (kInputIndex), the number of its samples delivered so far.
 struct PlaybackCursor {
-  std::size_t star_tracker{0};
-  std::size_t gps{0};
-  std::size_t centroids{0};
+  std::array<std::size_t, kInputCount> delivered{};
 };
 
-// Delivers every sample with time <= tick not delivered yet. The sink has
-// overloads for StarTrackerSample, GpsFix and MarkerCentroid.
+// Delivers every sample with time <= tick not delivered yet. The sink takes
+// every input's sample type (e.g. calib::TaskSink, or a generic lambda).
 template <class Sink>
 void deliver_until(const VariantData& v, double tick, PlaybackCursor& c, Sink&& sink) {
-  while (c.star_tracker < v.star_tracker.size() && v.star_tracker[c.star_tracker].t_s <= tick) {
-    sink(v.star_tracker[c.star_tracker++]);
-  }
-  while (c.gps < v.gps.size() && v.gps[c.gps].t_s <= tick) sink(v.gps[c.gps++]);
-  while (c.centroids < v.centroids.size() && v.centroids[c.centroids].t_exposure_s <= tick) {
-    sink(v.centroids[c.centroids++]);
-  }
+  for_each_input([&]<class S>(std::type_identity<S>) {
+    const std::vector<S>& samples = recorded<S>(v);
+    std::size_t& next = c.delivered[kInputIndex<S>];
+    while (next < samples.size() && InputTraits<S>::time_of(samples[next]) <= tick) sink(samples[next++]);
+  });
 }
 
 }  // namespace calib::sim

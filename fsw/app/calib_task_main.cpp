@@ -60,50 +60,85 @@ bool parse_int(const char* s, long lo, long hi, long& out) {
   return true;
 }
 
-}  // namespace
+// The options that take a number in [lo, hi].
+struct DoubleOption {
+  const char* name;
+  double lo, hi;
+  double calib::app::TaskNodeOptions::*field;
+};
+constexpr DoubleOption kDoubleOptions[] = {
+    {"--idle-timeout-s", 0.0, 1e6, &calib::app::TaskNodeOptions::idle_timeout_s},
+    {"--stall-s", 0.01, 1e6, &calib::app::TaskNodeOptions::stall_s},
+    {"--sample-wait-s", 0.0, 1e6, &calib::app::TaskNodeOptions::sample_wait_s},
+    {"--health-period-s", 0.01, 1e6, &calib::app::TaskNodeOptions::health_period_s},
+    {"--linger-s", 0.0, 1e6, &calib::app::TaskNodeOptions::linger_s},
+};
 
-int main(int argc, char** argv) {
-  calib::app::TaskNodeOptions opt;
-  for (int i = 1; i < argc; ++i) {
-    const char* a = argv[i];
-    const char* v = i + 1 < argc ? argv[i + 1] : nullptr;
-    bool ok = true;
+// Parses argv[i] (and its value argv[i + 1], then advancing i). False on a bad argument.
+bool parse_argument(int argc, char** argv, int& i, calib::app::TaskNodeOptions& opt) {
+  const char* a = argv[i];
+  const char* v = i + 1 < argc ? argv[i + 1] : nullptr;
+  if (std::strcmp(a, "--serve") == 0) {
+    opt.serve = true;
+    return true;
+  }
+  if (std::strcmp(a, "--quiet") == 0) {
+    opt.verbose = false;
+    return true;
+  }
+  if (std::strcmp(a, "--domain") == 0) {
     long n = 0;
-    if (std::strcmp(a, "--help") == 0 || std::strcmp(a, "-h") == 0) {
+    ++i;
+    if (!parse_int(v, 0, 230, n)) return false;
+    opt.domain = static_cast<dds_domainid_t>(n);
+    return true;
+  }
+  for (const DoubleOption& o : kDoubleOptions) {
+    if (std::strcmp(a, o.name) != 0) continue;
+    ++i;
+    return parse_double(v, o.lo, o.hi, opt.*o.field);
+  }
+  return false;
+}
+
+// -1 to go on, otherwise the exit code (--help: 0, a bad argument: 2).
+int parse_options(int argc, char** argv, calib::app::TaskNodeOptions& opt) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
       usage(stdout);
       return 0;
-    } else if (std::strcmp(a, "--domain") == 0) {
-      ok = parse_int(v, 0, 230, n);
-      opt.domain = static_cast<dds_domainid_t>(n);
-      ++i;
-    } else if (std::strcmp(a, "--idle-timeout-s") == 0) {
-      ok = parse_double(v, 0.0, 1e6, opt.idle_timeout_s);
-      ++i;
-    } else if (std::strcmp(a, "--stall-s") == 0) {
-      ok = parse_double(v, 0.01, 1e6, opt.stall_s);
-      ++i;
-    } else if (std::strcmp(a, "--sample-wait-s") == 0) {
-      ok = parse_double(v, 0.0, 1e6, opt.sample_wait_s);
-      ++i;
-    } else if (std::strcmp(a, "--health-period-s") == 0) {
-      ok = parse_double(v, 0.01, 1e6, opt.health_period_s);
-      ++i;
-    } else if (std::strcmp(a, "--linger-s") == 0) {
-      ok = parse_double(v, 0.0, 1e6, opt.linger_s);
-      ++i;
-    } else if (std::strcmp(a, "--serve") == 0) {
-      opt.serve = true;
-    } else if (std::strcmp(a, "--quiet") == 0) {
-      opt.verbose = false;
-    } else {
-      ok = false;
     }
-    if (!ok) {
-      std::fprintf(stderr, "calib-task: bad argument '%s%s%s'\n", a, v != nullptr ? " " : "", v != nullptr ? v : "");
+    const int at = i;
+    if (!parse_argument(argc, argv, i, opt)) {
+      const char* v = at + 1 < argc ? argv[at + 1] : nullptr;
+      std::fprintf(stderr, "calib-task: bad argument '%s%s%s'\n", argv[at], v != nullptr ? " " : "",
+                   v != nullptr ? v : "");
       usage(stderr);
       return 2;
     }
   }
+  return -1;
+}
+
+int exit_code(calib::app::ExitReason why) {
+  switch (why) {
+    case calib::app::ExitReason::kEndOfRun:
+    case calib::app::ExitReason::kSignal:
+      return 0;
+    case calib::app::ExitReason::kIdleTimeout:
+      return 3;
+    case calib::app::ExitReason::kError:
+      break;
+  }
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  calib::app::TaskNodeOptions opt;
+  const int parsed = parse_options(argc, argv, opt);
+  if (parsed >= 0) return parsed;
 
   const char* uri = calib::dds::ensure_cyclone_config();
   // Signals are blocked before Cyclone starts its threads; one watcher takes them.
@@ -124,14 +159,5 @@ int main(int argc, char** argv) {
   }
   const calib::app::ExitReason why = g_node.run(signals);
   signals.stop();
-  switch (why) {
-    case calib::app::ExitReason::kEndOfRun:
-    case calib::app::ExitReason::kSignal:
-      return 0;
-    case calib::app::ExitReason::kIdleTimeout:
-      return 3;
-    case calib::app::ExitReason::kError:
-      break;
-  }
-  return 1;
+  return exit_code(why);
 }

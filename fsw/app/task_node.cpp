@@ -2,7 +2,7 @@
 
 #include <cstdarg>
 #include <cstdio>
-#include <ctime>
+#include <tuple>
 
 namespace calib::app {
 
@@ -12,14 +12,9 @@ using dds::LinkState;
 namespace {
 constexpr dds_duration_t kLoopTimeout = DDS_MSECS(100);
 constexpr double kMatchCheckPeriodS = 0.1;
-constexpr int kMaxTakeRounds = 64;  // bound of one drain pass per reader
 }  // namespace
 
-double TaskNode::now() const {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
+using dds::wall_now;
 
 void TaskNode::log(const char* fmt, ...) const {
   if (!opt_.verbose) return;
@@ -46,80 +41,42 @@ void TaskNode::set_state(LinkState s) {
 
 bool TaskNode::init(const TaskNodeOptions& opt) {
   opt_ = opt;
-  participant_ = dds::Participant(opt.domain);
-  if (!participant_.ok()) {
+  dds_return_t rc = node_.create(opt.domain);
+  if (!node_.participant().ok()) {
     std::fprintf(stderr, "calib-task: cannot create a participant on domain %d: %s\n", static_cast<int>(opt.domain),
-                 dds_strretcode(participant_.error()));
+                 dds_strretcode(rc));
     return false;
   }
-  t_st_ = dds::Topic::of<calib_msg_StarTrackerAttitude>(participant_);
-  t_gps_ = dds::Topic::of<calib_msg_GpsFix>(participant_);
-  t_cen_ = dds::Topic::of<calib_msg_MarkerCentroid>(participant_);
-  t_tick_ = dds::Topic::of<calib_msg_SimTick>(participant_);
-  t_ack_ = dds::Topic::of<calib_msg_TickAck>(participant_);
-  t_cfg_ = dds::Topic::of<calib_msg_CalibrationConfig>(participant_);
-  t_cat_ = dds::Topic::of<calib_msg_MarkerCatalogue>(participant_);
-  t_est_ = dds::Topic::of<calib_msg_CalibrationEstimate>(participant_);
-  t_health_ = dds::Topic::of<calib_msg_TaskHealth>(participant_);
-  r_cfg_ = dds::Reader<calib_msg_CalibrationConfig>(participant_, t_cfg_);
-  r_cat_ = dds::Reader<calib_msg_MarkerCatalogue>(participant_, t_cat_);
-  r_st_ = dds::Reader<calib_msg_StarTrackerAttitude>(participant_, t_st_);
-  r_gps_ = dds::Reader<calib_msg_GpsFix>(participant_, t_gps_);
-  r_cen_ = dds::Reader<calib_msg_MarkerCentroid>(participant_, t_cen_);
-  r_tick_ = dds::Reader<calib_msg_SimTick>(participant_, t_tick_);
-  w_est_ = dds::Writer<calib_msg_CalibrationEstimate>(participant_, t_est_);
-  w_health_ = dds::Writer<calib_msg_TaskHealth>(participant_, t_health_);
-  w_ack_ = dds::Writer<calib_msg_TickAck>(participant_, t_ack_);
-  c_cfg_ = dds::ReadCondition(r_cfg_);
-  c_cat_ = dds::ReadCondition(r_cat_);
-  c_st_ = dds::ReadCondition(r_st_);
-  c_gps_ = dds::ReadCondition(r_gps_);
-  c_cen_ = dds::ReadCondition(r_cen_);
-  c_tick_ = dds::ReadCondition(r_tick_);
-  guard_ = dds::GuardCondition(participant_);
-  ws_ = dds::WaitSet(participant_);
-  const dds::Entity* all[] = {&t_st_,   &t_gps_,  &t_cen_,    &t_tick_, &t_ack_, &t_cfg_, &t_cat_,  &t_est_,
-                              &t_health_, &r_cfg_, &r_cat_,   &r_st_,   &r_gps_, &r_cen_, &r_tick_, &w_est_,
-                              &w_health_, &w_ack_, &c_cfg_,   &c_cat_,  &c_st_,  &c_gps_, &c_cen_,  &c_tick_,
-                              &guard_,    &ws_};
-  for (const dds::Entity* e : all) {
-    if (!e->ok()) {
-      std::fprintf(stderr, "calib-task: DDS entity creation failed: %s\n", dds_strretcode(e->error()));
-      return false;
-    }
+  const dds::Participant& p = node_.participant();
+  if (rc == DDS_RETCODE_OK) rc = dds::create_ports(p, r_cfg_, r_cat_, r_tick_, w_est_, w_health_, w_ack_);
+  if (rc == DDS_RETCODE_OK) rc = std::apply([&](auto&... in) { return dds::create_ports(p, in.port...); }, inputs_);
+  if (rc != DDS_RETCODE_OK) {
+    std::fprintf(stderr, "calib-task: DDS entity creation failed: %s\n", dds_strretcode(rc));
+    return false;
   }
-  const dds::Entity* attached[] = {&c_cfg_, &c_cat_, &c_st_, &c_gps_, &c_cen_, &c_tick_, &guard_};
-  dds_attach_t tag = 0;
-  for (const dds::Entity* e : attached) {
-    const dds_return_t rc = ws_.attach(*e, tag++);
-    if (rc != DDS_RETCODE_OK) {
-      std::fprintf(stderr, "calib-task: waitset attach failed: %s\n", dds_strretcode(rc));
-      return false;
-    }
+  rc = std::apply(
+      [&](const auto&... in) { return node_.attach({&r_cfg_.data, &r_cat_.data, &in.port.data..., &r_tick_.data}); },
+      inputs_);
+  if (rc != DDS_RETCODE_OK) {
+    std::fprintf(stderr, "calib-task: waitset attach failed: %s\n", dds_strretcode(rc));
+    return false;
   }
-  start_ = now();
+  start_ = wall_now();
   last_activity_ = start_;
   return true;
 }
 
-template <class Msg, int N, class Fn>
-void TaskNode::drain(dds::TakeBuffer<Msg, N>& tb, const dds::Reader<Msg>& r, Fn&& fn) {
-  for (int round = 0; round < kMaxTakeRounds; ++round) {
-    const dds_return_t n = tb.take(r);
-    if (n < 0) count(LinkRejectReason::kTakeError);
-    if (n <= 0) break;
-    for (int i = 0; i < n; ++i) {
-      if (tb.valid(i)) fn(tb[i]);
-    }
-  }
+template <class Port, class Fn>
+void TaskNode::drain(Port& port, Fn&& fn) {
+  if (port.drain(fn) != DDS_RETCODE_OK) count(LinkRejectReason::kTakeError);
 }
 
 void TaskNode::poll_config() {
-  drain(tb_cfg_, r_cfg_, [&](const calib_msg_CalibrationConfig& m) {
+  drain(r_cfg_, [&](const calib_msg_CalibrationConfig& m) {
     cfg_latest_ = m;
     have_cfg_ = true;
   });
-  drain(tb_cat_, r_cat_, [&](const calib_msg_MarkerCatalogue& m) {
+  drain(r_cat_, [&](const calib_msg_MarkerCatalogue& m) {
     cat_latest_ = m;
     have_cat_ = true;
   });
@@ -155,14 +112,12 @@ void TaskNode::try_configure() {
   link_.last_tick_seq = 0;
   link_.estimate_sequence = task_.sequence();
   link_.ticks_incomplete = 0;
-  st_.clear();
-  gps_.clear();
-  cen_.clear();
+  for_each_input([&]<class S>(std::type_identity<S>) { input<S>().stage.clear(); });
   n_ticks_ = 0;
   last_queued_tick_ = 0;
   lossy_ = false;
   have_tick_ = false;
-  last_activity_ = now();
+  last_activity_ = wall_now();
   char name[sizeof cfg_latest_.scenario];
   std::snprintf(name, sizeof name, "%s", cfg_latest_.scenario);
   log("run 0x%08x configured: scenario '%s', %d tracker(s), %d catalogue entries, f* = %.9g m", run, name,
@@ -199,41 +154,46 @@ void TaskNode::accept_sample(Stage<Msg, N>& stage, const Msg& m) {
 }
 
 void TaskNode::drain_inputs() {
-  drain(tb_st_, r_st_, [&](const calib_msg_StarTrackerAttitude& m) { accept_sample(st_, m); });
-  drain(tb_gps_, r_gps_, [&](const calib_msg_GpsFix& m) { accept_sample(gps_, m); });
-  drain(tb_cen_, r_cen_, [&](const calib_msg_MarkerCentroid& m) { accept_sample(cen_, m); });
-}
-
-void TaskNode::drain_ticks() {
-  drain(tb_tick_, r_tick_, [&](const calib_msg_SimTick& t) {
-    if (!configured_) {
-      count(LinkRejectReason::kNotConfigured);
-      return;
-    }
-    if (t.run_id != link_.run_id) {
-      count(LinkRejectReason::kForeignRun);
-      return;
-    }
-    if (t.seq <= last_queued_tick_) {  // a repeat or older tick: dropped
-      count(LinkRejectReason::kTickOutOfOrder);
-      return;
-    }
-    if (t.seq != last_queued_tick_ + 1) {  // ticks lost: counted, this one is processed
-      count(LinkRejectReason::kTickOutOfOrder);
-      lossy_ = true;
-    }
-    if (n_ticks_ == dds::kStageTicks) {
-      count(LinkRejectReason::kTickQueueFull);
-      return;
-    }
-    if (n_ticks_ == 0) tick_pending_since_ = now();
-    ticks_[n_ticks_++] = t;
-    last_queued_tick_ = t.seq;
+  for_each_input([&]<class S>(std::type_identity<S>) {
+    Input<S>& in = input<S>();
+    drain(in.port, [&](const dds::MsgOf<S>& m) { accept_sample(in.stage, m); });
   });
 }
 
+void TaskNode::drain_ticks() {
+  drain(r_tick_, [&](const calib_msg_SimTick& t) { queue_tick(t); });
+}
+
+void TaskNode::queue_tick(const calib_msg_SimTick& t) {
+  if (!configured_) {
+    count(LinkRejectReason::kNotConfigured);
+    return;
+  }
+  if (t.run_id != link_.run_id) {
+    count(LinkRejectReason::kForeignRun);
+    return;
+  }
+  if (t.seq <= last_queued_tick_) {  // a repeat or older tick: dropped
+    count(LinkRejectReason::kTickOutOfOrder);
+    return;
+  }
+  if (t.seq != last_queued_tick_ + 1) {  // ticks lost: counted, this one is processed
+    count(LinkRejectReason::kTickOutOfOrder);
+    lossy_ = true;
+  }
+  if (n_ticks_ == dds::kStageTicks) {
+    count(LinkRejectReason::kTickQueueFull);
+    return;
+  }
+  if (n_ticks_ == 0) tick_pending_since_ = wall_now();
+  ticks_[n_ticks_++] = t;
+  last_queued_tick_ = t.seq;
+}
+
 bool TaskNode::tick_complete(const calib_msg_SimTick& t) const {
-  return st_.received >= t.n_star_tracker && gps_.received >= t.n_gps && cen_.received >= t.n_centroid;
+  return all_inputs([&]<class S>(std::type_identity<S>) {
+    return input<S>().stage.received >= t.*dds::InputWire<S>::announced;
+  });
 }
 
 namespace {
@@ -247,15 +207,17 @@ void feed_prefix(Stage& stage, std::uint32_t up_to, Feed&& feed) {
 }
 }  // namespace
 
+void TaskNode::feed_tick(const calib_msg_SimTick& t) {
+  // The order of sim/playback.hpp deliver_until: the inputs in list order.
+  const TaskSink sink{task_};
+  for_each_input([&]<class S>(std::type_identity<S>) {
+    feed_prefix(input<S>().stage, t.*dds::InputWire<S>::announced,
+                [&](const dds::MsgOf<S>& m) { sink(dds::from_msg(m)); });
+  });
+}
+
 void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
-  // The order of sim/playback.hpp deliver_until: star tracker, GPS, centroids.
-  feed_prefix(st_, t.n_star_tracker, [&](const calib_msg_StarTrackerAttitude& m) {
-    (void)task_.on_star_tracker(dds::from_msg(m));
-  });
-  feed_prefix(gps_, t.n_gps, [&](const calib_msg_GpsFix& m) { (void)task_.on_gps(dds::from_msg(m)); });
-  feed_prefix(cen_, t.n_centroid, [&](const calib_msg_MarkerCentroid& m) {
-    (void)task_.on_centroid(dds::from_msg(m));
-  });
+  feed_tick(t);
   const Status s = task_.step(t.t);
   if (task_.has_new_estimate()) {
     dds::to_msg(task_.estimate(), link_.run_id, t.seq, est_msg_);
@@ -271,7 +233,7 @@ void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
   }
   lossy_ = false;
   link_.last_tick_seq = t.seq;
-  const double wall = now();
+  const double wall = wall_now();
   last_tick_wall_ = wall;
   last_activity_ = wall;
   have_tick_ = true;
@@ -287,19 +249,29 @@ void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
     log("state %s (run 0x%08x)", dds::to_string(link_.state), link_.run_id);
   }
   publish_health();
+  (void)send_ack(t.seq, status);
+}
+
+bool TaskNode::send_ack(std::uint32_t seq, dds::AckStatus status) {
   ack_msg_.run_id = link_.run_id;
-  ack_msg_.seq = t.seq;
+  ack_msg_.seq = seq;
   ack_msg_.status = static_cast<std::uint8_t>(status);
   ack_msg_.estimate_sequence = task_.sequence();
-  if (w_ack_.write(ack_msg_) != DDS_RETCODE_OK) count(LinkRejectReason::kWriteError);
+  if (w_ack_.write(ack_msg_) == DDS_RETCODE_OK) return true;
+  count(LinkRejectReason::kWriteError);
+  return false;
 }
 
 void TaskNode::update_matches() {
-  const dds::Entity* inputs[] = {&r_cfg_, &r_cat_, &r_st_, &r_gps_, &r_cen_, &r_tick_};
+  // Every input reader: configuration, catalogue, tick and the sensor inputs.
   std::uint32_t matched = 0;
-  for (const dds::Entity* r : inputs)
-    if (dds::subscription_matched(r->get()) > 0) ++matched;
-  const std::int32_t readers = w_est_.matched();
+  for (const std::int32_t n : {r_cfg_.reader.matched(), r_cat_.reader.matched(), r_tick_.reader.matched()}) {
+    if (n > 0) ++matched;
+  }
+  for_each_input([&]<class S>(std::type_identity<S>) {
+    if (input<S>().port.reader.matched() > 0) ++matched;
+  });
+  const std::int32_t readers = w_est_.writer.matched();
   const std::uint32_t est = readers > 0 ? static_cast<std::uint32_t>(readers) : 0u;
   const bool changed = matched != link_.input_writers_matched || est != link_.estimate_readers;
   link_.input_writers_matched = matched;
@@ -310,23 +282,16 @@ void TaskNode::update_matches() {
 void TaskNode::maybe_send_ready() {
   if (!configured_ || ready_sent_) return;
   // Every input the sim writes must have matched a writer before the sim starts.
-  const dds::Entity* inputs[] = {&r_st_, &r_gps_, &r_cen_, &r_tick_};
-  for (const dds::Entity* r : inputs)
-    if (dds::subscription_matched(r->get()) <= 0) return;
-  ack_msg_.run_id = link_.run_id;
-  ack_msg_.seq = 0;
-  ack_msg_.status = static_cast<std::uint8_t>(dds::AckStatus::kReady);
-  ack_msg_.estimate_sequence = task_.sequence();
-  if (w_ack_.write(ack_msg_) != DDS_RETCODE_OK) {
-    count(LinkRejectReason::kWriteError);
-    return;
-  }
+  const bool matched = r_tick_.reader.matched() > 0 && all_inputs([&]<class S>(std::type_identity<S>) {
+    return input<S>().port.reader.matched() > 0;
+  });
+  if (!matched || !send_ack(0, dds::AckStatus::kReady)) return;
   ready_sent_ = true;
   set_state(LinkState::kReady);
 }
 
 void TaskNode::publish_health() {
-  const double wall = now();
+  const double wall = wall_now();
   link_.seconds_since_tick = wall - (have_tick_ ? last_tick_wall_ : start_);
   ++link_.seq;
   dds::to_msg(task_.health(), link_, health_msg_);
@@ -335,74 +300,86 @@ void TaskNode::publish_health() {
 }
 
 void TaskNode::flush_outputs(dds_duration_t timeout) const {
-  (void)w_est_.wait_for_acks(timeout);
-  (void)w_health_.wait_for_acks(timeout);
-  (void)w_ack_.wait_for_acks(timeout);
+  (void)w_est_.writer.wait_for_acks(timeout);
+  (void)w_health_.writer.wait_for_acks(timeout);
+  (void)w_ack_.writer.wait_for_acks(timeout);
+}
+
+ExitReason TaskNode::shut_down(int signal_number) {
+  link_.state = LinkState::kShutdown;
+  log("signal %d: shutting down", signal_number);
+  publish_health();
+  flush_outputs(DDS_MSECS(500));
+  return ExitReason::kSignal;
+}
+
+std::optional<ExitReason> TaskNode::step_ticks() {
+  const double wall = wall_now();
+  while (n_ticks_ > 0) {
+    const bool complete = tick_complete(ticks_[0]);
+    if (!complete && wall - tick_pending_since_ < opt_.sample_wait_s) break;
+    if (!complete) log("tick %u: samples missing after %.1f s, stepping without them", ticks_[0].seq, opt_.sample_wait_s);
+    const calib_msg_SimTick t = ticks_[0];
+    for (int i = 1; i < n_ticks_; ++i) ticks_[i - 1] = ticks_[i];
+    --n_ticks_;
+    tick_pending_since_ = wall;
+    process_tick(t, complete);
+    if (!t.last) continue;
+    if (opt_.serve) {
+      configured_ = false;  // the next run comes with a new configuration
+      finished_run_ = link_.run_id;
+      break;
+    }
+    if (opt_.linger_s <= 0.0) {
+      flush_outputs(DDS_SECS(2));
+      return ExitReason::kEndOfRun;
+    }
+    log("lingering %.1f s (transient-local estimate and health stay available)", opt_.linger_s);
+  }
+  return std::nullopt;
+}
+
+std::optional<ExitReason> TaskNode::housekeeping() {
+  const double wall = wall_now();
+  if (wall - last_match_check_ >= kMatchCheckPeriodS) {
+    last_match_check_ = wall;
+    update_matches();
+    maybe_send_ready();
+  }
+  if (link_.state == LinkState::kFinished && !opt_.serve && opt_.linger_s > 0.0 &&
+      wall - finished_at_ >= opt_.linger_s) {
+    flush_outputs(DDS_SECS(2));
+    return ExitReason::kEndOfRun;
+  }
+  const double since_tick = wall - (have_tick_ ? last_tick_wall_ : start_);
+  if (link_.state == LinkState::kRunning && since_tick > opt_.stall_s) set_state(LinkState::kStalled);
+  const bool waiting = link_.state != LinkState::kFinished || opt_.serve;
+  if (waiting && opt_.idle_timeout_s > 0.0 && wall - last_activity_ > opt_.idle_timeout_s) {
+    log("no tick for %.1f s: idle timeout", wall - last_activity_);
+    link_.state = LinkState::kIdleTimeout;
+    publish_health();
+    flush_outputs(DDS_MSECS(500));
+    return ExitReason::kIdleTimeout;
+  }
+  if (wall - last_health_ >= opt_.health_period_s) publish_health();
+  return std::nullopt;
 }
 
 ExitReason TaskNode::run(const dds::SignalWatcher& signals) {
   publish_health();
   for (;;) {
-    const dds_return_t rc = ws_.wait(kLoopTimeout);
+    const dds_return_t rc = node_.waitset().wait(kLoopTimeout);
     if (rc < 0) {
       std::fprintf(stderr, "calib-task: waitset wait failed: %s\n", dds_strretcode(rc));
       return ExitReason::kError;
     }
-    if (signals.requested() || guard_.triggered()) {
-      link_.state = LinkState::kShutdown;
-      log("signal %d: shutting down", signals.signal_number());
-      publish_health();
-      flush_outputs(DDS_MSECS(500));
-      return ExitReason::kSignal;
-    }
+    if (signals.requested() || node_.guard().triggered()) return shut_down(signals.signal_number());
     poll_config();
     drain_inputs();
     drain_ticks();
-    double wall = now();
-    while (n_ticks_ > 0) {
-      const bool complete = tick_complete(ticks_[0]);
-      if (!complete && wall - tick_pending_since_ < opt_.sample_wait_s) break;
-      if (!complete) log("tick %u: samples missing after %.1f s, stepping without them", ticks_[0].seq, opt_.sample_wait_s);
-      const calib_msg_SimTick t = ticks_[0];
-      for (int i = 1; i < n_ticks_; ++i) ticks_[i - 1] = ticks_[i];
-      --n_ticks_;
-      tick_pending_since_ = wall;
-      process_tick(t, complete);
-      if (t.last) {
-        if (opt_.serve) {
-          configured_ = false;  // the next run comes with a new configuration
-          finished_run_ = link_.run_id;
-          break;
-        }
-        if (opt_.linger_s <= 0.0) {
-          flush_outputs(DDS_SECS(2));
-          return ExitReason::kEndOfRun;
-        }
-        log("lingering %.1f s (transient-local estimate and health stay available)", opt_.linger_s);
-      }
-    }
-    wall = now();
-    if (wall - last_match_check_ >= kMatchCheckPeriodS) {
-      last_match_check_ = wall;
-      update_matches();
-      maybe_send_ready();
-    }
-    if (link_.state == LinkState::kFinished && !opt_.serve && opt_.linger_s > 0.0 &&
-        wall - finished_at_ >= opt_.linger_s) {
-      flush_outputs(DDS_SECS(2));
-      return ExitReason::kEndOfRun;
-    }
-    const double since_tick = wall - (have_tick_ ? last_tick_wall_ : start_);
-    if (link_.state == LinkState::kRunning && since_tick > opt_.stall_s) set_state(LinkState::kStalled);
-    const bool waiting = link_.state != LinkState::kFinished || opt_.serve;
-    if (waiting && opt_.idle_timeout_s > 0.0 && wall - last_activity_ > opt_.idle_timeout_s) {
-      log("no tick for %.1f s: idle timeout", wall - last_activity_);
-      link_.state = LinkState::kIdleTimeout;
-      publish_health();
-      flush_outputs(DDS_MSECS(500));
-      return ExitReason::kIdleTimeout;
-    }
-    if (wall - last_health_ >= opt_.health_period_s) publish_health();
+    std::optional<ExitReason> exit = step_ticks();
+    if (!exit) exit = housekeeping();
+    if (exit) return *exit;
   }
 }
 

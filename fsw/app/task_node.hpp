@@ -8,8 +8,8 @@
 //   - sensor samples are taken into preallocated staging arrays (in seq order);
 //   - a SimTick is processed only when the samples it announces (cumulative
 //     counts) have all been received, or after --sample-wait-s (then counted as
-//     incomplete): star tracker, GPS, centroids are fed in publication order,
-//     then step(tick); a new estimate is published, then health, then the ack;
+//     incomplete): the inputs (calib/task/input_channels.hpp) are fed in list
+//     order, each in publication order, then step(tick); a new estimate is published, then health, then the ack;
 //   - health is also published on every state change and every health period,
 //     so a stalled or idle task keeps reporting.
 // Exits at the end of the run (SimTick.last) unless serving, after an optional
@@ -21,10 +21,12 @@
 // the task's own counters). The wall clock is used only for the timeouts and
 // the health report, never by the calibration.
 #include <cstdint>
+#include <optional>
 
 #include "calib_topics.h"
 #include "calib/dds/convert.hpp"
-#include "calib/dds/entities.hpp"
+#include "calib/dds/inputs.hpp"
+#include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
 #include "calib/dds/signals.hpp"
 #include "calib/task/calibration_task.hpp"
@@ -48,7 +50,7 @@ class TaskNode {
  public:
   // Creates every DDS entity. False on failure (the reason is printed).
   bool init(const TaskNodeOptions& opt);
-  [[nodiscard]] dds_entity_t guard() const { return guard_.get(); }
+  [[nodiscard]] dds_entity_t guard() const { return node_.guard().get(); }
   // The loop; returns when the node should exit.
   ExitReason run(const dds::SignalWatcher& signals);
   // Last link counters (for the exit message).
@@ -66,56 +68,63 @@ class TaskNode {
       received = 0;
     }
   };
+  // One input on the wire: its reader and its staging (calib/dds/inputs.hpp).
+  template <class Sample>
+  struct Input {
+    using Wire = dds::InputWire<Sample>;
+    dds::ReaderPort<typename Wire::Msg, Wire::take_batch> port;
+    Stage<typename Wire::Msg, Wire::staging> stage;
+  };
+  template <class Sample>
+  Input<Sample>& input() {
+    return std::get<Input<Sample>>(inputs_);
+  }
+  template <class Sample>
+  const Input<Sample>& input() const {
+    return std::get<Input<Sample>>(inputs_);
+  }
 
-  double now() const;
   void count(dds::LinkRejectReason r);
+  // A port's drain with take errors counted.
+  template <class Port, class Fn>
+  void drain(Port& port, Fn&& fn);
   void set_state(dds::LinkState s);
-  // Takes everything available from `r` (at most kMaxTakeRounds buffers full)
-  // and calls fn on each valid sample; take errors are counted.
-  template <class Msg, int N, class Fn>
-  void drain(dds::TakeBuffer<Msg, N>& tb, const dds::Reader<Msg>& r, Fn&& fn);
   void poll_config();
   void try_configure();
   template <class Msg, int N>
   void accept_sample(Stage<Msg, N>& stage, const Msg& m);
   void drain_inputs();
   void drain_ticks();
+  void queue_tick(const calib_msg_SimTick& t);
   bool tick_complete(const calib_msg_SimTick& t) const;
+  // Steps the queued ticks whose samples are complete (or waited for long
+  // enough). An exit reason when the run ended and the node should exit.
+  std::optional<ExitReason> step_ticks();
   void process_tick(const calib_msg_SimTick& t, bool complete);
+  // Feeds the tick's staged samples to the task, the inputs in list order.
+  void feed_tick(const calib_msg_SimTick& t);
+  // Discovery, linger, stall, idle timeout and the health period; an exit reason when it is time to go.
+  std::optional<ExitReason> housekeeping();
+  ExitReason shut_down(int signal_number);
   void maybe_send_ready();
   void update_matches();
   void publish_health();
+  bool send_ack(std::uint32_t seq, dds::AckStatus status);  // false (counted) if the write failed
   void flush_outputs(dds_duration_t timeout) const;
   void log(const char* fmt, ...) const __attribute__((format(printf, 2, 3)));
 
   TaskNodeOptions opt_{};
 
-  // Entities: the participant first (deleted last).
-  dds::Participant participant_;
-  dds::Topic t_st_, t_gps_, t_cen_, t_tick_, t_ack_, t_cfg_, t_cat_, t_est_, t_health_;
-  dds::Reader<calib_msg_CalibrationConfig> r_cfg_;
-  dds::Reader<calib_msg_MarkerCatalogue> r_cat_;
-  dds::Reader<calib_msg_StarTrackerAttitude> r_st_;
-  dds::Reader<calib_msg_GpsFix> r_gps_;
-  dds::Reader<calib_msg_MarkerCentroid> r_cen_;
-  dds::Reader<calib_msg_SimTick> r_tick_;
-  dds::Writer<calib_msg_CalibrationEstimate> w_est_;
-  dds::Writer<calib_msg_TaskHealth> w_health_;
-  dds::Writer<calib_msg_TickAck> w_ack_;
-  dds::ReadCondition c_cfg_, c_cat_, c_st_, c_gps_, c_cen_, c_tick_;
-  dds::GuardCondition guard_;
-  dds::WaitSet ws_;
+  // Entities: the node's participant first (deleted last).
+  dds::NodeCore node_;
+  dds::ReaderPort<calib_msg_CalibrationConfig, 1> r_cfg_;
+  dds::ReaderPort<calib_msg_MarkerCatalogue, 1> r_cat_;
+  dds::ReaderPort<calib_msg_SimTick, dds::kStageTicks> r_tick_;
+  PerInput<Input> inputs_;
+  dds::WriterPort<calib_msg_CalibrationEstimate> w_est_;
+  dds::WriterPort<calib_msg_TaskHealth> w_health_;
+  dds::WriterPort<calib_msg_TickAck> w_ack_;
 
-  // Preallocated take buffers and staging.
-  dds::TakeBuffer<calib_msg_CalibrationConfig, 1> tb_cfg_;
-  dds::TakeBuffer<calib_msg_MarkerCatalogue, 1> tb_cat_;
-  dds::TakeBuffer<calib_msg_StarTrackerAttitude, 32> tb_st_;
-  dds::TakeBuffer<calib_msg_GpsFix, 32> tb_gps_;
-  dds::TakeBuffer<calib_msg_MarkerCentroid, 32> tb_cen_;
-  dds::TakeBuffer<calib_msg_SimTick, dds::kStageTicks> tb_tick_;
-  Stage<calib_msg_StarTrackerAttitude, dds::kStageStarTracker> st_{};
-  Stage<calib_msg_GpsFix, dds::kStageGps> gps_{};
-  Stage<calib_msg_MarkerCentroid, dds::kStageCentroids> cen_{};
   calib_msg_SimTick ticks_[dds::kStageTicks]{};
   int n_ticks_{0};
   double tick_pending_since_{0.0};

@@ -1,4 +1,5 @@
-# The DDS adapter of the flight code: RAII entities, QoS (one place), topic <->
+# The DDS adapter of the flight code: RAII entities, QoS (one place), the node
+# skeleton (ports, bounded drain, clock), the inputs' wire table, topic <->
 # core conversions, the lock-step protocol's constants, the loopback config
 # environment and signal handling for waitset loops. Flight rules apply
 # (-fno-exceptions -fno-rtti); sim and ground link it too.
@@ -14,6 +15,7 @@ add_library(calib_dds STATIC
   convert.cpp
   environment.cpp
   signals.cpp
+  node.cpp
 )
 calib_public_headers(calib_dds dds)
 target_link_libraries(calib_dds PUBLIC calib_idl calib_task calib_core CycloneDDS::ddsc Threads::Threads)

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "calib/dds/inputs.hpp"
+
 namespace calib::dds {
 
 static_assert(kMaxTrackers <= calib_msg_MAX_TRACKERS, "TaskHealth.tracker_buffer_fill too small");
@@ -228,9 +230,9 @@ void to_msg(const TaskHealth& h, const LinkHealth& link, calib_msg_TaskHealth& m
   m.ticks = h.ticks;
   m.ticks_rejected = h.ticks_rejected;
   m.ticks_incomplete = link.ticks_incomplete;
-  input_to_msg(h.star_tracker, m.star_tracker);
-  input_to_msg(h.gps, m.gps);
-  input_to_msg(h.centroid, m.centroid);
+  for_each_input([&]<class S>(std::type_identity<S>) {
+    input_to_msg(InputTraits<S>::counters(h), m.*InputWire<S>::health);
+  });
   m.task_reason_count = static_cast<std::uint32_t>(kTaskRejectReasonCount);
   m.centroids_applied = h.centroids_applied;
   m.centroids_pending = h.centroids_pending;

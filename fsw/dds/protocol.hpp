@@ -1,19 +1,17 @@
 #pragma once
 // The lock-step protocol of the SIL rig (docs/dds.md "Lock-step"): the states
 // of the task's DDS link, the reasons the DDS layer rejects a sample (counted
-// on TaskHealth.link_rejected), the TickAck statuses and the per-tick staging
-// capacities shared by calib-task (which preallocates them) and calib-sim
-// (which refuses to play a scenario that would overflow them).
+// on TaskHealth.link_rejected), the TickAck statuses and the tick queue of
+// calib-task. The per-input staging capacities, shared by calib-task (which
+// preallocates them) and calib-sim (which refuses to play a scenario that would
+// overflow them), are rows of inputs.hpp.
 #include <cstdint>
 
 #include "calib_topics.h"
 
 namespace calib::dds {
 
-// Samples of one kind the task can hold between two ticks (preallocated).
-inline constexpr int kStageStarTracker = 256;
-inline constexpr int kStageGps = 64;
-inline constexpr int kStageCentroids = 256;
+// Ticks the task can hold before it steps them (preallocated).
 inline constexpr int kStageTicks = 8;
 
 enum class LinkState : std::uint8_t {

@@ -46,17 +46,10 @@ Status CalibrationTask::init(const TaskConfig& config) {
 
   config_ = config;
   calibrator_ = fresh;
-  for (int k = 0; k < kMaxTrackers; ++k) {
-    trackers_[k].clear();
-    last_tracker_t_[k] = 0.0;
-    have_tracker_t_[k] = false;
-  }
+  order_ = PerInput<InputOrder>{};
+  for (auto& tracker : trackers_) tracker.clear();
   gps_.clear();
-  last_gps_t_ = 0.0;
-  have_gps_t_ = false;
   n_pending_ = 0;
-  last_centroid_t_ = 0.0;
-  have_centroid_t_ = false;
   last_resolved_ = MarkerCentroid{};
   have_resolved_ = false;
   n_catalogue_ = 0;
@@ -126,79 +119,55 @@ bool CalibrationTask::too_far_ahead(double t) const {
   return have_tick_ && t - health_.last_tick_s > config_.max_lead_s;
 }
 
-TaskRejectReason CalibrationTask::on_star_tracker(const StarTrackerSample& s) {
-  InputCounters& c = health_.star_tracker;
-  ++c.received;
-  if (!initialised_) return reject(c, TaskRejectReason::kNotInitialised);
-  if (!std::isfinite(s.t_s) || !s.q_IE.coeffs().allFinite()) {
-    return reject(c, TaskRejectReason::kNonFinite);
-  }
-  if (std::abs(s.q_IE.coeffs().norm() - 1.0) > kQuaternionNormTolerance) {
-    return reject(c, TaskRejectReason::kNonUnitQuaternion);
-  }
+TaskRejectReason CalibrationTask::check(const StarTrackerSample& s) const {
+  if (!std::isfinite(s.t_s) || !s.q_IE.coeffs().allFinite()) return TaskRejectReason::kNonFinite;
+  if (std::abs(s.q_IE.coeffs().norm() - 1.0) > kQuaternionNormTolerance) return TaskRejectReason::kNonUnitQuaternion;
+  if (s.tracker_id >= config_.num_trackers) return TaskRejectReason::kBadTrackerId;
+  return TaskRejectReason::kNone;
+}
+
+TaskRejectReason CalibrationTask::store(const StarTrackerSample& s) {
   const int k = s.tracker_id;
-  if (k >= config_.num_trackers) return reject(c, TaskRejectReason::kBadTrackerId);
-  if (too_far_ahead(s.t_s)) return reject(c, TaskRejectReason::kTooFarAhead);
-  if (have_tracker_t_[k] && s.t_s < last_tracker_t_[k]) {
-    return reject(c, TaskRejectReason::kOutOfOrder);
-  }
-  if (!trackers_[k].push_back(s)) return reject(c, TaskRejectReason::kBufferFull);
-  last_tracker_t_[k] = s.t_s;
-  have_tracker_t_[k] = true;
-  ++c.accepted;
+  if (!trackers_[k].push_back(s)) return TaskRejectReason::kBufferFull;
   health_.tracker_buffer_fill[k] = trackers_[k].size();
   return TaskRejectReason::kNone;
 }
 
-TaskRejectReason CalibrationTask::on_gps(const GpsFix& g) {
-  InputCounters& c = health_.gps;
-  ++c.received;
-  if (!initialised_) return reject(c, TaskRejectReason::kNotInitialised);
-  if (!std::isfinite(g.t_s) || !g.R_J.allFinite() || !g.V_J.allFinite()) {
-    return reject(c, TaskRejectReason::kNonFinite);
-  }
-  if (too_far_ahead(g.t_s)) return reject(c, TaskRejectReason::kTooFarAhead);
-  if (have_gps_t_ && g.t_s < last_gps_t_) return reject(c, TaskRejectReason::kOutOfOrder);
-  if (!gps_.push_back(g)) return reject(c, TaskRejectReason::kBufferFull);
-  last_gps_t_ = g.t_s;
-  have_gps_t_ = true;
-  ++c.accepted;
+TaskRejectReason CalibrationTask::check(const GpsFix& g) const {
+  if (!std::isfinite(g.t_s) || !g.R_J.allFinite() || !g.V_J.allFinite()) return TaskRejectReason::kNonFinite;
+  return TaskRejectReason::kNone;
+}
+
+TaskRejectReason CalibrationTask::store(const GpsFix& g) {
+  if (!gps_.push_back(g)) return TaskRejectReason::kBufferFull;
   health_.gps_buffer_fill = gps_.size();
   return TaskRejectReason::kNone;
 }
 
-TaskRejectReason CalibrationTask::on_centroid(const MarkerCentroid& m) {
-  InputCounters& c = health_.centroid;
-  ++c.received;
-  if (!initialised_) return reject(c, TaskRejectReason::kNotInitialised);
+TaskRejectReason CalibrationTask::check(const MarkerCentroid& m) const {
   if (!std::isfinite(m.t_exposure_s) || !std::isfinite(m.x_m) || !std::isfinite(m.y_m)) {
-    return reject(c, TaskRejectReason::kNonFinite);
+    return TaskRejectReason::kNonFinite;
   }
   const Result<Vec3> los = line_of_sight(config_.onboard.camera, m.x_m, m.y_m);
-  if (!los.ok()) return reject(c, reason_from_status(los.status));
-  if (find_marker(m.marker_id) == nullptr) return reject(c, TaskRejectReason::kUnknownMarker);
-  if (too_far_ahead(m.t_exposure_s)) return reject(c, TaskRejectReason::kTooFarAhead);
-  if (have_centroid_t_ && m.t_exposure_s < last_centroid_t_) {
-    return reject(c, TaskRejectReason::kOutOfOrder);
-  }
+  if (!los.ok()) return reason_from_status(los.status);
+  if (find_marker(m.marker_id) == nullptr) return TaskRejectReason::kUnknownMarker;
+  return TaskRejectReason::kNone;
+}
+
+TaskRejectReason CalibrationTask::store(const MarkerCentroid& m) {
   if (have_resolved_) {
     const int cmp = compare_keys(m, last_resolved_);
-    if (cmp == 0) return reject(c, TaskRejectReason::kDuplicate);
-    if (cmp < 0) return reject(c, TaskRejectReason::kOutOfOrder);  // its turn has passed
+    if (cmp == 0) return TaskRejectReason::kDuplicate;
+    if (cmp < 0) return TaskRejectReason::kOutOfOrder;  // its turn has passed
   }
   // Sorted insertion: after every pending centroid with a key <= m's.
   int pos = n_pending_;
   while (pos > 0 && compare_keys(pending_[pos - 1], m) > 0) --pos;
-  if (pos > 0 && compare_keys(pending_[pos - 1], m) == 0) {
-    return reject(c, TaskRejectReason::kDuplicate);
-  }
-  if (n_pending_ == kMaxPendingCentroids) return reject(c, TaskRejectReason::kBufferFull);
+  if (pos > 0 && compare_keys(pending_[pos - 1], m) == 0) return TaskRejectReason::kDuplicate;
+  if (n_pending_ == kMaxPendingCentroids) return TaskRejectReason::kBufferFull;
   for (int i = n_pending_; i > pos; --i) pending_[i] = pending_[i - 1];
   pending_[pos] = m;
   ++n_pending_;
-  last_centroid_t_ = m.t_exposure_s;
-  have_centroid_t_ = true;
-  ++c.accepted;
   health_.centroids_pending = static_cast<std::uint32_t>(n_pending_);
   return TaskRejectReason::kNone;
 }
@@ -327,9 +296,9 @@ Status CalibrationTask::step(double tick_time_s) {
   // anything newer. Trimming therefore never changes an outcome.
   const double horizon = tick_time_s - config_.max_wait_s;
   for (int k = 0; k < config_.num_trackers; ++k) {
-    trackers_[k].trim_keep_last_at_or_before(horizon, [](const StarTrackerSample& s) { return s.t_s; });
+    trackers_[k].trim_keep_last_at_or_before(horizon, InputTraits<StarTrackerSample>::time_of);
   }
-  gps_.trim_keep_last_at_or_before(horizon, [](const GpsFix& g) { return g.t_s; });
+  gps_.trim_keep_last_at_or_before(horizon, InputTraits<GpsFix>::time_of);
   refresh_levels();
   return Status::kOk;
 }

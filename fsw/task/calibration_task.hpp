@@ -1,8 +1,8 @@
 #pragma once
 // The onboard calibration task (design.md "the onboard scenario"), DDS-free.
 //
-// Inputs are buffered by on_star_tracker / on_gps / on_centroid, which only
-// validate and store. step(tick) is the only place that does work: it resolves
+// Inputs (calib/task/input_channels.hpp) are buffered by on_input, which only
+// validates and stores. step(tick) is the only place that does work: it resolves
 // pending centroids in a deterministic order, interpolates the sensors to each
 // exposure, applies OnboardCalibrator::update per marker straight away, trims
 // old samples and publishes a new estimate snapshot when the calibrator ran.
@@ -14,23 +14,21 @@
 // run), not a small thread stack. No member function allocates.
 #include <array>
 #include <cstdint>
+#include <tuple>
 
 #include "calib/core/earth_orientation.hpp"
 #include "calib/core/onboard_calibrator.hpp"
 #include "calib/core/sensor_samples.hpp"
 #include "calib/core/status.hpp"
 #include "calib/core/types.hpp"
+#include "calib/task/input_channels.hpp"
 #include "calib/task/interpolation.hpp"
 #include "calib/task/ring_buffer.hpp"
 #include "calib/task/task_status.hpp"
 
 namespace calib {
 
-// Capacities (compile-time, flight rule "bounded everything").
-inline constexpr int kMaxTrackers = 4;               // star trackers averaged
-inline constexpr int kTrackerBufferCapacity = 256;   // samples kept per tracker
-inline constexpr int kGpsBufferCapacity = 64;        // GPS fixes kept
-inline constexpr int kMaxPendingCentroids = 128;     // centroids waiting for bracketing
+// Capacity of the catalogue (those of the inputs: input_channels.hpp).
 inline constexpr int kMaxCatalogueEntries = 256;     // known markers
 static_assert(kMaxTrackers <= kMaxAveragedTrackers, "attitude_at() bound");
 
@@ -70,7 +68,7 @@ constexpr const char* to_string(TaskState s) {
   return "unknown";
 }
 
-// Per input kind. Sensors: received == accepted + rejected_total. Centroids:
+// Per input (InputTraits::counters). Sensors: received == accepted + rejected_total. Centroids:
 // `accepted` entered the pending buffer; rejected[] counts rejections at input
 // and at processing, so received == applied + pending + rejected_total
 // (TaskHealth::centroids_applied, centroids_pending).
@@ -123,10 +121,24 @@ class CalibrationTask {
   // catalogue stays. Requires init().
   Status load_catalogue(const CatalogueEntry* entries, int n);
 
-  // Input checks and buffering only; kNone when accepted. Every rejection is counted.
-  TaskRejectReason on_star_tracker(const StarTrackerSample& s);
-  TaskRejectReason on_gps(const GpsFix& g);
-  TaskRejectReason on_centroid(const MarkerCentroid& c);
+  // Input checks and buffering only, for every input; kNone when accepted.
+  // Every rejection is counted, under the first reason that applies: not
+  // initialised, the input's own checks, too far ahead, out of order in its
+  // stream (InputOrder), then the input's buffer rules.
+  template <InputSample S>
+  TaskRejectReason on_input(const S& s) {
+    InputCounters& c = InputTraits<S>::counters(health_);
+    ++c.received;
+    InputOrder<S>& order = std::get<InputOrder<S>>(order_);
+    TaskRejectReason r = initialised_ ? check(s) : TaskRejectReason::kNotInitialised;
+    if (r == TaskRejectReason::kNone && too_far_ahead(InputTraits<S>::time_of(s))) r = TaskRejectReason::kTooFarAhead;
+    if (r == TaskRejectReason::kNone && !order.accepts(s)) r = TaskRejectReason::kOutOfOrder;
+    if (r == TaskRejectReason::kNone) r = store(s);
+    if (r != TaskRejectReason::kNone) return reject(c, r);
+    order.advance(s);
+    ++c.accepted;
+    return TaskRejectReason::kNone;
+  }
 
   // Advances the task to the sim-clock time tick_time_s (non-decreasing). Refused
   // (and counted in ticks_rejected) before init, for a non-finite or a backwards tick.
@@ -145,6 +157,14 @@ class CalibrationTask {
  private:
   TaskRejectReason reject(InputCounters& c, TaskRejectReason r);
   [[nodiscard]] bool too_far_ahead(double t) const;
+  // Per input: its own checks (before the common time checks of on_input), and
+  // its buffer (after them; also the level reported in TaskHealth).
+  [[nodiscard]] TaskRejectReason check(const StarTrackerSample& s) const;
+  [[nodiscard]] TaskRejectReason check(const GpsFix& g) const;
+  [[nodiscard]] TaskRejectReason check(const MarkerCentroid& m) const;
+  TaskRejectReason store(const StarTrackerSample& s);
+  TaskRejectReason store(const GpsFix& g);
+  TaskRejectReason store(const MarkerCentroid& m);
   void reject_pending(TaskRejectReason r, const MarkerCentroid& c);
   void mark_resolved(const MarkerCentroid& c);
   const CatalogueEntry* find_marker(std::uint32_t id) const;
@@ -157,18 +177,13 @@ class CalibrationTask {
   OnboardCalibrator calibrator_{};
   bool initialised_{false};
 
+  PerInput<InputOrder> order_{};  // last accepted time of every input stream
   std::array<RingBuffer<StarTrackerSample, kTrackerBufferCapacity>, kMaxTrackers> trackers_{};
-  std::array<double, kMaxTrackers> last_tracker_t_{};
-  std::array<bool, kMaxTrackers> have_tracker_t_{};
   RingBuffer<GpsFix, kGpsBufferCapacity> gps_{};
-  double last_gps_t_{0.0};
-  bool have_gps_t_{false};
 
   // Pending centroids, kept sorted by CentroidKey (exposure, image, marker).
   std::array<MarkerCentroid, kMaxPendingCentroids> pending_{};
   int n_pending_{0};
-  double last_centroid_t_{0.0};
-  bool have_centroid_t_{false};
   MarkerCentroid last_resolved_{};  // key of the last centroid taken out of pending_
   bool have_resolved_{false};
 
@@ -184,6 +199,17 @@ class CalibrationTask {
   bool new_estimate_{false};
   CalibrationEstimate estimate_{};
   TaskHealth health_{};
+};
+
+// Hands every sample to task.on_input(): the sink of sim::deliver_until for the
+// in-process replay (ground::replay_task) and the benchmarks, and what
+// calib-task feeds its staged samples through.
+struct TaskSink {
+  CalibrationTask& task;
+  template <InputSample S>
+  void operator()(const S& s) const {
+    (void)task.on_input(s);
+  }
 };
 
 }  // namespace calib

@@ -1,7 +1,5 @@
 #include "calib/ground/dds/monitor.hpp"
 
-#include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -13,10 +11,11 @@
 #include <string>
 #include <vector>
 
-#include "calib/core/rotations.hpp"
+#include "calib/core/scoring.hpp"
 #include "calib/dds/convert.hpp"
-#include "calib/dds/entities.hpp"
 #include "calib/dds/environment.hpp"
+#include "calib/dds/inputs.hpp"
+#include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
 #include "calib/dds/signals.hpp"
 #include "calib/ground/plot.hpp"
@@ -26,9 +25,7 @@ namespace calib::ground {
 
 namespace {
 
-double wall_now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+using dds::wall_now;
 
 std::string hexfloat(double v) {
   char b[64];
@@ -62,11 +59,6 @@ class File {
 void put_d(std::FILE* f, double v) { std::fprintf(f, ",%.17g", v); }
 void put_u(std::FILE* f, unsigned long long v) { std::fprintf(f, ",%llu", v); }
 
-Vec3 sigma_arcsec(const Mat3& P) {
-  return Vec3(std::sqrt(std::max(P(0, 0), 0.0)), std::sqrt(std::max(P(1, 1), 0.0)), std::sqrt(std::max(P(2, 2), 0.0))) *
-         kArcsecPerRad;
-}
-
 const char* task_state_name(std::uint8_t s) {
   return s <= static_cast<std::uint8_t>(TaskState::kRunning) ? to_string(static_cast<TaskState>(s)) : "unknown";
 }
@@ -92,13 +84,13 @@ class Monitor {
     truth_csv_ = std::make_unique<File>(out_ / "truth.csv");
     write_headers();
     if (!create()) return 1;
-    signals_.start(guard_.get());
+    signals_.start(node_.guard().get());
     const double start = wall_now();
     last_sample_ = start;
     std::string ended = "timeout";
     double end_seen_at = 0.0;
     for (;;) {
-      (void)ws_.wait(DDS_MSECS(100));
+      (void)node_.waitset().wait(DDS_MSECS(100));
       if (signals_.requested()) {
         ended = "signal";
         break;
@@ -128,35 +120,18 @@ class Monitor {
 
  private:
   bool create() {
-    p_ = dds::Participant(opt_.domain);
-    if (!p_.ok()) {
+    dds_return_t rc = node_.create(opt_.domain);
+    if (!node_.participant().ok()) {
       std::cerr << "calib-ground monitor: cannot create a participant on domain " << opt_.domain << ": "
-                << dds_strretcode(p_.error()) << "\n";
+                << dds_strretcode(rc) << "\n";
       return false;
     }
-    t_est_ = dds::Topic::of<calib_msg_CalibrationEstimate>(p_);
-    t_health_ = dds::Topic::of<calib_msg_TaskHealth>(p_);
-    t_truth_ = dds::Topic::of<calib_msg_Truth>(p_);
-    r_est_ = dds::Reader<calib_msg_CalibrationEstimate>(p_, t_est_);
-    r_health_ = dds::Reader<calib_msg_TaskHealth>(p_, t_health_);
-    r_truth_ = dds::Reader<calib_msg_Truth>(p_, t_truth_);
-    c_est_ = dds::ReadCondition(r_est_);
-    c_health_ = dds::ReadCondition(r_health_);
-    c_truth_ = dds::ReadCondition(r_truth_);
-    guard_ = dds::GuardCondition(p_);
-    ws_ = dds::WaitSet(p_);
-    const dds::Entity* all[] = {&t_est_, &t_health_, &t_truth_, &r_est_, &r_health_, &r_truth_,
-                                &c_est_, &c_health_, &c_truth_, &guard_, &ws_};
-    for (const dds::Entity* e : all) {
-      if (!e->ok()) {
-        std::cerr << "calib-ground monitor: DDS entity creation failed: " << dds_strretcode(e->error()) << "\n";
-        return false;
-      }
+    if (rc == DDS_RETCODE_OK) rc = dds::create_ports(node_.participant(), r_est_, r_health_, r_truth_);
+    if (rc == DDS_RETCODE_OK) rc = node_.attach({&r_est_.data, &r_health_.data, &r_truth_.data});
+    if (rc != DDS_RETCODE_OK) {
+      std::cerr << "calib-ground monitor: DDS entity creation failed: " << dds_strretcode(rc) << "\n";
+      return false;
     }
-    ws_.attach(c_est_, 0);
-    ws_.attach(c_health_, 1);
-    ws_.attach(c_truth_, 2);
-    ws_.attach(guard_, 3);
     return true;
   }
 
@@ -172,12 +147,13 @@ class Monitor {
     f = health_csv_->get();
     std::fprintf(f, "run_id,seq,task_state,link_state,end_of_run,last_tick_seq,last_tick_t_s,seconds_since_tick,"
                     "estimate_sequence,ticks,ticks_rejected,ticks_incomplete");
-    for (const char* kind : {"st", "gps", "centroid"}) {
+    for_each_input([&]<class S>(std::type_identity<S>) {
+      const char* kind = InputTraits<S>::name;
       std::fprintf(f, ",%s_received,%s_accepted,%s_rejected", kind, kind, kind);
       for (int r = 1; r < kTaskRejectReasonCount; ++r) {
         std::fprintf(f, ",%s_rej_%s", kind, to_string(static_cast<TaskRejectReason>(r)));
       }
-    }
+    });
     std::fprintf(f, ",centroids_applied,centroids_pending");
     for (int s = 1; s < kStatusCount; ++s) std::fprintf(f, ",core_rej_%s", to_string(static_cast<Status>(s)));
     std::fprintf(f, ",core_unconverged,gps_buffer_fill,catalogue_size");
@@ -202,24 +178,9 @@ class Monitor {
   }
 
   void take_all() {
-    for (;;) {
-      const dds_return_t n = tb_truth_.take(r_truth_);
-      if (n <= 0) break;
-      for (int i = 0; i < n; ++i)
-        if (tb_truth_.valid(i)) on_truth(tb_truth_[i]);
-    }
-    for (;;) {
-      const dds_return_t n = tb_est_.take(r_est_);
-      if (n <= 0) break;
-      for (int i = 0; i < n; ++i)
-        if (tb_est_.valid(i)) on_estimate(tb_est_[i]);
-    }
-    for (;;) {
-      const dds_return_t n = tb_health_.take(r_health_);
-      if (n <= 0) break;
-      for (int i = 0; i < n; ++i)
-        if (tb_health_.valid(i)) on_health(tb_health_[i]);
-    }
+    (void)r_truth_.drain([&](const calib_msg_Truth& m) { on_truth(m); });
+    (void)r_est_.drain([&](const calib_msg_CalibrationEstimate& m) { on_estimate(m); });
+    (void)r_health_.drain([&](const calib_msg_TaskHealth& m) { on_health(m); });
   }
 
   void on_truth(const calib_msg_Truth& m) {
@@ -268,7 +229,7 @@ class Monitor {
                   m.seq, m.t, m.markers_processed, th(0), th(1), th(2), sg(0), sg(1), sg(2));
       const auto it = truth_.find(m.run_id);
       if (it != truth_.end()) {
-        const Vec3 err = rotation_difference(dds::mat3_from(it->second.C_EK_true), e.C_EK) * kArcsecPerRad;
+        const Vec3 err = calibration_residual_arcsec(dds::mat3_from(it->second.C_EK_true), e.C_EK);
         std::printf("  error [%+7.2f %+7.2f %+7.2f]\"", err(0), err(1), err(2));
       }
       std::printf("\n");
@@ -301,12 +262,13 @@ class Monitor {
     put_u(f, m.ticks);
     put_u(f, m.ticks_rejected);
     put_u(f, m.ticks_incomplete);
-    for (const calib_msg_InputHealth* in : {&m.star_tracker, &m.gps, &m.centroid}) {
-      put_u(f, in->received);
-      put_u(f, in->accepted);
-      put_u(f, in->rejected_total);
-      for (int r = 1; r < kTaskRejectReasonCount; ++r) put_u(f, in->rejected[r]);
-    }
+    for_each_input([&]<class S>(std::type_identity<S>) {
+      const calib_msg_InputHealth& in = m.*dds::InputWire<S>::health;
+      put_u(f, in.received);
+      put_u(f, in.accepted);
+      put_u(f, in.rejected_total);
+      for (int r = 1; r < kTaskRejectReasonCount; ++r) put_u(f, in.rejected[r]);
+    });
     put_u(f, m.centroids_applied);
     put_u(f, m.centroids_pending);
     for (int s = 1; s < kStatusCount; ++s) put_u(f, m.core_rejected[s]);
@@ -331,7 +293,8 @@ class Monitor {
     return false;
   }
 
-  void summarise(const std::string& ended) {
+  // The summary: printed, and summary.json (+ the convergence plot).
+  void summarise(const std::string& ended) const {
     nlohmann::json j;
     j["ended"] = ended;
     j["run_id"] = run_hex(run_);
@@ -340,31 +303,51 @@ class Monitor {
     j["health_samples"] = health_samples_;
     std::printf("\n=== calib-ground monitor: run %s ended by %s ===\n", run_hex(run_).c_str(), ended.c_str());
     const auto tr = truth_.find(run_);
-    if (tr != truth_.end()) {
-      const calib_msg_Truth& t = tr->second;
-      char name[sizeof t.scenario + 1];
-      std::snprintf(name, sizeof name, "%s", t.scenario);
-      std::printf("scenario %s, seed %llu, variant %llu, %u star tracker(s), %u ticks\n", name,
-                  static_cast<unsigned long long>(t.seed), static_cast<unsigned long long>(t.variant), t.n_trackers,
-                  t.ticks);
-      j["scenario"] = name;
-      j["seed"] = t.seed;
-      j["variant"] = t.variant;
-      j["n_trackers"] = t.n_trackers;
-    } else {
-      std::printf("no truth received for this run (the sim had gone before the monitor joined?)\n");
-    }
+    const calib_msg_Truth* truth = tr != truth_.end() ? &tr->second : nullptr;
+    summarise_run(j, truth);
     if (estimates_.empty()) {
       std::printf("no estimate received\n");
       write_json(j);
       return;
     }
-    // Gaps in the sequence (the writer keeps the last 32 for slow readers).
+    summarise_final(j);
+    std::vector<ConvergencePoint> points;
+    if (truth != nullptr) points = summarise_error(j, *truth);
+    if (have_health_) summarise_health(j);
+    std::printf("logs: %s/{estimates,health,truth}.csv, summary.json\n", out_.c_str());
+    write_plot(j, points);
+    write_json(j);
+  }
+
+  static void summarise_run(nlohmann::json& j, const calib_msg_Truth* truth) {
+    if (truth == nullptr) {
+      std::printf("no truth received for this run (the sim had gone before the monitor joined?)\n");
+      return;
+    }
+    const calib_msg_Truth& t = *truth;
+    char name[sizeof t.scenario + 1];
+    std::snprintf(name, sizeof name, "%s", t.scenario);
+    std::printf("scenario %s, seed %llu, variant %llu, %u star tracker(s), %u ticks\n", name,
+                static_cast<unsigned long long>(t.seed), static_cast<unsigned long long>(t.variant), t.n_trackers,
+                t.ticks);
+    j["scenario"] = name;
+    j["seed"] = t.seed;
+    j["variant"] = t.variant;
+    j["n_trackers"] = t.n_trackers;
+  }
+
+  // Gaps in the sequence (the writer keeps the last 32 for slow readers).
+  std::uint32_t missing_estimates() const {
     std::uint32_t missing = 0;
     for (std::size_t i = 1; i < estimates_.size(); ++i) {
       const std::uint32_t a = estimates_[i - 1].e.sequence, b = estimates_[i].e.sequence;
       if (b > a + 1) missing += b - a - 1;
     }
+    return missing;
+  }
+
+  void summarise_final(nlohmann::json& j) const {
+    const std::uint32_t missing = missing_estimates();
     const EstimateRow& last = estimates_.back();
     const CalibrationEstimate& e = last.e;
     const Vec3 th = e.theta_hat * kArcsecPerRad;
@@ -377,6 +360,14 @@ class Monitor {
     std::printf("%-28s %12.4f %12.4f %12.4f\n", "theta_hat", th(0), th(1), th(2));
     std::printf("%-28s %12.4f %12.4f %12.4f\n", "sigma (sqrt diag P)", sg(0), sg(1), sg(2));
     j["estimates_missing"] = missing;
+    j["final"] = final_json(last);
+  }
+
+  // The final estimate in summary.json (theta_hat and C_EK also as hex floats, bit-exact).
+  static nlohmann::json final_json(const EstimateRow& last) {
+    const CalibrationEstimate& e = last.e;
+    const Vec3 th = e.theta_hat * kArcsecPerRad;
+    const Vec3 sg = sigma_arcsec(e.P);
     nlohmann::json fin;
     fin["seq"] = e.sequence;
     fin["tick_seq"] = last.tick_seq;
@@ -399,42 +390,47 @@ class Monitor {
     fin["C_EK"] = c;
     fin["C_EK_hex"] = ch;
     fin["P"] = p;
-    j["final"] = fin;
+    return fin;
+  }
 
+  // The final error against the truth; returns the convergence of every estimate.
+  std::vector<ConvergencePoint> summarise_error(nlohmann::json& j, const calib_msg_Truth& truth) const {
+    const CalibrationEstimate& e = estimates_.back().e;
+    const Mat3 C_true = dds::mat3_from(truth.C_EK_true);
+    const Vec3 tt = dds::vec3_from(truth.theta_true) * kArcsecPerRad;
+    const Vec3 err = calibration_residual_arcsec(C_true, e.C_EK);
+    const Vec3 sg = sigma_arcsec(e.P);
+    std::printf("%-28s %12.4f %12.4f %12.4f\n", "theta_true", tt(0), tt(1), tt(2));
+    std::printf("%-28s %12.4f %12.4f %12.4f\n", "error rot_log(C_true C^T)", err(0), err(1), err(2));
+    std::printf("%-28s %12.2f %12.2f %12.2f\n", "error / sigma", err(0) / sg(0), err(1) / sg(1), err(2) / sg(2));
+    j["theta_true_arcsec"] = {tt(0), tt(1), tt(2)};
+    j["error_arcsec"] = {err(0), err(1), err(2)};
     std::vector<ConvergencePoint> points;
-    if (tr != truth_.end()) {
-      const Mat3 C_true = dds::mat3_from(tr->second.C_EK_true);
-      const Vec3 tt = dds::vec3_from(tr->second.theta_true) * kArcsecPerRad;
-      const Vec3 err = rotation_difference(C_true, e.C_EK) * kArcsecPerRad;
-      std::printf("%-28s %12.4f %12.4f %12.4f\n", "theta_true", tt(0), tt(1), tt(2));
-      std::printf("%-28s %12.4f %12.4f %12.4f\n", "error rot_log(C_true C^T)", err(0), err(1), err(2));
-      std::printf("%-28s %12.2f %12.2f %12.2f\n", "error / sigma", err(0) / sg(0), err(1) / sg(1), err(2) / sg(2));
-      j["theta_true_arcsec"] = {tt(0), tt(1), tt(2)};
-      j["error_arcsec"] = {err(0), err(1), err(2)};
-      for (const EstimateRow& r : estimates_) {
-        ConvergencePoint pt;
-        pt.t_s = r.e.t_s;
-        pt.markers = static_cast<int>(r.e.markers_processed);
-        pt.error_arcsec = rotation_difference(C_true, r.e.C_EK) * kArcsecPerRad;
-        pt.sigma_arcsec = sigma_arcsec(r.e.P);
-        points.push_back(pt);
-      }
+    for (const EstimateRow& r : estimates_) {
+      ConvergencePoint pt;
+      pt.t_s = r.e.t_s;
+      pt.markers = static_cast<int>(r.e.markers_processed);
+      pt.error_arcsec = calibration_residual_arcsec(C_true, r.e.C_EK);
+      pt.sigma_arcsec = sigma_arcsec(r.e.P);
+      points.push_back(pt);
     }
-    if (have_health_) summarise_health(j);
-    std::printf("logs: %s/{estimates,health,truth}.csv, summary.json\n", out_.c_str());
-    if (opt_.plot && !points.empty()) {
-      try {
-        const std::string title = "calib-task over DDS, run " + run_hex(run_) + ": theta_hat error, +-3 sigma from P";
-        write_convergence_plot(points, title, (out_ / "convergence.csv").string(), (out_ / "convergence.png").string());
-        std::printf("plot: %s/convergence.png\n", out_.c_str());
-        j["plot"] = (out_ / "convergence.png").string();
-      } catch (const std::exception& ex) {
-        std::printf("plot not written: %s\n", ex.what());
-      }
-    } else if (opt_.plot) {
+    return points;
+  }
+
+  void write_plot(nlohmann::json& j, const std::vector<ConvergencePoint>& points) const {
+    if (!opt_.plot) return;
+    if (points.empty()) {
       std::printf("plot not written: no truth for this run\n");
+      return;
     }
-    write_json(j);
+    try {
+      const std::string title = "calib-task over DDS, run " + run_hex(run_) + ": theta_hat error, +-3 sigma from P";
+      write_convergence_plot(points, title, (out_ / "convergence.csv").string(), (out_ / "convergence.png").string());
+      std::printf("plot: %s/convergence.png\n", out_.c_str());
+      j["plot"] = (out_ / "convergence.png").string();
+    } catch (const std::exception& ex) {
+      std::printf("plot not written: %s\n", ex.what());
+    }
   }
 
   void summarise_health(nlohmann::json& j) const {
@@ -447,21 +443,9 @@ class Monitor {
     jh["end_of_run"] = h.end_of_run;
     jh["ticks"] = h.ticks;
     jh["ticks_incomplete"] = h.ticks_incomplete;
-    const std::pair<const char*, const calib_msg_InputHealth*> kinds[] = {
-        {"star_tracker", &h.star_tracker}, {"gps", &h.gps}, {"centroid", &h.centroid}};
-    for (const auto& [name, in] : kinds) {
-      std::printf("  %-13s received %6u  accepted %6u  rejected %6u", name, in->received, in->accepted,
-                  in->rejected_total);
-      nlohmann::json ji{{"received", in->received}, {"accepted", in->accepted}, {"rejected", in->rejected_total}};
-      for (int r = 1; r < kTaskRejectReasonCount; ++r) {
-        if (in->rejected[r] == 0) continue;
-        const char* reason = to_string(static_cast<TaskRejectReason>(r));
-        std::printf("  %s %u", reason, in->rejected[r]);
-        ji["rejected_by_reason"][reason] = in->rejected[r];
-      }
-      std::printf("\n");
-      jh[name] = ji;
-    }
+    for_each_input([&]<class S>(std::type_identity<S>) {
+      jh[InputTraits<S>::name] = summarise_input(InputTraits<S>::name, h.*dds::InputWire<S>::health);
+    });
     std::printf("  centroids applied %u, pending %u, core unconverged %u", h.centroids_applied, h.centroids_pending,
                 h.core_unconverged);
     jh["centroids_applied"] = h.centroids_applied;
@@ -483,6 +467,20 @@ class Monitor {
     j["health"] = jh;
   }
 
+  // One input's line of the health summary, and its JSON.
+  static nlohmann::json summarise_input(const char* name, const calib_msg_InputHealth& in) {
+    std::printf("  %-13s received %6u  accepted %6u  rejected %6u", name, in.received, in.accepted, in.rejected_total);
+    nlohmann::json ji{{"received", in.received}, {"accepted", in.accepted}, {"rejected", in.rejected_total}};
+    for (int r = 1; r < kTaskRejectReasonCount; ++r) {
+      if (in.rejected[r] == 0) continue;
+      const char* reason = to_string(static_cast<TaskRejectReason>(r));
+      std::printf("  %s %u", reason, in.rejected[r]);
+      ji["rejected_by_reason"][reason] = in.rejected[r];
+    }
+    std::printf("\n");
+    return ji;
+  }
+
   void write_json(const nlohmann::json& j) const {
     std::ofstream f(out_ / "summary.json");
     f << j.dump(2) << "\n";
@@ -492,17 +490,10 @@ class Monitor {
   std::filesystem::path out_;
   std::unique_ptr<File> est_csv_, health_csv_, truth_csv_;
   dds::SignalWatcher signals_;
-  dds::Participant p_;
-  dds::Topic t_est_, t_health_, t_truth_;
-  dds::Reader<calib_msg_CalibrationEstimate> r_est_;
-  dds::Reader<calib_msg_TaskHealth> r_health_;
-  dds::Reader<calib_msg_Truth> r_truth_;
-  dds::ReadCondition c_est_, c_health_, c_truth_;
-  dds::GuardCondition guard_;
-  dds::WaitSet ws_;
-  dds::TakeBuffer<calib_msg_CalibrationEstimate, 64> tb_est_;
-  dds::TakeBuffer<calib_msg_TaskHealth, 64> tb_health_;
-  dds::TakeBuffer<calib_msg_Truth, 4> tb_truth_;
+  dds::NodeCore node_;  // before the ports: its participant is deleted last
+  dds::ReaderPort<calib_msg_CalibrationEstimate, 64> r_est_;
+  dds::ReaderPort<calib_msg_TaskHealth, 64> r_health_;
+  dds::ReaderPort<calib_msg_Truth, 4> r_truth_;
 
   std::uint32_t run_{0};
   std::vector<EstimateRow> estimates_;

@@ -8,12 +8,14 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cstdarg>
 #include <cstdio>
 #include <exception>
 #include <string>
 #include <thread>
 
 #include "calib/dds/environment.hpp"
+#include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
 #include "calib/dds/signals.hpp"
 #include "calib/sim/dds/lockstep_player.hpp"
@@ -37,27 +39,22 @@ struct Options {
   bool quiet{false};
 };
 
-double wall_now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+void say(const Options& o, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
+void say(const Options& o, const char* fmt, ...) {
+  if (o.quiet) return;
+  std::printf("calib-sim: ");
+  va_list ap;
+  va_start(ap, fmt);
+  std::vprintf(fmt, ap);
+  va_end(ap);
+  std::printf("\n");
+  std::fflush(stdout);
 }
 
-int play(const Options& o, const sil::SilRun& run) {
-  const auto log = [&](const char* fmt, auto... args) {
-    if (o.quiet) return;
-    std::printf("calib-sim: ");
-    std::printf(fmt, args...);
-    std::printf("\n");
-    std::fflush(stdout);
-  };
-  sil::LockStepPlayer player(o.domain);
-  dds::SignalWatcher signals;
-  signals.start(player.guard());
-  const std::uint32_t run_id = player.start_run(run);
-  log("run 0x%08x: scenario '%s', seed %llu, variant %llu, %d tracker(s), %zu ticks, %zu star-tracker / %zu GPS / "
-      "%zu centroid samples, %zu catalogue entries",
-      run_id, run.cfg.name.c_str(), static_cast<unsigned long long>(run.seed),
-      static_cast<unsigned long long>(run.v.k), run.v.n_trackers, run.ticks.size(), run.v.star_tracker.size(),
-      run.v.gps.size(), run.v.centroids.size(), run.v.catalogue.size());
+// Exit code of a run that stops early; kGoOn while it goes on.
+constexpr int kGoOn = -1;
+
+int wait_for_task(const Options& o, sil::LockStepPlayer& player, const dds::SignalWatcher& signals) {
   switch (player.wait_ready(o.discovery_timeout_s, o.wait_monitors, &signals)) {
     case sil::LockStepPlayer::Wait::kOk: break;
     case sil::LockStepPlayer::Wait::kInterrupted: return 130;
@@ -66,53 +63,86 @@ int play(const Options& o, const sil::SilRun& run) {
                    o.discovery_timeout_s, player.readiness().c_str(), o.wait_monitors);
       return 3;
   }
-  log("calib-task ready; playing");
+  say(o, "calib-task ready; playing");
+  return kGoOn;
+}
 
-  const double t0 = wall_now();
+// Tick k: its samples, the SimTick, then (lock-step) its ack before the next
+// tick. Counts an ack that is not OK in not_ok.
+int play_tick(const Options& o, const sil::SilRun& run, std::size_t k, sil::LockStepPlayer& player,
+              const dds::SignalWatcher& signals, std::size_t& not_ok) {
+  const std::uint32_t seq = static_cast<std::uint32_t>(k + 1);
+  if (!player.publish_samples(k) || !player.publish_tick(k)) {
+    std::fprintf(stderr, "calib-sim: write failed at tick %u\n", seq);
+    return 1;
+  }
+  switch (player.wait_ack(seq, o.ack_timeout_s, &signals)) {
+    case sil::LockStepPlayer::Wait::kOk: break;
+    case sil::LockStepPlayer::Wait::kInterrupted: return 130;
+    case sil::LockStepPlayer::Wait::kTimeout:
+      std::fprintf(stderr, "calib-sim: no ack for tick %u (t = %.3f s) within %.1f s\n", seq, run.ticks[k],
+                   o.ack_timeout_s);
+      return 4;
+  }
+  if (player.last_ack_status() != calib_msg_ACK_OK) {
+    ++not_ok;
+    std::fprintf(stderr, "calib-sim: tick %u acknowledged '%s'\n", seq,
+                 dds::to_string(static_cast<dds::AckStatus>(player.last_ack_status())));
+  }
+  if (o.progress_every > 0 && (seq % static_cast<std::uint32_t>(o.progress_every) == 0 || k + 1 == run.ticks.size())) {
+    say(o, "tick %u/%zu t = %.2f s", seq, run.ticks.size(), run.ticks[k]);
+  }
+  return kGoOn;
+}
+
+// --realtime-factor: sleeps until tick k is due (gaps between passes capped at 2 s of sim time).
+void pace(const Options& o, const sil::SilRun& run, std::size_t k, double& next_wall) {
+  if (o.realtime_factor <= 0.0 || k == 0) return;
+  next_wall += std::min(run.ticks[k] - run.ticks[k - 1], 2.0) / o.realtime_factor;
+  const double sleep = next_wall - dds::wall_now();
+  if (sleep > 0) std::this_thread::sleep_for(std::chrono::duration<double>(sleep));
+}
+
+int play_ticks(const Options& o, const sil::SilRun& run, sil::LockStepPlayer& player,
+               const dds::SignalWatcher& signals) {
+  const double t0 = dds::wall_now();
   double next_wall = t0;
   std::size_t not_ok = 0;
   for (std::size_t k = 0; k < run.ticks.size(); ++k) {
-    if (o.realtime_factor > 0.0 && k > 0) {
-      // Gaps between passes are capped at 2 s of sim time.
-      next_wall += std::min(run.ticks[k] - run.ticks[k - 1], 2.0) / o.realtime_factor;
-      const double sleep = next_wall - wall_now();
-      if (sleep > 0) std::this_thread::sleep_for(std::chrono::duration<double>(sleep));
-    }
+    pace(o, run, k, next_wall);
     if (signals.requested()) return 130;
-    const std::uint32_t seq = static_cast<std::uint32_t>(k + 1);
-    if (player.publish_samples(k) < 0 || !player.publish_tick(k)) {
-      std::fprintf(stderr, "calib-sim: write failed at tick %u\n", seq);
-      return 1;
-    }
-    // Lock-step: the next tick only after this one is acknowledged.
-    switch (player.wait_ack(seq, o.ack_timeout_s, &signals)) {
-      case sil::LockStepPlayer::Wait::kOk: break;
-      case sil::LockStepPlayer::Wait::kInterrupted: return 130;
-      case sil::LockStepPlayer::Wait::kTimeout:
-        std::fprintf(stderr, "calib-sim: no ack for tick %u (t = %.3f s) within %.1f s\n", seq, run.ticks[k],
-                     o.ack_timeout_s);
-        return 4;
-    }
-    if (player.last_ack_status() != calib_msg_ACK_OK) {
-      ++not_ok;
-      std::fprintf(stderr, "calib-sim: tick %u acknowledged '%s'\n", seq,
-                   dds::to_string(static_cast<dds::AckStatus>(player.last_ack_status())));
-    }
-    if (o.progress_every > 0 && (seq % static_cast<std::uint32_t>(o.progress_every) == 0 || k + 1 == run.ticks.size())) {
-      log("tick %u/%zu t = %.2f s", seq, run.ticks.size(), run.ticks[k]);
-    }
+    const int rc = play_tick(o, run, k, player, signals, not_ok);
+    if (rc != kGoOn) return rc;
   }
-  const double wall = wall_now() - t0;
-  log("done: %zu ticks in %.3f s wall (%.1f us per tick), %zu not OK", run.ticks.size(), wall,
+  const double wall = dds::wall_now() - t0;
+  say(o, "done: %zu ticks in %.3f s wall (%.1f us per tick), %zu not OK", run.ticks.size(), wall,
       1e6 * wall / static_cast<double>(std::max<std::size_t>(1, run.ticks.size())), not_ok);
+  return not_ok == 0 ? 0 : 5;
+}
+
+int play(const Options& o, const sil::SilRun& run) {
+  sil::LockStepPlayer player(o.domain);
+  dds::SignalWatcher signals;
+  signals.start(player.guard());
+  const std::uint32_t run_id = player.start_run(run);
+  say(o,
+      "run 0x%08x: scenario '%s', seed %llu, variant %llu, %d tracker(s), %zu ticks, %zu star-tracker / %zu GPS / "
+      "%zu centroid samples, %zu catalogue entries",
+      run_id, run.cfg.name.c_str(), static_cast<unsigned long long>(run.seed),
+      static_cast<unsigned long long>(run.v.k), run.v.n_trackers, run.ticks.size(), run.v.star_tracker.size(),
+      run.v.gps.size(), run.v.centroids.size(), run.v.catalogue.size());
+  int rc = wait_for_task(o, player, signals);
+  if (rc != kGoOn) return rc;
+  rc = play_ticks(o, run, player, signals);
+  if (rc != 0 && rc != 5) return rc;
   if (o.linger_s > 0.0) {
-    log("lingering %.1f s (truth and config stay available)", o.linger_s);
-    const double end = wall_now() + o.linger_s;
-    while (wall_now() < end && !signals.requested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    say(o, "lingering %.1f s (truth and config stay available)", o.linger_s);
+    const double end = dds::wall_now() + o.linger_s;
+    while (dds::wall_now() < end && !signals.requested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   player.flush(DDS_SECS(1));
   signals.stop();
-  return not_ok == 0 ? 0 : 5;
+  return rc;
 }
 
 }  // namespace

@@ -1,146 +1,118 @@
 #include "calib/sim/dds/lockstep_player.hpp"
 
-#include <chrono>
 #include <cstdio>
 #include <random>
 #include <stdexcept>
+#include <tuple>
 #include <unistd.h>
 
 #include "calib/dds/convert.hpp"
+#include "calib/dds/inputs.hpp"
+#include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
 
 namespace calib::sil {
 
 namespace {
-double wall_now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 std::uint32_t draw_run_id() {
   static std::mt19937 gen(std::random_device{}() ^ (static_cast<std::uint32_t>(getpid()) << 8));
   std::uint32_t id = 0;
   while (id == 0) id = static_cast<std::uint32_t>(gen());
   return id;
 }
+
+void check(dds_return_t rc, const char* what) {
+  if (rc != DDS_RETCODE_OK) throw std::runtime_error(std::string(what) + ": " + dds_strretcode(rc));
+}
+
+// One input on the wire: its writer and the samples published in this run.
+template <class Sample>
+struct Output {
+  dds::WriterPort<dds::MsgOf<Sample>> port;
+  std::uint32_t published{0};
+};
 }  // namespace
 
 struct LockStepPlayer::Impl {
-  dds::Participant p;
-  dds::Topic t_st, t_gps, t_cen, t_tick, t_ack, t_cfg, t_cat, t_truth, t_health;
-  dds::Writer<calib_msg_StarTrackerAttitude> w_st;
-  dds::Writer<calib_msg_GpsFix> w_gps;
-  dds::Writer<calib_msg_MarkerCentroid> w_cen;
-  dds::Writer<calib_msg_SimTick> w_tick;
-  dds::Writer<calib_msg_CalibrationConfig> w_cfg;
-  dds::Writer<calib_msg_MarkerCatalogue> w_cat;
-  dds::Writer<calib_msg_Truth> w_truth;
-  dds::Reader<calib_msg_TickAck> r_ack;
-  dds::Reader<calib_msg_TaskHealth> r_health;
-  dds::ReadCondition c_ack, c_health;
-  dds::GuardCondition guard;
-  dds::WaitSet ws;
-  dds::TakeBuffer<calib_msg_TickAck, 16> acks;
-  dds::TakeBuffer<calib_msg_TaskHealth, 8> health;
+  dds::NodeCore node;
+  PerInput<Output> outputs;
+  dds::WriterPort<calib_msg_SimTick> w_tick;
+  dds::WriterPort<calib_msg_CalibrationConfig> w_cfg;
+  dds::WriterPort<calib_msg_MarkerCatalogue> w_cat;
+  dds::WriterPort<calib_msg_Truth> w_truth;
+  dds::ReaderPort<calib_msg_TickAck, 16> r_ack;
+  dds::ReaderPort<calib_msg_TaskHealth, 8> r_health;
 
   const SilRun* run{nullptr};
   std::uint32_t run_id{0};
   sim::PlaybackCursor cursor;
-  std::uint32_t n_st{0}, n_gps{0}, n_cen{0};
   bool ready{false};
   bool have_ack{false};
   std::uint32_t last_ack_seq{0};
   std::uint8_t last_ack_status{0};
   std::uint32_t estimate_readers{0};
 
-  explicit Impl(int domain) : p(domain) {
-    if (!p.ok()) {
+  explicit Impl(int domain) {
+    const dds_return_t rc = node.create(static_cast<dds_domainid_t>(domain));
+    if (!node.participant().ok()) {
       throw std::runtime_error("cannot create a participant on domain " + std::to_string(domain) + ": " +
-                               dds_strretcode(p.error()));
+                               dds_strretcode(rc));
     }
-    t_st = dds::Topic::of<calib_msg_StarTrackerAttitude>(p);
-    t_gps = dds::Topic::of<calib_msg_GpsFix>(p);
-    t_cen = dds::Topic::of<calib_msg_MarkerCentroid>(p);
-    t_tick = dds::Topic::of<calib_msg_SimTick>(p);
-    t_ack = dds::Topic::of<calib_msg_TickAck>(p);
-    t_cfg = dds::Topic::of<calib_msg_CalibrationConfig>(p);
-    t_cat = dds::Topic::of<calib_msg_MarkerCatalogue>(p);
-    t_truth = dds::Topic::of<calib_msg_Truth>(p);
-    t_health = dds::Topic::of<calib_msg_TaskHealth>(p);
-    w_st = dds::Writer<calib_msg_StarTrackerAttitude>(p, t_st);
-    w_gps = dds::Writer<calib_msg_GpsFix>(p, t_gps);
-    w_cen = dds::Writer<calib_msg_MarkerCentroid>(p, t_cen);
-    w_tick = dds::Writer<calib_msg_SimTick>(p, t_tick);
-    w_cfg = dds::Writer<calib_msg_CalibrationConfig>(p, t_cfg);
-    w_cat = dds::Writer<calib_msg_MarkerCatalogue>(p, t_cat);
-    w_truth = dds::Writer<calib_msg_Truth>(p, t_truth);
-    r_ack = dds::Reader<calib_msg_TickAck>(p, t_ack);
-    r_health = dds::Reader<calib_msg_TaskHealth>(p, t_health);
-    c_ack = dds::ReadCondition(r_ack);
-    c_health = dds::ReadCondition(r_health);
-    guard = dds::GuardCondition(p);
-    ws = dds::WaitSet(p);
-    const dds::Entity* all[] = {&t_st, &t_gps, &t_cen, &t_tick, &t_ack, &t_cfg, &t_cat, &t_truth,
-                                &t_health, &w_st, &w_gps, &w_cen, &w_tick, &w_cfg, &w_cat, &w_truth,
-                                &r_ack, &r_health, &c_ack, &c_health, &guard, &ws};
-    for (const dds::Entity* e : all) {
-      if (!e->ok()) throw std::runtime_error(std::string("DDS entity creation failed: ") + dds_strretcode(e->error()));
-    }
-    if (ws.attach(c_ack, 0) != DDS_RETCODE_OK || ws.attach(c_health, 1) != DDS_RETCODE_OK ||
-        ws.attach(guard, 2) != DDS_RETCODE_OK) {
-      throw std::runtime_error("waitset attach failed");
-    }
+    check(rc, "DDS entity creation failed");
+    const dds::Participant& p = node.participant();
+    check(dds::create_ports(p, w_tick, w_cfg, w_cat, w_truth, r_ack, r_health), "DDS entity creation failed");
+    check(std::apply([&](auto&... out) { return dds::create_ports(p, out.port...); }, outputs),
+          "DDS entity creation failed");
+    check(node.attach({&r_ack.data, &r_health.data}), "waitset attach failed");
+  }
+
+  template <class Sample>
+  Output<Sample>& output() {
+    return std::get<Output<Sample>>(outputs);
   }
 
   void take_replies() {
-    for (;;) {
-      const dds_return_t n = acks.take(r_ack);
-      if (n <= 0) break;
-      for (int i = 0; i < n; ++i) {
-        if (!acks.valid(i) || acks[i].run_id != run_id) continue;
-        const calib_msg_TickAck& a = acks[i];
-        if (a.seq == 0 && a.status == calib_msg_ACK_READY) ready = true;
-        if (a.seq > 0 && (!have_ack || a.seq > last_ack_seq)) {
-          last_ack_seq = a.seq;
-          last_ack_status = a.status;
-          have_ack = true;
-        }
+    (void)r_ack.drain([&](const calib_msg_TickAck& a) {
+      if (a.run_id != run_id) return;
+      if (a.seq == 0 && a.status == calib_msg_ACK_READY) ready = true;
+      if (a.seq > 0 && (!have_ack || a.seq > last_ack_seq)) {
+        last_ack_seq = a.seq;
+        last_ack_status = a.status;
+        have_ack = true;
       }
-    }
-    for (;;) {
-      const dds_return_t n = health.take(r_health);
-      if (n <= 0) break;
-      for (int i = 0; i < n; ++i)
-        if (health.valid(i) && health[i].run_id == run_id) estimate_readers = health[i].estimate_readers;
-    }
+    });
+    (void)r_health.drain([&](const calib_msg_TaskHealth& h) {
+      if (h.run_id == run_id) estimate_readers = h.estimate_readers;
+    });
   }
 
   bool writers_matched() const {
-    return w_st.matched() > 0 && w_gps.matched() > 0 && w_cen.matched() > 0 && w_tick.matched() > 0;
+    return w_tick.writer.matched() > 0 && all_inputs([&]<class S>(std::type_identity<S>) {
+      return std::get<Output<S>>(outputs).port.writer.matched() > 0;
+    });
   }
 
   bool interrupted(const dds::SignalWatcher* s) const {
     if (s != nullptr && s->requested()) return true;
-    return guard.triggered();
+    return node.guard().triggered();
   }
 };
 
 LockStepPlayer::LockStepPlayer(int domain) : d_(std::make_unique<Impl>(domain)) {}
 LockStepPlayer::~LockStepPlayer() = default;
 
-const dds::Participant& LockStepPlayer::participant() const { return d_->p; }
-dds_entity_t LockStepPlayer::guard() const { return d_->guard.get(); }
+const dds::Participant& LockStepPlayer::participant() const { return d_->node.participant(); }
+dds_entity_t LockStepPlayer::guard() const { return d_->node.guard().get(); }
 std::uint32_t LockStepPlayer::run_id() const { return d_->run_id; }
 std::size_t LockStepPlayer::tick_count() const { return d_->run != nullptr ? d_->run->ticks.size() : 0; }
 std::uint8_t LockStepPlayer::last_ack_status() const { return d_->last_ack_status; }
-std::uint32_t LockStepPlayer::n_star_tracker() const { return d_->n_st; }
-std::uint32_t LockStepPlayer::n_gps() const { return d_->n_gps; }
-std::uint32_t LockStepPlayer::n_centroids() const { return d_->n_cen; }
 
 std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   Impl& d = *d_;
   d.run = &run;
   d.run_id = draw_run_id();
   d.cursor = sim::PlaybackCursor{};
-  d.n_st = d.n_gps = d.n_cen = 0;
+  for_each_input([&]<class S>(std::type_identity<S>) { d.output<S>().published = 0; });
   d.ready = false;
   d.have_ack = false;
   d.last_ack_seq = 0;
@@ -173,14 +145,14 @@ std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
 
 LockStepPlayer::Wait LockStepPlayer::wait_ready(double timeout_s, int monitors, const dds::SignalWatcher* signals) {
   Impl& d = *d_;
-  const double deadline = wall_now() + timeout_s;
+  const double deadline = dds::wall_now() + timeout_s;
   for (;;) {
     d.take_replies();
     const bool monitors_ok = monitors <= 0 || d.estimate_readers >= static_cast<std::uint32_t>(monitors);
     if (d.ready && d.writers_matched() && monitors_ok) return Wait::kOk;
     if (d.interrupted(signals)) return Wait::kInterrupted;
-    if (wall_now() > deadline) return Wait::kTimeout;
-    (void)d.ws.wait(DDS_MSECS(50));
+    if (dds::wall_now() > deadline) return Wait::kTimeout;
+    (void)d.node.waitset().wait(DDS_MSECS(50));
   }
 }
 
@@ -190,32 +162,17 @@ std::string LockStepPlayer::readiness() const {
          (d.writers_matched() ? "yes" : "no") + ", monitors seen by the task: " + std::to_string(d.estimate_readers);
 }
 
-int LockStepPlayer::publish_samples(std::size_t k) {
+bool LockStepPlayer::publish_samples(std::size_t k) {
   Impl& d = *d_;
-  if (d.run == nullptr || k >= d.run->ticks.size()) return -1;
-  struct Sink {
-    Impl& d;
-    bool ok{true};
-    int centroids{0};
-    void operator()(const StarTrackerSample& x) {
-      calib_msg_StarTrackerAttitude m{};
-      dds::to_msg(x, d.run_id, ++d.n_st, m);
-      ok = ok && d.w_st.write(m) == DDS_RETCODE_OK;
-    }
-    void operator()(const GpsFix& x) {
-      calib_msg_GpsFix m{};
-      dds::to_msg(x, d.run_id, ++d.n_gps, m);
-      ok = ok && d.w_gps.write(m) == DDS_RETCODE_OK;
-    }
-    void operator()(const MarkerCentroid& x) {
-      calib_msg_MarkerCentroid m{};
-      dds::to_msg(x, d.run_id, ++d.n_cen, m);
-      ok = ok && d.w_cen.write(m) == DDS_RETCODE_OK;
-      ++centroids;
-    }
-  } sink{d};
-  sim::deliver_until(d.run->v, d.run->ticks[k], d.cursor, sink);
-  return sink.ok ? sink.centroids : -1;
+  if (d.run == nullptr || k >= d.run->ticks.size()) return false;
+  bool ok = true;
+  sim::deliver_until(d.run->v, d.run->ticks[k], d.cursor, [&]<class S>(const S& x) {
+    Output<S>& out = d.output<S>();
+    dds::MsgOf<S> m{};
+    dds::to_msg(x, d.run_id, ++out.published, m);
+    ok = ok && out.port.write(m) == DDS_RETCODE_OK;
+  });
+  return ok;
 }
 
 bool LockStepPlayer::publish_tick(std::size_t k) {
@@ -225,29 +182,27 @@ bool LockStepPlayer::publish_tick(std::size_t k) {
   t.run_id = d.run_id;
   t.seq = static_cast<std::uint32_t>(k + 1);
   t.t = d.run->ticks[k];
-  t.n_star_tracker = d.n_st;
-  t.n_gps = d.n_gps;
-  t.n_centroid = d.n_cen;
+  for_each_input([&]<class S>(std::type_identity<S>) { t.*dds::InputWire<S>::announced = d.output<S>().published; });
   t.last = k + 1 == d.run->ticks.size();
   return d.w_tick.write(t) == DDS_RETCODE_OK;
 }
 
 LockStepPlayer::Wait LockStepPlayer::wait_ack(std::uint32_t seq, double timeout_s, const dds::SignalWatcher* signals) {
   Impl& d = *d_;
-  const double deadline = wall_now() + timeout_s;
+  const double deadline = dds::wall_now() + timeout_s;
   for (;;) {
     d.take_replies();
     if (d.have_ack && d.last_ack_seq >= seq) return Wait::kOk;
     if (d.interrupted(signals)) return Wait::kInterrupted;
-    if (wall_now() > deadline) return Wait::kTimeout;
-    (void)d.ws.wait(DDS_MSECS(100));
+    if (dds::wall_now() > deadline) return Wait::kTimeout;
+    (void)d.node.waitset().wait(DDS_MSECS(100));
   }
 }
 
 void LockStepPlayer::flush(dds_duration_t timeout) const {
-  (void)d_->w_truth.wait_for_acks(timeout);
-  (void)d_->w_cfg.wait_for_acks(timeout);
-  (void)d_->w_tick.wait_for_acks(timeout);
+  (void)d_->w_truth.writer.wait_for_acks(timeout);
+  (void)d_->w_cfg.writer.wait_for_acks(timeout);
+  (void)d_->w_tick.writer.wait_for_acks(timeout);
 }
 
 }  // namespace calib::sil

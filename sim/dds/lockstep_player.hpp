@@ -45,18 +45,13 @@ class LockStepPlayer {
 
   [[nodiscard]] std::size_t tick_count() const;
   // The samples sim::deliver_until gives for tick k (0-based), in its order.
-  // Returns the number of centroids written, or -1 on a write error.
-  int publish_samples(std::size_t k);
+  // False on a write error.
+  bool publish_samples(std::size_t k);
   // SimTick k (seq k + 1) with the cumulative counts; last for the final tick.
   bool publish_tick(std::size_t k);
   // Until TickAck(seq) of this run arrived.
   Wait wait_ack(std::uint32_t seq, double timeout_s, const dds::SignalWatcher* signals = nullptr);
   [[nodiscard]] std::uint8_t last_ack_status() const;
-
-  // Cumulative samples published in this run.
-  [[nodiscard]] std::uint32_t n_star_tracker() const;
-  [[nodiscard]] std::uint32_t n_gps() const;
-  [[nodiscard]] std::uint32_t n_centroids() const;
 
   // Keeps the transient-local writers' data acknowledged (bounded).
   void flush(dds_duration_t timeout) const;

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "calib/dds/protocol.hpp"
+#include "calib/dds/inputs.hpp"
 #include "calib/task/calibration_task.hpp"
 #include "calib/sim/sensor_noise.hpp"
 #include "calib/sim/playback.hpp"
@@ -40,20 +40,12 @@ SilRun make_sil_run(const SilOptions& opt) {
 }
 
 TickLoad max_tick_load(const sim::VariantData& v, const std::vector<double>& ticks) {
-  TickLoad worst;
+  TickLoad worst{};
   sim::PlaybackCursor cursor;
   for (const double t : ticks) {
-    TickLoad now;
-    struct Counter {
-      TickLoad& n;
-      void operator()(const StarTrackerSample&) { ++n.star_tracker; }
-      void operator()(const GpsFix&) { ++n.gps; }
-      void operator()(const MarkerCentroid&) { ++n.centroids; }
-    } sink{now};
-    sim::deliver_until(v, t, cursor, sink);
-    worst.star_tracker = std::max(worst.star_tracker, now.star_tracker);
-    worst.gps = std::max(worst.gps, now.gps);
-    worst.centroids = std::max(worst.centroids, now.centroids);
+    TickLoad now{};
+    sim::deliver_until(v, t, cursor, [&]<class S>(const S&) { ++now[kInputIndex<S>]; });
+    for (int i = 0; i < kInputCount; ++i) worst[i] = std::max(worst[i], now[i]);
   }
   return worst;
 }
@@ -61,15 +53,14 @@ TickLoad max_tick_load(const sim::VariantData& v, const std::vector<double>& tic
 std::string check_capacities(const SilRun& run) {
   std::string err;
   const TickLoad load = max_tick_load(run.v, run.ticks);
-  const auto check = [&](std::size_t n, int cap, const char* what) {
+  for_each_input([&]<class S>(std::type_identity<S>) {
+    const std::size_t n = load[kInputIndex<S>];
+    const int cap = dds::InputWire<S>::staging;
     if (n > static_cast<std::size_t>(cap)) {
-      err += std::string(what) + ": " + std::to_string(n) + " samples at one tick, calib-task stages " +
+      err += std::string(InputTraits<S>::name) + ": " + std::to_string(n) + " samples at one tick, calib-task stages " +
              std::to_string(cap) + "; ";
     }
-  };
-  check(load.star_tracker, dds::kStageStarTracker, "star tracker");
-  check(load.gps, dds::kStageGps, "GPS");
-  check(load.centroids, dds::kStageCentroids, "centroids");
+  });
   if (run.v.catalogue.size() > static_cast<std::size_t>(kMaxCatalogueEntries)) {
     err += "catalogue: " + std::to_string(run.v.catalogue.size()) + " entries, calib-task holds " +
            std::to_string(kMaxCatalogueEntries) + "; ";

@@ -4,6 +4,8 @@
 // calib-ground's Monte Carlo and as ground::replay_task), plus what calib-sim
 // publishes about it. Shared by calib-sim, the end-to-end tests and the
 // latency benchmark.
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -12,6 +14,7 @@
 #include "calib/dds/convert.hpp"
 #include "calib/sim/config.hpp"
 #include "calib/sim/variant.hpp"
+#include "calib/task/input_channels.hpp"
 
 namespace calib::sil {
 
@@ -40,13 +43,11 @@ SilRun make_sil_run(const SilOptions& opt);
 // the flight default TaskConfig::max_wait_s (the same as ground::replay_task).
 std::vector<double> sil_tick_times(const sim::VariantData& v);
 
-// Largest number of samples of each kind delivered at one tick.
-struct TickLoad {
-  std::size_t star_tracker{0}, gps{0}, centroids{0};
-};
+// Largest number of samples of each input (by kInputIndex) delivered at one tick.
+using TickLoad = std::array<std::size_t, kInputCount>;
 TickLoad max_tick_load(const sim::VariantData& v, const std::vector<double>& ticks);
 
-// Empty if the run fits calib-task's staging capacities (fsw/dds/protocol.hpp),
+// Empty if the run fits calib-task's staging capacities (calib/dds/inputs.hpp),
 // otherwise a message saying what does not.
 std::string check_capacities(const SilRun& run);
 

@@ -28,6 +28,7 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <unistd.h>
 #include <vector>
 
@@ -107,7 +108,7 @@ struct Rig {
   }
   // Plays tick k (samples, tick, ack); returns false on a failure.
   bool play_tick() {
-    if (player.publish_samples(k) < 0 || !player.publish_tick(k)) return false;
+    if (!player.publish_samples(k) || !player.publish_tick(k)) return false;
     const bool acked = player.wait_ack(static_cast<std::uint32_t>(k + 1), 10.0) == sil::LockStepPlayer::Wait::kOk;
     ++k;
     return acked;
@@ -130,14 +131,9 @@ std::vector<bool> image_ticks(const sil::SilRun& run) {
   std::vector<bool> image(run.ticks.size(), false);
   sim::PlaybackCursor c;
   for (std::size_t k = 0; k < run.ticks.size(); ++k) {
-    struct S {
-      bool any{false};
-      void operator()(const StarTrackerSample&) {}
-      void operator()(const GpsFix&) {}
-      void operator()(const MarkerCentroid&) { any = true; }
-    } s;
-    sim::deliver_until(run.v, run.ticks[k], c, s);
-    image[k] = s.any;
+    sim::deliver_until(run.v, run.ticks[k], c, [&]<class S>(const S&) {
+      if (std::is_same_v<S, MarkerCentroid>) image[k] = true;
+    });
   }
   return image;
 }
@@ -166,7 +162,7 @@ void BM_CentroidToEstimate(benchmark::State& state) {
     }
     const std::uint32_t seq = static_cast<std::uint32_t>(rig.k + 1);
     const auto t0 = Clock::now();
-    if (rig.player.publish_samples(rig.k) < 0 || !rig.player.publish_tick(rig.k) || !rig.wait_estimate(seq)) {
+    if (!rig.player.publish_samples(rig.k) || !rig.player.publish_tick(rig.k) || !rig.wait_estimate(seq)) {
       state.SkipWithError("no estimate");
       return;
     }
@@ -218,12 +214,7 @@ void BM_InProcessImageTick(benchmark::State& state) {
   sim::PlaybackCursor cursor;
   std::size_t k = run.ticks.size();
   std::vector<double> us;
-  struct Sink {
-    CalibrationTask& t;
-    void operator()(const StarTrackerSample& x) { t.on_star_tracker(x); }
-    void operator()(const GpsFix& x) { t.on_gps(x); }
-    void operator()(const MarkerCentroid& x) { t.on_centroid(x); }
-  } sink{*task};
+  const TaskSink sink{*task};
   for (auto _ : state) {
     for (;;) {
       if (k >= run.ticks.size()) {

@@ -118,7 +118,7 @@ TEST(TaskNodeNoHeap, LockStepRunWithoutOperatorNewInTheLoop) {
     player.start_run(run);
     ASSERT_EQ(player.wait_ready(30.0), sil::LockStepPlayer::Wait::kOk) << player.readiness();
     for (std::size_t k = 0; k < player.tick_count(); ++k) {
-      ASSERT_GE(player.publish_samples(k), 0);
+      ASSERT_TRUE(player.publish_samples(k));
       ASSERT_TRUE(player.publish_tick(k));
       ASSERT_EQ(player.wait_ack(static_cast<std::uint32_t>(k + 1), 10.0), sil::LockStepPlayer::Wait::kOk) << k;
       ASSERT_EQ(player.last_ack_status(), calib_msg_ACK_OK) << k;

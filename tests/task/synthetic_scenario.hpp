@@ -194,9 +194,9 @@ inline TaskConfig make_config(const Scenario& sc, int n_trackers) {
 
 inline void feed(CalibrationTask& task, const Event& e) {
   switch (e.kind) {
-    case Event::Kind::kTracker: task.on_star_tracker(e.st); break;
-    case Event::Kind::kGps: task.on_gps(e.gps); break;
-    case Event::Kind::kCentroid: task.on_centroid(e.c); break;
+    case Event::Kind::kTracker: task.on_input(e.st); break;
+    case Event::Kind::kGps: task.on_input(e.gps); break;
+    case Event::Kind::kCentroid: task.on_input(e.c); break;
   }
 }
 

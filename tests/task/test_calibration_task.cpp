@@ -141,9 +141,9 @@ TEST_F(TaskTest, InitValidatesAndLeavesStateOnError) {
   EXPECT_EQ(task.state(), TaskState::kUninitialised);
 
   // Before init every input and tick is refused, and counted.
-  EXPECT_EQ(task.on_star_tracker(st(1000.0)), R::kNotInitialised);
-  EXPECT_EQ(task.on_gps(gps(1000.0)), R::kNotInitialised);
-  EXPECT_EQ(task.on_centroid(MarkerCentroid{}), R::kNotInitialised);
+  EXPECT_EQ(task.on_input(st(1000.0)), R::kNotInitialised);
+  EXPECT_EQ(task.on_input(gps(1000.0)), R::kNotInitialised);
+  EXPECT_EQ(task.on_input(MarkerCentroid{}), R::kNotInitialised);
   EXPECT_EQ(task.step(1000.0), Status::kNotInitialised);
   EXPECT_EQ(task.load_catalogue(sc.markers.data(), 16), Status::kNotInitialised);
   EXPECT_EQ(count(task.health().star_tracker, R::kNotInitialised), 1u);
@@ -169,7 +169,7 @@ TEST_F(TaskTest, CatalogueLoading) {
   auto task = std::make_unique<CalibrationTask>();
   ASSERT_EQ(task->init(test::make_config(sc, 1)), Status::kOk);
   // Without a catalogue every centroid is an unknown marker.
-  EXPECT_EQ(task->on_centroid(cen(980.0, 1, 1)), R::kUnknownMarker);
+  EXPECT_EQ(task->on_input(cen(980.0, 1, 1)), R::kUnknownMarker);
 
   EXPECT_EQ(task->load_catalogue(nullptr, 3), Status::kBadParameter);
   EXPECT_EQ(task->load_catalogue(sc.markers.data(), -1), Status::kBadParameter);
@@ -187,11 +187,11 @@ TEST_F(TaskTest, CatalogueLoading) {
   ASSERT_EQ(task->load_catalogue(rev.data(), 16), Status::kOk);
   EXPECT_EQ(task->state(), TaskState::kRunning);
   EXPECT_EQ(task->health().catalogue_size, 16);
-  for (std::uint32_t m = 1; m <= 16; ++m) EXPECT_EQ(task->on_centroid(cen(980.0, 1, m)), R::kNone);
+  for (std::uint32_t m = 1; m <= 16; ++m) EXPECT_EQ(task->on_input(cen(980.0, 1, m)), R::kNone);
   // A failed reload keeps the previous catalogue.
   EXPECT_EQ(task->load_catalogue(dup.data(), 16), Status::kBadParameter);
   EXPECT_EQ(task->state(), TaskState::kRunning);
-  EXPECT_EQ(task->on_centroid(cen(980.0, 2, 16)), R::kNone);
+  EXPECT_EQ(task->on_input(cen(980.0, 2, 16)), R::kNone);
 }
 
 TEST_F(TaskTest, TickRules) {
@@ -229,46 +229,46 @@ TEST_F(TaskTest, InputRejectionsAreCountedAndLeaveTheEstimateUnchanged) {
     injected = true;
     StarTrackerSample s = st(T);  // same time as the last delivered sample: allowed
     s.q_IE.coeffs()(2) = NAN;
-    EXPECT_EQ(task.on_star_tracker(s), R::kNonFinite);
+    EXPECT_EQ(task.on_input(s), R::kNonFinite);
     s = st(T);
     s.q_IE.coeffs() *= 1.0 + 1e-5;
-    EXPECT_EQ(task.on_star_tracker(s), R::kNonUnitQuaternion);
+    EXPECT_EQ(task.on_input(s), R::kNonUnitQuaternion);
     s = st(T);
     s.tracker_id = 1;
-    EXPECT_EQ(task.on_star_tracker(s), R::kBadTrackerId);
+    EXPECT_EQ(task.on_input(s), R::kBadTrackerId);
     s.tracker_id = 255;
-    EXPECT_EQ(task.on_star_tracker(s), R::kBadTrackerId);
-    EXPECT_EQ(task.on_star_tracker(st(T - 5.0)), R::kOutOfOrder);
-    EXPECT_EQ(task.on_star_tracker(st(T + 86401.0)), R::kTooFarAhead);  // max_lead_s one day
+    EXPECT_EQ(task.on_input(s), R::kBadTrackerId);
+    EXPECT_EQ(task.on_input(st(T - 5.0)), R::kOutOfOrder);
+    EXPECT_EQ(task.on_input(st(T + 86401.0)), R::kTooFarAhead);  // max_lead_s one day
     s = st(T);
     s.t_s = NAN;
-    EXPECT_EQ(task.on_star_tracker(s), R::kNonFinite);
+    EXPECT_EQ(task.on_input(s), R::kNonFinite);
 
     GpsFix g = gps(T);
     g.R_J.z() = INFINITY;
-    EXPECT_EQ(task.on_gps(g), R::kNonFinite);
+    EXPECT_EQ(task.on_input(g), R::kNonFinite);
     g = gps(T);
     g.V_J.x() = NAN;
-    EXPECT_EQ(task.on_gps(g), R::kNonFinite);
-    EXPECT_EQ(task.on_gps(gps(T - 3.0)), R::kOutOfOrder);
-    EXPECT_EQ(task.on_gps(gps(T + 1e6)), R::kTooFarAhead);
+    EXPECT_EQ(task.on_input(g), R::kNonFinite);
+    EXPECT_EQ(task.on_input(gps(T - 3.0)), R::kOutOfOrder);
+    EXPECT_EQ(task.on_input(gps(T + 1e6)), R::kTooFarAhead);
 
     MarkerCentroid c = cen(T - 0.5, 90, 1);
     c.x_m = NAN;
-    EXPECT_EQ(task.on_centroid(c), R::kNonFinite);
+    EXPECT_EQ(task.on_input(c), R::kNonFinite);
     c = cen(T - 0.5, 90, 1);
     c.x_m = 0.41;  // detector half width 0.4 m
-    EXPECT_EQ(task.on_centroid(c), R::kOffFocalPlane);
+    EXPECT_EQ(task.on_input(c), R::kOffFocalPlane);
     c = cen(T - 0.5, 90, 1);
     c.marker_id = 999;
-    EXPECT_EQ(task.on_centroid(c), R::kUnknownMarker);
-    EXPECT_EQ(task.on_centroid(cen(sc.t_c - 30.0, 91, 2)), R::kOutOfOrder);  // before image 1
-    EXPECT_EQ(task.on_centroid(raw_cen(T + 1e6, 92, 2)), R::kTooFarAhead);
+    EXPECT_EQ(task.on_input(c), R::kUnknownMarker);
+    EXPECT_EQ(task.on_input(cen(sc.t_c - 30.0, 91, 2)), R::kOutOfOrder);  // before image 1
+    EXPECT_EQ(task.on_input(raw_cen(T + 1e6, 92, 2)), R::kTooFarAhead);
     // Image 1 (exposure t_c - 21 + 0.0437) was resolved: its markers again are
     // late (slot passed) or, for the last one processed (marker 16), a duplicate.
     const double t1 = sc.t_c - 21.0 + 0.0437;
-    EXPECT_EQ(task.on_centroid(cen(t1, 1, 3)), R::kOutOfOrder);
-    EXPECT_EQ(task.on_centroid(cen(t1, 1, 16)), R::kDuplicate);
+    EXPECT_EQ(task.on_input(cen(t1, 1, 3)), R::kOutOfOrder);
+    EXPECT_EQ(task.on_input(cen(t1, 1, 16)), R::kDuplicate);
   };
   const auto dirty = run(ev, inject_all);
   ASSERT_TRUE(injected);
@@ -300,9 +300,9 @@ TEST_F(TaskTest, InputRejectionsAreCountedAndLeaveTheEstimateUnchanged) {
 TEST_F(TaskTest, DuplicatePendingCentroidIsRejected) {
   auto task = make();
   const MarkerCentroid c = cen(sc.t_c, 5, 7);
-  EXPECT_EQ(task->on_centroid(c), R::kNone);
-  EXPECT_EQ(task->on_centroid(cen(sc.t_c, 5, 2)), R::kNone);  // same image, lower id: fine
-  EXPECT_EQ(task->on_centroid(c), R::kDuplicate);
+  EXPECT_EQ(task->on_input(c), R::kNone);
+  EXPECT_EQ(task->on_input(cen(sc.t_c, 5, 2)), R::kNone);  // same image, lower id: fine
+  EXPECT_EQ(task->on_input(c), R::kDuplicate);
   EXPECT_EQ(task->health().centroids_pending, 2u);
   EXPECT_EQ(count(task->health().centroid, R::kDuplicate), 1u);
   expect_health_invariants(task->health());
@@ -312,16 +312,16 @@ TEST_F(TaskTest, BufferFullIsCountedAndFreedByTrimming) {
   auto task = make();
   const double t0 = 900.0;
   for (int i = 0; i < kTrackerBufferCapacity; ++i) {
-    ASSERT_EQ(task->on_star_tracker(st(t0 + 0.1 * i)), R::kNone);
+    ASSERT_EQ(task->on_input(st(t0 + 0.1 * i)), R::kNone);
   }
-  EXPECT_EQ(task->on_star_tracker(st(t0 + 0.1 * kTrackerBufferCapacity)), R::kBufferFull);
+  EXPECT_EQ(task->on_input(st(t0 + 0.1 * kTrackerBufferCapacity)), R::kBufferFull);
   EXPECT_EQ(task->health().tracker_buffer_fill[0], kTrackerBufferCapacity);
-  for (int i = 0; i < kGpsBufferCapacity; ++i) ASSERT_EQ(task->on_gps(gps(t0 + i)), R::kNone);
-  EXPECT_EQ(task->on_gps(gps(t0 + kGpsBufferCapacity)), R::kBufferFull);
+  for (int i = 0; i < kGpsBufferCapacity; ++i) ASSERT_EQ(task->on_input(gps(t0 + i)), R::kNone);
+  EXPECT_EQ(task->on_input(gps(t0 + kGpsBufferCapacity)), R::kBufferFull);
   for (int i = 0; i < kMaxPendingCentroids; ++i) {
-    ASSERT_EQ(task->on_centroid(raw_cen(sc.t_c + 100.0, static_cast<std::uint32_t>(i), 1 + i % 16)), R::kNone);
+    ASSERT_EQ(task->on_input(raw_cen(sc.t_c + 100.0, static_cast<std::uint32_t>(i), 1 + i % 16)), R::kNone);
   }
-  EXPECT_EQ(task->on_centroid(raw_cen(sc.t_c + 100.0, 1000, 1)), R::kBufferFull);
+  EXPECT_EQ(task->on_input(raw_cen(sc.t_c + 100.0, 1000, 1)), R::kBufferFull);
   EXPECT_EQ(count(task->health().star_tracker, R::kBufferFull), 1u);
   EXPECT_EQ(count(task->health().gps, R::kBufferFull), 1u);
   EXPECT_EQ(count(task->health().centroid, R::kBufferFull), 1u);
@@ -331,7 +331,7 @@ TEST_F(TaskTest, BufferFullIsCountedAndFreedByTrimming) {
   ASSERT_EQ(task->step(t0 + 20.0), Status::kOk);
   EXPECT_EQ(task->health().tracker_buffer_fill[0], kTrackerBufferCapacity - 100);  // kept from t0 + 10
   EXPECT_EQ(task->health().gps_buffer_fill, 64 - 10);
-  EXPECT_EQ(task->on_star_tracker(st(t0 + 0.1 * kTrackerBufferCapacity)), R::kNone);
+  EXPECT_EQ(task->on_input(st(t0 + 0.1 * kTrackerBufferCapacity)), R::kNone);
   EXPECT_TRUE(same_state(task->estimate(), before));
   EXPECT_EQ(task->sequence(), 0u);
   expect_health_invariants(task->health());
@@ -358,7 +358,7 @@ TEST_F(TaskTest, UnbracketableExposureIsRejected) {
   const auto task = run(ev, [&](CalibrationTask& t, double) {
     if (done) return;
     done = true;
-    EXPECT_EQ(t.on_centroid(cen(sc.t_c + opts.t_begin - 0.5, 77, 1)), R::kNone);
+    EXPECT_EQ(t.on_input(cen(sc.t_c + opts.t_begin - 0.5, 77, 1)), R::kNone);
   });
   EXPECT_EQ(count(task->health().centroid, R::kNotBracketed), 1u);
   EXPECT_EQ(task->health().centroid.rejected_total, 1u);
@@ -415,12 +415,12 @@ TEST_F(TaskTest, TrackerDisagreementIsRejected) {
 
 TEST_F(TaskTest, UnknownMarkerAfterCatalogueReloadIsRejectedAtStep) {
   auto task = make();
-  EXPECT_EQ(task->on_centroid(cen(sc.t_c, 1, 3)), R::kNone);
+  EXPECT_EQ(task->on_input(cen(sc.t_c, 1, 3)), R::kNone);
   std::vector<CatalogueEntry> smaller(sc.markers.begin() + 3, sc.markers.end());  // drops 1..3
   ASSERT_EQ(task->load_catalogue(smaller.data(), static_cast<int>(smaller.size())), Status::kOk);
-  for (double t = sc.t_c - 1.0; t <= sc.t_c + 1.05; t += 0.1) task->on_star_tracker(st(t));
-  task->on_gps(gps(sc.t_c - 1.0));
-  task->on_gps(gps(sc.t_c + 1.0));
+  for (double t = sc.t_c - 1.0; t <= sc.t_c + 1.05; t += 0.1) task->on_input(st(t));
+  task->on_input(gps(sc.t_c - 1.0));
+  task->on_input(gps(sc.t_c + 1.0));
   task->step(sc.t_c + 1.0);
   EXPECT_EQ(count(task->health().centroid, R::kUnknownMarker), 1u);
   EXPECT_EQ(task->sequence(), 0u);  // the calibrator was not called
@@ -448,7 +448,7 @@ TEST_F(TaskTest, CoreRejectionsAreCountedByStatus) {
         c.image_id = 80;
         c.marker_id = 500;
         c.t_exposure_s = t_zero;
-        EXPECT_EQ(t.on_centroid(c), R::kNone);
+        EXPECT_EQ(t.on_input(c), R::kNone);
       },
       1, 0.0, &cat);
   const TaskHealth& h = task->health();
@@ -475,7 +475,7 @@ TEST_F(TaskTest, InnovationGateRejectionIsCounted) {
         done = true;
         MarkerCentroid c = cen(sc.t_c - 10.0, 81, 6);
         c.x_m += 0.01;  // 1.7 mrad outlier
-        EXPECT_EQ(t.on_centroid(c), R::kNone);
+        EXPECT_EQ(t.on_input(c), R::kNone);
       },
       1, gate);
   EXPECT_EQ(task->health().core_rejected[static_cast<int>(Status::kInnovationGate)], 1u);
@@ -488,13 +488,13 @@ TEST_F(TaskTest, InnovationGateRejectionIsCounted) {
 TEST_F(TaskTest, WaitsForBracketingAndPublishesOnlyOnChange) {
   auto task = make();
   const double t = sc.t_c + 0.0437;
-  for (double s = sc.t_c - 1.0; s < t; s += 0.1) ASSERT_EQ(task->on_star_tracker(st(s)), R::kNone);
-  ASSERT_EQ(task->on_gps(gps(sc.t_c - 1.0)), R::kNone);
-  ASSERT_EQ(task->on_gps(gps(sc.t_c)), R::kNone);
-  ASSERT_EQ(task->on_centroid(cen(t, 1, 16)), R::kNone);
-  ASSERT_EQ(task->on_centroid(cen(t, 1, 1)), R::kNone);
+  for (double s = sc.t_c - 1.0; s < t; s += 0.1) ASSERT_EQ(task->on_input(st(s)), R::kNone);
+  ASSERT_EQ(task->on_input(gps(sc.t_c - 1.0)), R::kNone);
+  ASSERT_EQ(task->on_input(gps(sc.t_c)), R::kNone);
+  ASSERT_EQ(task->on_input(cen(t, 1, 16)), R::kNone);
+  ASSERT_EQ(task->on_input(cen(t, 1, 1)), R::kNone);
   // A tracker sample after the exposure arrives early (stamped after the tick).
-  ASSERT_EQ(task->on_star_tracker(st(sc.t_c + 0.1)), R::kNone);
+  ASSERT_EQ(task->on_input(st(sc.t_c + 0.1)), R::kNone);
 
   task->step(t);  // the tracker sample after t is in the future of the tick: wait
   EXPECT_EQ(task->health().centroids_pending, 2u);
@@ -502,7 +502,7 @@ TEST_F(TaskTest, WaitsForBracketingAndPublishesOnlyOnChange) {
   task->step(sc.t_c + 0.5);  // trackers bracket, GPS does not yet (next fix at t_c + 1)
   EXPECT_EQ(task->health().centroids_pending, 2u);
   EXPECT_FALSE(task->has_new_estimate());
-  ASSERT_EQ(task->on_gps(gps(sc.t_c + 1.0)), R::kNone);
+  ASSERT_EQ(task->on_input(gps(sc.t_c + 1.0)), R::kNone);
   task->step(sc.t_c + 1.0);
   EXPECT_EQ(task->health().centroids_pending, 0u);
   EXPECT_EQ(task->health().centroids_applied, 2u);
@@ -522,12 +522,12 @@ TEST_F(TaskTest, WaitsForBracketingAndPublishesOnlyOnChange) {
 TEST_F(TaskTest, ProcessingOrderIsByKeyNotArrival) {
   auto make_fed = [&](bool reversed) {
     auto task = make();
-    for (double s = sc.t_c - 1.0; s < sc.t_c + 2.0; s += 0.1) task->on_star_tracker(st(s));
-    for (double s = sc.t_c - 1.0; s < sc.t_c + 2.5; s += 1.0) task->on_gps(gps(s));
+    for (double s = sc.t_c - 1.0; s < sc.t_c + 2.0; s += 0.1) task->on_input(st(s));
+    for (double s = sc.t_c - 1.0; s < sc.t_c + 2.5; s += 1.0) task->on_input(gps(s));
     std::vector<MarkerCentroid> cs;
     for (std::uint32_t m = 1; m <= 16; ++m) cs.push_back(cen(sc.t_c + 0.3, 2, m));
     if (reversed) std::reverse(cs.begin(), cs.end());
-    for (const auto& c : cs) EXPECT_EQ(task->on_centroid(c), R::kNone);
+    for (const auto& c : cs) EXPECT_EQ(task->on_input(c), R::kNone);
     task->step(sc.t_c + 2.0);
     return task;
   };
@@ -546,12 +546,12 @@ TEST_F(TaskTest, BuffersStayBoundedOverALongRun) {
     const double t = 100.0 + 0.1 * i;
     StarTrackerSample s;
     s.t_s = t;  // attitude does not matter here
-    ASSERT_EQ(task->on_star_tracker(s), R::kNone);
+    ASSERT_EQ(task->on_input(s), R::kNone);
     if (i % 10 == 0) {
       GpsFix g;
       g.t_s = t;
       g.R_J = Vec3(7e6, 0, 0);
-      ASSERT_EQ(task->on_gps(g), R::kNone);
+      ASSERT_EQ(task->on_input(g), R::kNone);
     }
     task->step(t);
     max_fill = std::max(max_fill, task->health().tracker_buffer_fill[0]);

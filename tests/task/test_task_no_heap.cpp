@@ -63,30 +63,30 @@ TEST(NoHeap, TenThousandTaskStepsAfterInit) {
   std::uint32_t image_id = 0;
   for (int i = 0; i < kSteps; ++i) {
     const double T = t0 + i * kTick;
-    g_task.on_star_tracker(st[i]);
+    g_task.on_input(st[i]);
     if (i % 10 == 0) {
       GpsFix g;
       g.t_s = T;
       g.R_J = R_J;
       g.V_J = Vec3::Zero();
-      g_task.on_gps(g);
+      g_task.on_input(g);
     }
     if (i % 70 == 35) {  // an exposure between samples
       ++image_id;
       for (MarkerCentroid c : image) {
         c.image_id = image_id;
         c.t_exposure_s = T - 0.05;
-        g_task.on_centroid(c);
+        g_task.on_input(c);
       }
     }
     if (i % 500 == 7) {  // bad inputs are rejected without allocating either
       StarTrackerSample bad = st[i];
       bad.q_IE.coeffs()(0) = std::numeric_limits<double>::quiet_NaN();
-      g_task.on_star_tracker(bad);
+      g_task.on_input(bad);
       MarkerCentroid unknown = image[0];
       unknown.marker_id = 4242;
       unknown.t_exposure_s = T;
-      g_task.on_centroid(unknown);
+      g_task.on_input(unknown);
     }
     g_task.step(T);
   }
