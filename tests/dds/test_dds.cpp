@@ -4,6 +4,7 @@
 // config, a domain per test and a discovery tag per test process.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
 #include <chrono>
 #include <cstring>
@@ -15,6 +16,7 @@
 #include "calib/dds/convert.hpp"
 #include "calib/dds/entities.hpp"
 #include "calib/dds/environment.hpp"
+#include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
 #include "calib/dds/qos.hpp"
 #include "calib/ground/onboard_replay.hpp"
@@ -289,6 +291,53 @@ TEST_F(DdsTest, EntityRaiiAndErrorsAsValues) {
   EXPECT_EQ(ws.wait(&tag, 1, DDS_SECS(1)), 1);
   EXPECT_EQ(tag, 1);
   EXPECT_TRUE(g.triggered());
+}
+
+// One drain takes at most kMaxTakeRounds buffers full, in order; the rest
+// stays for the next drain.
+TEST_F(DdsTest, NodeDrainIsBoundedAndKeepsOrder) {
+  NodeCore node;
+  ASSERT_EQ(node.create(166), DDS_RETCODE_OK);
+  ReaderPort<calib_msg_MarkerCentroid, 4> in;
+  WriterPort<calib_msg_MarkerCentroid> out;
+  ASSERT_EQ(create_ports(node.participant(), in, out), DDS_RETCODE_OK);
+  ASSERT_EQ(node.attach({&in.data}), DDS_RETCODE_OK);
+  const std::uint32_t kBound = kMaxTakeRounds * 4;
+  const std::uint32_t kN = kBound + 10;
+  for (std::uint32_t k = 1; k <= kN; ++k) {
+    calib_msg_MarkerCentroid m{};
+    m.seq = k;
+    ASSERT_EQ(out.write(m), DDS_RETCODE_OK);
+  }
+  std::uint32_t next = 1;
+  std::uint32_t largest = 0;
+  const double end = wall_now() + 10.0;
+  while (next <= kN && wall_now() < end) {
+    std::uint32_t taken = 0;
+    ASSERT_EQ(in.drain([&](const calib_msg_MarkerCentroid& m) {
+      EXPECT_EQ(m.seq, next);
+      ++next;
+      ++taken;
+    }),
+              DDS_RETCODE_OK);
+    EXPECT_LE(taken, kBound);
+    largest = std::max(largest, taken);
+    if (taken == 0) (void)node.waitset().wait(DDS_MSECS(10));
+  }
+  EXPECT_EQ(next, kN + 1);
+  EXPECT_EQ(largest, kBound) << "local delivery is synchronous: the first drain meets the bound";
+}
+
+// A port on no participant reports the creation error; so does the node's first failed entity.
+TEST(Node, CreationErrorsAreValues) {
+  const Participant none;
+  ReaderPort<calib_msg_SimTick, 2> in;
+  WriterPort<calib_msg_SimTick> out;
+  EXPECT_LT(in.create(none), 0);
+  EXPECT_LT(out.create(none), 0);
+  EXPECT_LT(create_ports(none, out, in), 0);
+  EXPECT_LT(first_error({&in.topic, &in.reader}), 0);
+  EXPECT_EQ(first_error({}), DDS_RETCODE_OK);
 }
 
 TEST(Environment, RepositoryConfigIsLoopbackOnly) {

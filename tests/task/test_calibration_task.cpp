@@ -6,6 +6,8 @@
 #include <cstring>
 #include <memory>
 #include <numeric>
+#include <string>
+#include <type_traits>
 #include <vector>
 
 #include "calib/core/rotations.hpp"
@@ -560,6 +562,61 @@ TEST_F(TaskTest, BuffersStayBoundedOverALongRun) {
   EXPECT_LE(max_fill, 10 * 10 + 2);
   EXPECT_LE(max_gps, 10 + 2);
   EXPECT_EQ(task->health().star_tracker.rejected_total, 0u);
+}
+
+// The input list is the delivery order of docs/dds.md: star tracker, GPS, centroids.
+TEST(InputChannels, ListOrderIsTheDeliveryOrder) {
+  static_assert(kInputCount == 3);
+  static_assert(kInputIndex<StarTrackerSample> == 0 && kInputIndex<GpsFix> == 1 && kInputIndex<MarkerCentroid> == 2);
+  static_assert(!InputSample<CatalogueEntry>);
+  std::vector<std::string> names;
+  for_each_input([&]<class S>(std::type_identity<S>) { names.emplace_back(InputTraits<S>::name); });
+  EXPECT_EQ(names, (std::vector<std::string>{"star_tracker", "gps", "centroid"}));
+  int visited = 0;
+  EXPECT_FALSE(all_inputs([&]<class S>(std::type_identity<S>) { return ++visited < 2; }));
+  EXPECT_EQ(visited, 2) << "all_inputs stops at the first false";
+}
+
+// Time order is per stream: each tracker is its own, equal times pass.
+TEST(InputChannels, OrderIsPerStreamAndAcceptsEqualTimes) {
+  InputOrder<StarTrackerSample> order;
+  StarTrackerSample a;
+  a.t_s = 10.0;
+  a.tracker_id = 0;
+  StarTrackerSample b = a;
+  b.tracker_id = 1;
+  b.t_s = 5.0;
+  EXPECT_TRUE(order.accepts(a));
+  order.advance(a);
+  EXPECT_TRUE(order.accepts(b)) << "another tracker's stream";
+  order.advance(b);
+  EXPECT_TRUE(order.accepts(a)) << "equal time";
+  a.t_s = 9.999;
+  EXPECT_FALSE(order.accepts(a));
+  b.t_s = 4.0;
+  EXPECT_FALSE(order.accepts(b));
+
+  InputOrder<MarkerCentroid> cameras;
+  MarkerCentroid c;
+  c.t_exposure_s = 3.0;
+  cameras.advance(c);
+  c.t_exposure_s = 2.0;
+  EXPECT_FALSE(cameras.accepts(c)) << "the exposure time orders centroids";
+}
+
+// Every sample the task is handed is counted under its own input, once.
+TEST_F(TaskTest, EveryInputCountsWhatItReceives) {
+  const std::vector<Event> ev = test::make_events(sc, opts);
+  const auto task = run(ev);
+  std::size_t received = 0;
+  for_each_input([&]<class S>(std::type_identity<S>) {
+    const InputCounters& c = InputTraits<S>::counters(task->health());
+    EXPECT_GT(c.received, 0u) << InputTraits<S>::name;
+    EXPECT_EQ(c.accepted, c.received) << InputTraits<S>::name;  // a clean pass
+    EXPECT_EQ(c.rejected_total, 0u) << InputTraits<S>::name;
+    received += c.received;
+  });
+  EXPECT_EQ(received, ev.size());
 }
 
 }  // namespace
