@@ -68,10 +68,10 @@ constexpr const char* to_string(TaskState s) {
   return "unknown";
 }
 
-// Per input (InputTraits::counters). Sensors: received == accepted + rejected_total. Centroids:
-// `accepted` entered the pending buffer; rejected[] counts rejections at input
-// and at processing, so received == applied + pending + rejected_total
-// (TaskHealth::centroids_applied, centroids_pending).
+// Per input (InputTraits::counters). Sensors: received == accepted +
+// rejected_total. Centroids: `accepted` entered the pending buffer; rejected[]
+// counts rejections at input and at processing, so received == applied +
+// pending + rejected_total (TaskHealth::centroids_applied, centroids_pending).
 struct InputCounters {
   std::uint32_t received{0};
   std::uint32_t accepted{0};
