@@ -1,12 +1,15 @@
 #include "calib/ground/experiment.hpp"
 
+#include <array>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
+#include <iterator>
+#include <optional>
 #include <stdexcept>
 
-#include "calib/core/rotations.hpp"
+#include "calib/core/scoring.hpp"
 #include "calib/ground/calibration_data.hpp"
+#include "calib/ground/estimators.hpp"
 #include "calib/ground/georeference.hpp"
 #include "calib/ground/known_marker_lsq.hpp"
 #include "calib/ground/monte_carlo.hpp"
@@ -16,12 +19,79 @@
 
 namespace calib::ground {
 
+TableRow error_row(const std::string& method, int n_st, const std::vector<Vec3>& errors, const std::string& units) {
+  const Statistics s = statistics(errors);
+  return TableRow{method, n_st, s.mean, s.std, s.n, units};
+}
+
+TableRow variance_row(const std::string& method, int n_st, const std::vector<Vec3>& variances,
+                      const std::string& units) {
+  const Statistics s = statistics(variances);
+  return TableRow{method, n_st, Vec3::Zero(), s.mean.cwiseSqrt(), s.n, units};
+}
+
 namespace {
 
-constexpr const char* kCalibrationMethods[] = {"lsq_once", "lsq_iterated", "paper_observer", "onboard"};
+constexpr std::size_t kKnownCount = kKnownMarkerEstimatorCount;
 
-Vec3 theta_error_arcsec(const Mat3& C_true, const Mat3& C_est) {
-  return rotation_difference(C_true, C_est) * kArcsecPerRad;
+// One known-marker variant, a field per row, each estimator at its index in kKnownMarkerEstimators.
+struct KnownOutcome {
+  std::array<Vec3, kKnownCount> theta_error_arcsec;
+  Vec3 bound_variance_arcsec2;
+  std::array<std::optional<Vec3>, kKnownCount> referencing_error_m;  // if requested
+};
+
+// What every variant of one tracker count shares.
+struct KnownRun {
+  const sim::Simulator& simulator;
+  const SensorNoise& noise;
+  const ExperimentOptions& opt;
+  double sigma_theta_rad;
+};
+
+// The referencing object located in its own pass with each estimator's C_EK.
+void georeference_object(const KnownRun& run, std::uint64_t k, const std::array<Mat3, kKnownCount>& C,
+                         KnownOutcome& out) {
+  const sim::VariantData ref = run.simulator.run_referencing_pass(run.opt.seed, k);
+  const CalibrationData dref = assemble(ref);
+  Vec3 r_true = Vec3::Zero();
+  for (const auto& m : ref.truth.markers)
+    if (m.marker_id == ref.referencing_object_id) r_true = m.r_J;
+  for (std::size_t i = 0; i < kKnownCount; ++i) {
+    const auto g = georeference(dref, ref.referencing_object_id, C[i]);
+    if (!g) throw std::runtime_error(std::string("geo-referencing failed for ") + kKnownMarkerEstimators[i].name);
+    out.referencing_error_m[i] = g->r_J - r_true;
+  }
+}
+
+KnownOutcome known_marker_variant(const KnownRun& run, std::uint64_t k) {
+  KnownOutcome out;
+  const sim::VariantData v = run.simulator.run_variant(run.opt.seed, k);
+  const CalibrationData d = assemble(v);
+  if (d.sighting_count() == 0) throw std::runtime_error("no usable sighting");
+  const KnownMarkerVariant in{v, d, run.noise, run.sigma_theta_rad};
+  std::array<Mat3, kKnownCount> C;
+  for (std::size_t i = 0; i < kKnownCount; ++i) {
+    C[i] = kKnownMarkerEstimators[i].estimate(in);
+    out.theta_error_arcsec[i] = calibration_residual_arcsec(v.truth.C_EK, C[i]);
+  }
+  out.bound_variance_arcsec2 = variance_arcsec2(known_marker_bound(assemble_truth(v), v.truth.C_EK, run.noise));
+  if (run.opt.referencing) georeference_object(run, k, C, out);
+  return out;
+}
+
+void tabulate_known(const std::vector<KnownOutcome>& outcomes, int n_st, bool referencing, ExperimentResult& result) {
+  for (std::size_t i = 0; i < kKnownCount; ++i) {
+    result.calibration.push_back(error_row(kKnownMarkerEstimators[i].name, n_st,
+                                           column(outcomes, &KnownOutcome::theta_error_arcsec, i), "arcsec"));
+  }
+  result.calibration.push_back(
+      variance_row(kBoundRow, n_st, column(outcomes, &KnownOutcome::bound_variance_arcsec2), "arcsec"));
+  if (!referencing) return;
+  for (std::size_t i = 0; i < kKnownCount; ++i) {
+    result.referencing.push_back(error_row(kKnownMarkerEstimators[i].name, n_st,
+                                           column(outcomes, &KnownOutcome::referencing_error_m, i), "m"));
+  }
 }
 
 }  // namespace
@@ -37,79 +107,59 @@ ExperimentResult run_known_marker_experiment(const sim::ScenarioConfig& base, co
     cfg.seed = opt.seed;
     const sim::Simulator simulator(cfg);
     const SensorNoise noise = sensor_noise(cfg);
-
-    const auto one_variant = [&](std::uint64_t k) {
-      VariantOutcome out;
-      const sim::VariantData v = simulator.run_variant(opt.seed, k);
-      const CalibrationData d = assemble(v);
-      if (d.sighting_count() == 0) throw std::runtime_error("no usable sighting");
-      std::map<std::string, Mat3> C;
-      C["lsq_once"] = lsq_once(d).C_EK;
-      C["lsq_iterated"] = lsq_iterated(d, noise).C_EK;
-      const OnboardConfig onboard = make_onboard_config(noise, v.camera_model, v.C_EK_model);
-      C["onboard"] = replay_task(v, task_config_for(v, onboard)).estimate.C_EK;
-      const OnboardConfig paper = make_paper_observer_config(noise, v.camera_model, v.C_EK_model,
-                                                             cfg.misalignment.sigma_theta_rad);
-      C["paper_observer"] = replay_task(v, task_config_for(v, paper)).estimate.C_EK;
-      for (const auto& [name, c] : C) out[name] = theta_error_arcsec(v.truth.C_EK, c);
-
-      const Mat3 bound = known_marker_bound(assemble_truth(v), v.truth.C_EK, noise);
-      out["bound_variance"] = bound.diagonal() * kArcsecPerRad * kArcsecPerRad;
-
-      if (opt.referencing) {
-        const sim::VariantData ref = simulator.run_referencing_pass(opt.seed, k);
-        const CalibrationData dref = assemble(ref);
-        Vec3 r_true = Vec3::Zero();
-        for (const auto& m : ref.truth.markers)
-          if (m.marker_id == ref.referencing_object_id) r_true = m.r_J;
-        for (const auto& [name, c] : C) {
-          const auto g = georeference(dref, ref.referencing_object_id, c);
-          if (!g) throw std::runtime_error("geo-referencing failed for " + name);
-          out["ref:" + name] = g->r_J - r_true;
-        }
-      }
-      return out;
-    };
-
-    ProgressOptions progress{opt.progress, cfg.name + " N_ST=" + std::to_string(n_st)};
-    const auto outcomes = run_monte_carlo(opt.runs, opt.threads, one_variant, progress);
-
-    for (const char* m : kCalibrationMethods) {
-      const Statistics s = statistics(column(outcomes, m));
-      result.calibration.push_back(TableRow{m, n_st, s.mean, s.std, s.n, "arcsec"});
-    }
-    // The bound: zero mean, the root of the variance bound averaged over the
-    // variants' geometries.
-    const Statistics b = statistics(column(outcomes, "bound_variance"));
-    result.calibration.push_back(TableRow{"bound", n_st, Vec3::Zero(), b.mean.cwiseSqrt(), b.n, "arcsec"});
-    if (opt.referencing) {
-      for (const char* m : kCalibrationMethods) {
-        const Statistics s = statistics(column(outcomes, std::string("ref:") + m));
-        result.referencing.push_back(TableRow{m, n_st, s.mean, s.std, s.n, "m"});
-      }
-    }
+    const KnownRun run{simulator, noise, opt, cfg.misalignment.sigma_theta_rad};
+    const auto outcomes = run_monte_carlo(opt.runs, opt.threads,
+                                          [&](std::uint64_t k) { return known_marker_variant(run, k); },
+                                          ProgressOptions{opt.progress, cfg.name + " N_ST=" + std::to_string(n_st)});
+    tabulate_known(outcomes, n_st, opt.referencing, result);
   }
   result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;
 }
 
+namespace {
+
+// The onboard filter's ingredients, from the paper's observer to the flight default.
+struct FilterVariant {
+  const char* name;
+  bool nuisances;
+  bool fuzzy;             // the paper's W
+  int iterations;
+  bool prior_from_theta;  // P-(0) = sigma_theta^2, else the flight default
+};
+constexpr FilterVariant kFilterVariants[] = {
+    {"paper_observer", false, true, 1, true},
+    {"3state_W0_1it", false, false, 1, true},
+    {"3state_W0_1it_wideP0", false, false, 1, false},
+    {"3state_W_6it", false, true, 6, true},
+    {"3state_W0_6it_wideP0", false, false, 6, false},
+    {"onboard_1it", true, false, 1, false},
+    {"onboard", true, false, 6, false},
+};
+constexpr std::size_t kFilterVariantCount = std::size(kFilterVariants);
+
+struct AblationOutcome {
+  std::array<Vec3, kFilterVariantCount> error_arcsec;
+  std::array<Vec3, kFilterVariantCount> variance_arcsec2;  // what the filter's P claims
+};
+
+OnboardConfig filter_config(const FilterVariant& x, const SensorNoise& noise, const sim::VariantData& v,
+                            double sigma_theta_rad) {
+  OnboardConfig c;
+  if (x.nuisances) {
+    c = make_onboard_config(noise, v.camera_model, v.C_EK_model);
+  } else {
+    c = make_paper_observer_config(noise, v.camera_model, v.C_EK_model,
+                                   x.prior_from_theta ? sigma_theta_rad : OnboardTuning{}.prior_sigma_rad);
+    if (!x.fuzzy) c.observer.W.setZero();
+  }
+  c.max_iterations = x.iterations;
+  return c;
+}
+
+}  // namespace
+
 std::vector<TableRow> run_observer_ablation(const sim::ScenarioConfig& base, const ExperimentOptions& opt) {
-  struct Variant {
-    const char* name;
-    bool nuisances;
-    bool fuzzy;         // the paper's W
-    int iterations;
-    bool prior_from_theta;  // P-(0) = sigma_theta^2, else the flight default
-  };
-  static constexpr Variant kVariants[] = {
-      {"paper_observer", false, true, 1, true},
-      {"3state_W0_1it", false, false, 1, true},
-      {"3state_W0_1it_wideP0", false, false, 1, false},
-      {"3state_W_6it", false, true, 6, true},
-      {"3state_W0_6it_wideP0", false, false, 6, false},
-      {"onboard_1it", true, false, 1, false},
-      {"onboard", true, false, 6, false},
-  };
   std::vector<TableRow> rows;
   for (const int n_st : opt.n_st) {
     sim::ScenarioConfig cfg = base;
@@ -117,33 +167,24 @@ std::vector<TableRow> run_observer_ablation(const sim::ScenarioConfig& base, con
     const sim::Simulator simulator(cfg);
     const SensorNoise noise = sensor_noise(cfg);
     const auto one_variant = [&](std::uint64_t k) {
-      VariantOutcome out;
+      AblationOutcome out;
       const sim::VariantData v = simulator.run_variant(opt.seed, k);
-      for (const Variant& x : kVariants) {
-        OnboardConfig c;
-        if (x.nuisances) {
-          c = make_onboard_config(noise, v.camera_model, v.C_EK_model);
-        } else {
-          c = make_paper_observer_config(noise, v.camera_model, v.C_EK_model,
-                                         x.prior_from_theta ? cfg.misalignment.sigma_theta_rad
-                                                            : OnboardTuning{}.prior_sigma_rad);
-          if (!x.fuzzy) c.observer.W.setZero();
-        }
-        c.max_iterations = x.iterations;
+      for (std::size_t i = 0; i < kFilterVariantCount; ++i) {
+        const OnboardConfig c = filter_config(kFilterVariants[i], noise, v, cfg.misalignment.sigma_theta_rad);
         const CalibrationEstimate e = replay_task(v, task_config_for(v, c)).estimate;
-        out[x.name] = theta_error_arcsec(v.truth.C_EK, e.C_EK);
-        out[std::string(x.name) + ":P"] = e.P.diagonal() * kArcsecPerRad * kArcsecPerRad;
+        out.error_arcsec[i] = calibration_residual_arcsec(v.truth.C_EK, e.C_EK);
+        out.variance_arcsec2[i] = variance_arcsec2(e.P);
       }
       return out;
     };
     const auto outcomes = run_monte_carlo(opt.runs, opt.threads, one_variant,
                                           ProgressOptions{opt.progress, cfg.name + " ablation N_ST=" + std::to_string(n_st)});
-    for (const Variant& x : kVariants) {
-      const Statistics s = statistics(column(outcomes, x.name));
-      rows.push_back(TableRow{x.name, n_st, s.mean, s.std, s.n, "arcsec"});
+    for (std::size_t i = 0; i < kFilterVariantCount; ++i) {
+      const std::string name = kFilterVariants[i].name;
+      rows.push_back(error_row(name, n_st, column(outcomes, &AblationOutcome::error_arcsec, i), "arcsec"));
       // What the filter claims: the root of its mean variance, in the std columns.
-      const Statistics p = statistics(column(outcomes, std::string(x.name) + ":P"));
-      rows.push_back(TableRow{std::string(x.name) + " (P)", n_st, Vec3::Zero(), p.mean.cwiseSqrt(), p.n, "arcsec"});
+      rows.push_back(
+          variance_row(name + " (P)", n_st, column(outcomes, &AblationOutcome::variance_arcsec2, i), "arcsec"));
     }
   }
   return rows;

@@ -19,6 +19,14 @@ struct TableRow {
   std::string units;    // "arcsec" or "m"
 };
 
+// An estimator's row: mean and sample std of its errors.
+TableRow error_row(const std::string& method, int n_st, const std::vector<Vec3>& errors, const std::string& units);
+
+// A predicted row: zero mean, the root of the variances averaged over the
+// variants in the std columns.
+TableRow variance_row(const std::string& method, int n_st, const std::vector<Vec3>& variances,
+                      const std::string& units);
+
 struct ExperimentOptions {
   int runs{100};
   std::uint64_t seed{1};
@@ -35,10 +43,10 @@ struct ExperimentResult {
   double wall_s{0.0};
 };
 
-// Known markers (Tables 3, 4, 5): lsq_once, lsq_iterated, paper_observer,
-// onboard, and the bound, for every tracker count. Residual theta errors
-// rot_log(C_EK(true) C_EK(est)^T) in arcsec; geo-referencing errors
-// r(est) - r(true) in J, metres.
+// Known markers (Tables 3, 4, 5): a row per estimator of kKnownMarkerEstimators
+// (ground/estimators.hpp) and the bound, for every tracker count. Residual
+// theta errors rot_log(C_EK(true) C_EK(est)^T) in arcsec; geo-referencing
+// errors r(est) - r(true) in J, metres (a row per estimator).
 ExperimentResult run_known_marker_experiment(const sim::ScenarioConfig& cfg, const ExperimentOptions& opt);
 
 // Which ingredient of the onboard filter matters (docs/onboard_filter.md): the

@@ -8,7 +8,8 @@
 #include <exception>
 #include <iostream>
 
-#include "calib/core/rotations.hpp"
+#include "calib/core/scoring.hpp"
+#include "calib/ground/estimators.hpp"
 #include "calib/ground/experiment.hpp"
 #include "calib/ground/onboard_replay.hpp"
 #include "calib/ground/plot.hpp"
@@ -60,35 +61,37 @@ void use_all_markers(sim::ScenarioConfig& cfg) {
   cfg.name += "+all_markers";
 }
 
-// Unknown markers (Tables 1, 2): lsq_once, paper_observer, bundle_adjustment, bound.
+// The target: bundle_adjustment std within 15 % of the bound on each axis.
+void print_bound_target(const UnknownExperimentResult& r, const std::vector<int>& n_st) {
+  constexpr const char* kTargetMethod = estimator_name(kUnknownMarkerEstimators, "bundle_adjustment");
+  for (const int n : n_st) {
+    const TableRow* ba = nullptr;
+    const TableRow* bound = nullptr;
+    for (const auto& row : r.table.calibration) {
+      if (row.n_st != n) continue;
+      if (row.method == kTargetMethod) ba = &row;
+      if (row.method == kBoundRow) bound = &row;
+    }
+    if (!ba || !bound) continue;
+    const Vec3 q = ba->std.cwiseQuotient(bound->std);
+    const bool met = ((q.array() - 1.0).abs() <= 0.15).all();
+    std::printf("%s std / bound N_ST=%d: %.3f %.3f %.3f (target: within 15 %% on each axis: %s)\n", kTargetMethod, n,
+                q(0), q(1), q(2), met ? "met" : "NOT met");
+  }
+}
+
+// Unknown markers (Tables 1, 2): every estimator of kUnknownMarkerEstimators and the bound.
 int run_unknown_experiment(int table, sim::ScenarioConfig cfg, ExperimentOptions opt, const std::string& json) {
   opt.referencing = opt.referencing || table == 2;
   const UnknownExperimentResult r = run_unknown_marker_experiment(cfg, opt);
   const bool ref = table == 2;
   const auto& rows = ref ? r.table.referencing : r.table.calibration;
   print_table(std::cout, table, title_for(table, r.table, opt), rows);
-  for (std::size_t i = 0; i < r.ba_converged.size(); ++i) {
-    std::printf("bundle_adjustment N_ST=%d: converged %d/%d, covariance %d/%d, %.1f iterations on average\n",
-                opt.n_st[i], r.ba_converged[i], opt.runs, r.ba_covariance_ok[i], opt.runs,
-                r.ba_mean_iterations[i]);
+  for (const SolverTally& t : r.solvers) {
+    std::printf("%s N_ST=%d: converged %d/%d, covariance %d/%d, %.1f iterations on average\n", t.method.c_str(),
+                t.n_st, t.converged, opt.runs, t.covariance_ok, opt.runs, t.mean_iterations);
   }
-  if (!ref && table != 0) {
-    // The target: bundle_adjustment std within 15 % of the bound on each axis.
-    for (const int n : opt.n_st) {
-      const TableRow* ba = nullptr;
-      const TableRow* bound = nullptr;
-      for (const auto& row : r.table.calibration) {
-        if (row.n_st != n) continue;
-        if (row.method == "bundle_adjustment") ba = &row;
-        if (row.method == "bound") bound = &row;
-      }
-      if (!ba || !bound) continue;
-      const Vec3 q = ba->std.cwiseQuotient(bound->std);
-      const bool met = ((q.array() - 1.0).abs() <= 0.15).all();
-      std::printf("bundle_adjustment std / bound N_ST=%d: %.3f %.3f %.3f (target: within 15 %% on each axis: %s)\n", n,
-                  q(0), q(1), q(2), met ? "met" : "NOT met");
-    }
-  }
+  if (!ref && table != 0) print_bound_target(r, opt.n_st);
   if (opt.referencing) {
     if (table == 0) print_table(std::cout, 2, "Geo-referencing of the object, metres", r.table.referencing);
     print_area_markers(std::cout,
@@ -111,8 +114,7 @@ int run_convergence(sim::ScenarioConfig cfg, std::uint64_t seed, std::uint64_t v
   std::vector<ConvergencePoint> points;
   for (const auto& e : r.history) {
     points.push_back(ConvergencePoint{e.t_s, static_cast<int>(e.accepted),
-                                      rotation_difference(v.truth.C_EK, e.C_EK) * kArcsecPerRad,
-                                      e.P.diagonal().cwiseSqrt() * kArcsecPerRad});
+                                      calibration_residual_arcsec(v.truth.C_EK, e.C_EK), sigma_arcsec(e.P)});
   }
   const std::string title = "onboard filter, scenario " + cfg.name + ", N_ST " + std::to_string(n_st) +
                             ", seed " + std::to_string(seed) + ", variant " + std::to_string(variant);
@@ -124,57 +126,138 @@ int run_convergence(sim::ScenarioConfig cfg, std::uint64_t seed, std::uint64_t v
   return 0;
 }
 
+// The scenario's own seed and run count unless given on the command line.
+sim::ScenarioConfig load(const std::string& path, const CLI::Option* seed_opt, const CLI::Option* runs_opt,
+                         ExperimentOptions& opt) {
+  sim::ScenarioConfig cfg = sim::load_scenario(path);
+  if (seed_opt->count() == 0) opt.seed = cfg.seed;
+  if (runs_opt != nullptr && runs_opt->count() == 0) opt.runs = cfg.runs;
+  return cfg;
+}
+
+// calib-ground paper --table N
+struct PaperCommand {
+  CLI::App* command{nullptr};
+  int table{3};
+  ExperimentOptions opt;
+  CLI::Option* runs{nullptr};
+  CLI::Option* seed{nullptr};
+  std::string json;
+  std::string markers{"calibration"};
+};
+
+void add_paper_command(CLI::App& app, PaperCommand& c) {
+  c.command = app.add_subcommand("paper", "Reproduce one of the paper's tables (ours next to theirs)");
+  c.command->add_option("--table", c.table, "Table number")->required()->check(CLI::IsMember({1, 2, 3, 4, 5}));
+  // --runs and --seed default to the scenario file's `runs` and `seed`.
+  c.runs = c.command
+               ->add_option("--runs", c.opt.runs, "Monte Carlo variants per tracker count (default: the scenario's)")
+               ->check(CLI::Range(2, 100000));
+  c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)");
+  c.command->add_option("--threads", c.opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
+  c.command->add_option("--json", c.json, "Write the rows as JSON to this file");
+  c.command
+      ->add_option("--markers", c.markers,
+                   "Tables 1, 2: markers used, 'calibration' (the scenario's, 1 and 16) or 'all'")
+      ->check(CLI::IsMember({"calibration", "all"}));
+}
+
+int run_paper(PaperCommand& c) {
+  const char* file = c.table <= 2 ? "/table1.toml" : c.table == 5 ? "/table5.toml" : "/table3.toml";
+  sim::ScenarioConfig cfg = load(std::string(CALIB_SCENARIO_DIR) + file, c.seed, c.runs, c.opt);
+  if (c.table >= 3) return run_experiment(c.table, cfg, c.opt, c.json);
+  if (c.markers == "all") use_all_markers(cfg);
+  return run_unknown_experiment(c.table, cfg, c.opt, c.json);
+}
+
+// calib-ground montecarlo --scenario FILE
+struct MonteCarloCommand {
+  CLI::App* command{nullptr};
+  std::string scenario;
+  ExperimentOptions opt;
+  CLI::Option* runs{nullptr};
+  CLI::Option* seed{nullptr};
+  std::vector<int> n_st;
+  std::string json;
+  bool ablation{false};
+  std::string markers{"calibration"};
+};
+
+void add_montecarlo_command(CLI::App& app, MonteCarloCommand& c) {
+  c.command = app.add_subcommand("montecarlo", "Monte Carlo of any scenario file with every estimator");
+  c.command->add_option("--scenario", c.scenario, "Scenario TOML file")->required()->check(CLI::ExistingFile);
+  c.runs = c.command
+               ->add_option("--runs", c.opt.runs, "Monte Carlo variants per tracker count (default: the scenario's)")
+               ->check(CLI::Range(2, 100000));
+  c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)");
+  c.command->add_option("--threads", c.opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
+  c.command->add_option("--n-st", c.n_st, "Tracker counts to run (default: 1 3)");
+  c.command->add_flag("--referencing", c.opt.referencing, "Also geo-reference the scenario's object");
+  c.command->add_option("--json", c.json, "Write the rows as JSON to this file");
+  c.command->add_flag("--ablation", c.ablation,
+                      "Instead: the onboard filter's ingredients one by one (docs/onboard_filter.md)");
+  c.command->add_option("--markers", c.markers, "Unknown-marker scenarios: 'calibration' (the scenario's) or 'all'")
+      ->check(CLI::IsMember({"calibration", "all"}));
+}
+
+int run_montecarlo(MonteCarloCommand& c) {
+  ExperimentOptions& opt = c.opt;
+  if (!c.n_st.empty()) opt.n_st = c.n_st;
+  sim::ScenarioConfig cfg = load(c.scenario, c.seed, c.runs, opt);
+  if (c.ablation) {
+    const auto rows = run_observer_ablation(cfg, opt);
+    print_table(std::cout, 0, "Onboard filter ablation, scenario " + cfg.name + ", " + std::to_string(opt.runs) +
+                                  " variants, seed " + std::to_string(opt.seed) + ", arcsec", rows);
+    if (!c.json.empty()) write_json(c.json, 0, cfg.name, opt.runs, opt.seed, rows);
+    return 0;
+  }
+  if (!cfg.catalogue.enabled) {
+    if (c.markers == "all") use_all_markers(cfg);
+    return run_unknown_experiment(0, cfg, opt, c.json);
+  }
+  const ExperimentResult r = run_known_marker_experiment(cfg, opt);
+  print_table(std::cout, 0, title_for(0, r, opt), r.calibration);
+  if (opt.referencing) print_table(std::cout, 0, "Geo-referencing, metres", r.referencing);
+  if (!c.json.empty()) write_json(c.json, 0, r.scenario, opt.runs, opt.seed, r.calibration);
+  return 0;
+}
+
+// calib-ground convergence
+struct ConvergenceCommand {
+  CLI::App* command{nullptr};
+  std::string scenario{std::string(CALIB_SCENARIO_DIR) + "/table3.toml"};
+  ExperimentOptions opt;  // the seed
+  CLI::Option* seed{nullptr};
+  std::uint64_t variant{0};
+  int n_st{1};
+  std::string out{"convergence"};
+};
+
+void add_convergence_command(CLI::App& app, ConvergenceCommand& c) {
+  c.command = app.add_subcommand("convergence", "Plot one variant's onboard convergence with +-3 sigma from P");
+  c.command->add_option("--scenario", c.scenario, "Scenario TOML file")->check(CLI::ExistingFile);
+  c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)");
+  c.command->add_option("--variant", c.variant, "Variant number");
+  c.command->add_option("--n-st", c.n_st, "Number of star trackers")->check(CLI::Range(1, 4));
+  c.command->add_option("--out", c.out, "Output prefix: PREFIX.csv and PREFIX.png");
+}
+
+int run_convergence_command(ConvergenceCommand& c) {
+  const sim::ScenarioConfig cfg = load(c.scenario, c.seed, nullptr, c.opt);
+  return run_convergence(cfg, c.opt.seed, c.variant, c.n_st, c.out);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Ground tool of the camera / star-tracker calibration"};
   app.require_subcommand(1);
-
-  ExperimentOptions opt;
-  std::string json;
-  int table = 3;
-  std::string scenario;
-  std::vector<int> n_st;
-  bool ablation = false;
-
-  auto* paper = app.add_subcommand("paper", "Reproduce one of the paper's tables (ours next to theirs)");
-  paper->add_option("--table", table, "Table number")->required()->check(CLI::IsMember({1, 2, 3, 4, 5}));
-  // --runs and --seed default to the scenario file's `runs` and `seed`.
-  CLI::Option* paper_runs =
-      paper->add_option("--runs", opt.runs, "Monte Carlo variants per tracker count (default: the scenario's)")
-          ->check(CLI::Range(2, 100000));
-  CLI::Option* paper_seed = paper->add_option("--seed", opt.seed, "Random seed (default: the scenario's)");
-  paper->add_option("--threads", opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
-  paper->add_option("--json", json, "Write the rows as JSON to this file");
-  std::string markers = "calibration";
-  paper->add_option("--markers", markers, "Tables 1, 2: markers used, 'calibration' (the scenario's, 1 and 16) or 'all'")
-      ->check(CLI::IsMember({"calibration", "all"}));
-
-  auto* mc = app.add_subcommand("montecarlo", "Monte Carlo of any scenario file with every estimator");
-  mc->add_option("--scenario", scenario, "Scenario TOML file")->required()->check(CLI::ExistingFile);
-  CLI::Option* mc_runs =
-      mc->add_option("--runs", opt.runs, "Monte Carlo variants per tracker count (default: the scenario's)")
-          ->check(CLI::Range(2, 100000));
-  CLI::Option* mc_seed = mc->add_option("--seed", opt.seed, "Random seed (default: the scenario's)");
-  mc->add_option("--threads", opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
-  mc->add_option("--n-st", n_st, "Tracker counts to run (default: 1 3)");
-  mc->add_flag("--referencing", opt.referencing, "Also geo-reference the scenario's object");
-  mc->add_option("--json", json, "Write the rows as JSON to this file");
-  mc->add_flag("--ablation", ablation, "Instead: the onboard filter's ingredients one by one (docs/onboard_filter.md)");
-  mc->add_option("--markers", markers, "Unknown-marker scenarios: 'calibration' (the scenario's) or 'all'")
-      ->check(CLI::IsMember({"calibration", "all"}));
-
-  std::uint64_t variant = 0;
-  int conv_n_st = 1;
-  std::string out = "convergence";
-  std::string conv_scenario = std::string(CALIB_SCENARIO_DIR) + "/table3.toml";
-  auto* conv = app.add_subcommand("convergence", "Plot one variant's onboard convergence with +-3 sigma from P");
-  conv->add_option("--scenario", conv_scenario, "Scenario TOML file")->check(CLI::ExistingFile);
-  CLI::Option* conv_seed = conv->add_option("--seed", opt.seed, "Random seed (default: the scenario's)");
-  conv->add_option("--variant", variant, "Variant number");
-  conv->add_option("--n-st", conv_n_st, "Number of star trackers")->check(CLI::Range(1, 4));
-  conv->add_option("--out", out, "Output prefix: PREFIX.csv and PREFIX.png");
-
+  PaperCommand paper;
+  add_paper_command(app, paper);
+  MonteCarloCommand montecarlo;
+  add_montecarlo_command(app, montecarlo);
+  ConvergenceCommand convergence;
+  add_convergence_command(app, convergence);
 #ifdef CALIB_HAVE_MONITOR
   // calib-ground monitor: subscribes to the calibration topics (ground/dds).
   MonitorCommand monitor(app);
@@ -182,44 +265,12 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   try {
-    if (!n_st.empty()) opt.n_st = n_st;
-    // The scenario's own seed and run count unless given on the command line.
-    const auto load = [&](const std::string& path, const CLI::Option* seed_opt, const CLI::Option* runs_opt) {
-      sim::ScenarioConfig cfg = sim::load_scenario(path);
-      if (seed_opt->count() == 0) opt.seed = cfg.seed;
-      if (runs_opt != nullptr && runs_opt->count() == 0) opt.runs = cfg.runs;
-      return cfg;
-    };
-    if (*paper) {
-      const char* file = table <= 2 ? "/table1.toml" : table == 5 ? "/table5.toml" : "/table3.toml";
-      sim::ScenarioConfig cfg = load(std::string(CALIB_SCENARIO_DIR) + file, paper_seed, paper_runs);
-      if (table >= 3) return run_experiment(table, cfg, opt, json);
-      if (markers == "all") use_all_markers(cfg);
-      return run_unknown_experiment(table, cfg, opt, json);
-    }
+    if (*paper.command) return run_paper(paper);
 #ifdef CALIB_HAVE_MONITOR
     if (monitor.parsed()) return monitor.run();
 #endif
-    if (*conv) return run_convergence(load(conv_scenario, conv_seed, nullptr), opt.seed, variant, conv_n_st, out);
-    if (*mc) {
-      sim::ScenarioConfig cfg = load(scenario, mc_seed, mc_runs);
-      if (ablation) {
-        const auto rows = run_observer_ablation(cfg, opt);
-        print_table(std::cout, 0, "Onboard filter ablation, scenario " + cfg.name + ", " + std::to_string(opt.runs) +
-                                      " variants, seed " + std::to_string(opt.seed) + ", arcsec", rows);
-        if (!json.empty()) write_json(json, 0, cfg.name, opt.runs, opt.seed, rows);
-        return 0;
-      }
-      if (!cfg.catalogue.enabled) {
-        if (markers == "all") use_all_markers(cfg);
-        return run_unknown_experiment(0, cfg, opt, json);
-      }
-      const ExperimentResult r = run_known_marker_experiment(cfg, opt);
-      print_table(std::cout, 0, title_for(0, r, opt), r.calibration);
-      if (opt.referencing) print_table(std::cout, 0, "Geo-referencing, metres", r.referencing);
-      if (!json.empty()) write_json(json, 0, r.scenario, opt.runs, opt.seed, r.calibration);
-      return 0;
-    }
+    if (*convergence.command) return run_convergence_command(convergence);
+    if (*montecarlo.command) return run_montecarlo(montecarlo);
   } catch (const std::exception& e) {
     std::cerr << "calib-ground: " << e.what() << "\n";
     return 1;

@@ -11,11 +11,9 @@
 
 namespace calib::ground {
 
-std::vector<VariantOutcome> run_monte_carlo(int runs, int threads,
-                                            const std::function<VariantOutcome(std::uint64_t)>& fn,
-                                            const ProgressOptions& progress) {
+void run_variants(int runs, int threads, const std::function<void(std::uint64_t)>& fn,
+                  const ProgressOptions& progress) {
   if (runs < 0) throw std::invalid_argument("runs must be >= 0");
-  std::vector<VariantOutcome> out(static_cast<std::size_t>(runs));
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   threads = std::min(threads, std::max(runs, 1));
 
@@ -36,7 +34,7 @@ std::vector<VariantOutcome> run_monte_carlo(int runs, int threads,
         if (error) return;
       }
       try {
-        out[static_cast<std::size_t>(k)] = fn(static_cast<std::uint64_t>(k));
+        fn(static_cast<std::uint64_t>(k));
       } catch (...) {
         std::lock_guard<std::mutex> lock(mu);
         if (!error) {
@@ -69,7 +67,6 @@ std::vector<VariantOutcome> run_monte_carlo(int runs, int threads,
       throw std::runtime_error("variant " + std::to_string(error_variant) + ": " + e.what());
     }
   }
-  return out;
 }
 
 Statistics statistics(const std::vector<Vec3>& samples) {
@@ -84,15 +81,6 @@ Statistics statistics(const std::vector<Vec3>& samples) {
     s.std = (ss / (s.n - 1)).cwiseSqrt();
   }
   return s;
-}
-
-std::vector<Vec3> column(const std::vector<VariantOutcome>& outcomes, const std::string& method) {
-  std::vector<Vec3> v;
-  for (const auto& o : outcomes) {
-    const auto it = o.find(method);
-    if (it != o.end()) v.push_back(it->second);
-  }
-  return v;
 }
 
 }  // namespace calib::ground

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -10,6 +11,7 @@
 #include "calib/core/fuzzy_observer.hpp"
 #include "calib/core/measurement.hpp"
 #include "calib/core/rotations.hpp"
+#include "calib/ground/sensor_error_propagation.hpp"
 
 namespace calib::ground {
 
@@ -33,8 +35,8 @@ namespace {
 struct ImageInput {
   Mat3 C_JE;
   Vec3 R_J;
-  double x;
-  double y;
+  double x_m;
+  double y_m;
 };
 
 // The same camera with a detector wide enough that a one-sigma perturbation of an
@@ -44,7 +46,7 @@ CameraModel wide(const CameraModel& c, double f) {
 }
 
 bool make_los(const ImageInput& in, const CameraModel& cam, const Mat3& C_EK, LineOfSight& out) {
-  const Result<Vec3> e_K = line_of_sight(cam, in.x, in.y);
+  const Result<Vec3> e_K = line_of_sight(cam, in.x_m, in.y_m);
   if (!e_K.ok()) return false;
   const Vec3 e_E = C_EK * e_K.value;
   out = LineOfSight{in.R_J, in.C_JE * e_E, los_jacobian(in.C_JE, e_E)};
@@ -84,160 +86,163 @@ bool evaluate(const RowSpec& spec, const CameraModel& cam, const Mat3& C_EK, Eig
   return true;
 }
 
-// Variance of each component of z from the sensor error model: central
-// differences with one-sigma steps of every independent error source.
+// A row and the camera it is evaluated with: what the sensor errors move.
+struct RowInputs {
+  RowSpec spec;
+  CameraModel camera;
+};
+
+// propagate_sensor_errors' view of a row: each image has one centroid, and the
+// lines of sight are derived when the row is evaluated.
+struct RowAccess {
+  static std::size_t images(const RowInputs& r) { return r.spec.images.size(); }
+  static ImageInput& image(RowInputs& r, std::size_t i) { return r.spec.images[i]; }
+  static std::size_t centroids(const RowInputs&, std::size_t) { return 1; }
+  static ImageInput& centroid(RowInputs& r, std::size_t i, std::size_t) { return r.spec.images[i]; }
+  static void scale_focal_length(RowInputs& r, double factor) { r.camera.focal_length_m *= factor; }
+  static void moved(RowInputs&, const SensorErrorSource&) {}
+};
+
+// Variance of each component of z from the sensor error model.
 Eigen::VectorXd propagate_variance(const RowSpec& spec, const CameraModel& model_cam, const Mat3& C_EK,
                                    const SensorNoise& n) {
-  const CameraModel cam = wide(model_cam, model_cam.focal_length_m);
+  const RowInputs nominal{spec, wide(model_cam, model_cam.focal_length_m)};
   Eigen::VectorXd z0;
-  if (!evaluate(spec, cam, C_EK, z0, nullptr)) return Eigen::VectorXd();
+  if (!evaluate(spec, nominal.camera, C_EK, z0, nullptr)) return Eigen::VectorXd();
   Eigen::VectorXd var = Eigen::VectorXd::Zero(z0.size());
-  const auto add = [&](const RowSpec& plus, const RowSpec& minus, const CameraModel& cp, const CameraModel& cm) {
+  propagate_sensor_errors<RowAccess>(nominal, n, [&](const SensorErrorSource&, const RowInputs& p, const RowInputs& m) {
     Eigen::VectorXd zp, zm;
-    if (!evaluate(plus, cp, C_EK, zp, nullptr) || !evaluate(minus, cm, C_EK, zm, nullptr)) return;
+    if (!evaluate(p.spec, p.camera, C_EK, zp, nullptr) || !evaluate(m.spec, m.camera, C_EK, zm, nullptr)) return;
     var += (0.5 * (zp - zm)).cwiseAbs2();
-  };
-  for (std::size_t k = 0; k < spec.images.size(); ++k) {
-    for (int a = 0; a < 3; ++a) {
-      const double s = n.star_tracker_sigma_rad(a);
-      if (s > 0.0) {
-        RowSpec p = spec, m = spec;
-        // C_JE(true) = C_JE(measured) rot_exp(eps), eps about E axes.
-        p.images[k].C_JE = spec.images[k].C_JE * rot_exp(Vec3::Unit(a) * s);
-        m.images[k].C_JE = spec.images[k].C_JE * rot_exp(Vec3::Unit(a) * -s);
-        add(p, m, cam, cam);
-      }
-      if (n.gps_sigma_m > 0.0) {
-        RowSpec p = spec, m = spec;
-        p.images[k].R_J(a) += n.gps_sigma_m;
-        m.images[k].R_J(a) -= n.gps_sigma_m;
-        add(p, m, cam, cam);
-      }
-    }
-    if (n.image_sigma_m > 0.0) {
-      for (int c = 0; c < 2; ++c) {
-        RowSpec p = spec, m = spec;
-        (c == 0 ? p.images[k].x : p.images[k].y) += n.image_sigma_m;
-        (c == 0 ? m.images[k].x : m.images[k].y) -= n.image_sigma_m;
-        add(p, m, cam, cam);
-      }
-    }
-  }
-  if (n.focal_rel_sigma > 0.0) {
-    const double f = model_cam.focal_length_m;
-    add(spec, spec, wide(model_cam, f * (1.0 + n.focal_rel_sigma)), wide(model_cam, f * (1.0 - n.focal_rel_sigma)));
-  }
+  });
   return var;
+}
+
+// The images of one area by image number (1-based within the area).
+using AreaImages = std::map<int, const ImageData*>;
+
+// The readings of image `number` for `marker`; false if the image or its sighting is missing.
+bool image_input(const AreaImages& images, int number, std::uint32_t marker, ImageInput& in) {
+  const auto it = images.find(number);
+  if (it == images.end()) return false;
+  for (const auto& s : it->second->sightings) {
+    if (s.marker_id != marker) continue;
+    in = ImageInput{it->second->C_JE, it->second->R_J, s.x_m, s.y_m};
+    return true;
+  }
+  return false;
+}
+
+// The requested markers seen in this area, in the order given.
+std::vector<std::uint32_t> markers_of_area(const AreaImages& images, const std::vector<std::uint32_t>& marker_ids) {
+  std::vector<std::uint32_t> markers;
+  for (const std::uint32_t m : marker_ids) {
+    bool seen = false;
+    for (const auto& [number, im] : images) {
+      for (const auto& s : im->sightings) seen = seen || s.marker_id == m;
+    }
+    if (seen) markers.push_back(m);
+  }
+  return markers;
+}
+
+// A row of (5) of images (i, j), normalised by the baseline.
+std::optional<RowSpec> coplanarity_spec(const AreaImages& images, std::pair<int, int> pair, std::uint32_t marker) {
+  RowSpec spec{UnknownRowKind::kCoplanarity, std::vector<ImageInput>(2), {0, 1, 0, 0}, 1.0};
+  if (!image_input(images, pair.first, marker, spec.images[0]) ||
+      !image_input(images, pair.second, marker, spec.images[1])) {
+    return std::nullopt;
+  }
+  spec.scale = (spec.images[0].R_J - spec.images[1].R_J).norm();
+  return spec;
+}
+
+// The rows of (4) of r* from (a1, a2) and r** from (b1, b2), normalised by the
+// mean distance of the involved images from the first triangulation.
+std::optional<RowSpec> tie_point_spec(const AreaImages& images, const std::array<int, 4>& quad,
+                                      std::uint32_t marker, const CameraModel& cam, const Mat3& C_EK) {
+  RowSpec spec{UnknownRowKind::kTiePoint, {}, {0, 0, 0, 0}, 1.0};
+  std::vector<int> numbers;
+  for (std::size_t s = 0; s < 4; ++s) {
+    const auto pos = std::find(numbers.begin(), numbers.end(), quad[s]);
+    if (pos != numbers.end()) {
+      spec.slot[s] = static_cast<int>(pos - numbers.begin());
+      continue;
+    }
+    ImageInput in{};
+    if (!image_input(images, quad[s], marker, in)) return std::nullopt;
+    spec.slot[s] = static_cast<int>(numbers.size());
+    numbers.push_back(quad[s]);
+    spec.images.push_back(in);
+  }
+  LineOfSight a[2];
+  if (!make_los(spec.images[static_cast<std::size_t>(spec.slot[0])], cam, C_EK, a[0]) ||
+      !make_los(spec.images[static_cast<std::size_t>(spec.slot[1])], cam, C_EK, a[1])) {
+    return std::nullopt;
+  }
+  const Result<Vec3> r_star = triangulate(a, 2);
+  if (!r_star.ok()) return std::nullopt;
+  double range = 0.0;
+  for (const auto& in : spec.images) range += (in.R_J - r_star.value).norm();
+  spec.scale = range / static_cast<double>(spec.images.size());
+  return spec;
+}
+
+// What every row of one area shares.
+struct AreaContext {
+  int area;
+  const CameraModel& cam;        // the wide model camera
+  const CameraModel& model_cam;  // the data's model camera
+  const Mat3& C_EK;
+  const SensorNoise* noise;
+};
+
+// Appends the rows of one spec (one or three components); a rejected spec is counted as skipped.
+void emit(const std::optional<RowSpec>& spec, std::uint32_t marker, const AreaContext& a, UnknownRowSet& out) {
+  Eigen::VectorXd z;
+  Eigen::MatrixXd H;
+  if (!spec || !evaluate(*spec, a.cam, a.C_EK, z, &H)) {
+    ++out.skipped;
+    return;
+  }
+  Eigen::VectorXd var = Eigen::VectorXd::Zero(z.size());
+  if (a.noise) {
+    var = propagate_variance(*spec, a.model_cam, a.C_EK, *a.noise);
+    if (var.size() != z.size()) var = Eigen::VectorXd::Zero(z.size());
+  }
+  for (Eigen::Index c = 0; c < z.size(); ++c) {
+    UnknownMarkerRow r;
+    r.kind = spec->kind;
+    r.area_index = a.area;
+    r.marker_id = marker;
+    r.component = static_cast<int>(c);
+    r.h = H.row(c).transpose();
+    r.z = z(c);
+    r.scale_m = spec->scale;
+    r.variance = var(c);
+    out.rows.push_back(r);
+  }
 }
 
 }  // namespace
 
 UnknownRowSet unknown_marker_rows(const CalibrationData& d, const std::vector<std::uint32_t>& marker_ids,
                                   const Mat3& C_EK, const PairingRule& rule, const SensorNoise* noise) {
-  // (area, image number) -> image; (image, marker) -> sighting.
-  std::map<int, std::map<int, const ImageData*>> by_area;
+  std::map<int, AreaImages> by_area;
   for (const auto& im : d.images) by_area[im.area_index][static_cast<int>(im.image_id % 100)] = &im;
   const CameraModel cam = wide(d.camera, d.camera.focal_length_m);
 
   UnknownRowSet out;
   for (const auto& [area, images] : by_area) {
-    const auto input = [&](int number, std::uint32_t marker, ImageInput& in) {
-      const auto it = images.find(number);
-      if (it == images.end()) return false;
-      for (const auto& s : it->second->sightings) {
-        if (s.marker_id != marker) continue;
-        in = ImageInput{it->second->C_JE, it->second->R_J, s.x_m, s.y_m};
-        return true;
-      }
-      return false;
-    };
-    // Markers of this area among the requested ones, in the order given.
-    std::vector<std::uint32_t> markers;
-    for (const std::uint32_t m : marker_ids) {
-      bool seen = false;
-      for (const auto& [number, im] : images) {
-        for (const auto& s : im->sightings) seen = seen || s.marker_id == m;
-      }
-      if (seen) markers.push_back(m);
-    }
-
-    const auto emit = [&](RowSpec& spec, std::uint32_t marker) {
-      Eigen::VectorXd z;
-      Eigen::MatrixXd H;
-      if (!evaluate(spec, cam, C_EK, z, &H)) {
-        ++out.skipped;
-        return;
-      }
-      Eigen::VectorXd var = Eigen::VectorXd::Zero(z.size());
-      if (noise) {
-        var = propagate_variance(spec, d.camera, C_EK, *noise);
-        if (var.size() != z.size()) var = Eigen::VectorXd::Zero(z.size());
-      }
-      for (Eigen::Index c = 0; c < z.size(); ++c) {
-        UnknownMarkerRow r;
-        r.kind = spec.kind;
-        r.area_index = area;
-        r.marker_id = marker;
-        r.component = static_cast<int>(c);
-        r.h = H.row(c).transpose();
-        r.z = z(c);
-        r.scale_m = spec.scale;
-        r.variance = var(c);
-        out.rows.push_back(r);
-      }
-    };
-
+    const AreaContext context{area, cam, d.camera, C_EK, noise};
+    const std::vector<std::uint32_t> markers = markers_of_area(images, marker_ids);
     // All (5)/(7) of the area first ...
     for (const std::uint32_t m : markers) {
-      for (const auto& [i, j] : rule.coplanarity) {
-        RowSpec spec{UnknownRowKind::kCoplanarity, std::vector<ImageInput>(2), {0, 1, 0, 0}, 1.0};
-        if (!input(i, m, spec.images[0]) || !input(j, m, spec.images[1])) {
-          ++out.skipped;
-          continue;
-        }
-        spec.scale = (spec.images[0].R_J - spec.images[1].R_J).norm();
-        emit(spec, m);
-      }
+      for (const auto& pair : rule.coplanarity) emit(coplanarity_spec(images, pair, m), m, context, out);
     }
     // ... then all (4)/(6).
     for (const std::uint32_t m : markers) {
-      for (const auto& quad : rule.tie_point) {
-        RowSpec spec{UnknownRowKind::kTiePoint, {}, {0, 0, 0, 0}, 1.0};
-        std::vector<int> numbers;
-        bool ok = true;
-        for (int s = 0; s < 4 && ok; ++s) {
-          const auto pos = std::find(numbers.begin(), numbers.end(), quad[static_cast<std::size_t>(s)]);
-          if (pos != numbers.end()) {
-            spec.slot[static_cast<std::size_t>(s)] = static_cast<int>(pos - numbers.begin());
-            continue;
-          }
-          ImageInput in{};
-          ok = input(quad[static_cast<std::size_t>(s)], m, in);
-          spec.slot[static_cast<std::size_t>(s)] = static_cast<int>(numbers.size());
-          numbers.push_back(quad[static_cast<std::size_t>(s)]);
-          spec.images.push_back(in);
-        }
-        if (!ok) {
-          ++out.skipped;
-          continue;
-        }
-        // Slant range: mean distance of the involved images from the first triangulation.
-        LineOfSight a[2];
-        if (!make_los(spec.images[static_cast<std::size_t>(spec.slot[0])], cam, C_EK, a[0]) ||
-            !make_los(spec.images[static_cast<std::size_t>(spec.slot[1])], cam, C_EK, a[1])) {
-          ++out.skipped;
-          continue;
-        }
-        const Result<Vec3> r_star = triangulate(a, 2);
-        if (!r_star.ok()) {
-          ++out.skipped;
-          continue;
-        }
-        double range = 0.0;
-        for (const auto& in : spec.images) range += (in.R_J - r_star.value).norm();
-        spec.scale = range / static_cast<double>(spec.images.size());
-        emit(spec, m);
-      }
+      for (const auto& quad : rule.tie_point) emit(tie_point_spec(images, quad, m, cam, C_EK), m, context, out);
     }
   }
   return out;

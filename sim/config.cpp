@@ -42,11 +42,7 @@ void marker_list(const std::vector<int>& list, int n_markers, const std::string&
   }
 }
 
-}  // namespace
-
-void ScenarioConfig::validate() const {
-  require(runs >= 0, "runs", "an integer >= 0", runs);
-
+void validate_epoch(const EarthOrientationParams& eop) {
   positive(eop.epoch_jd_utc, "epoch.jd_utc");
   require(std::isfinite(eop.tai_minus_utc_s), "epoch.tai_minus_utc_s", "a finite value",
           eop.tai_minus_utc_s);
@@ -54,7 +50,9 @@ void ScenarioConfig::validate() const {
           eop.ut1_minus_utc_s);
   require(std::abs(eop.xp_rad) < 1e-5, "epoch.xp_arcsec", "|value| < 2 arcsec", eop.xp_rad);
   require(std::abs(eop.yp_rad) < 1e-5, "epoch.yp_arcsec", "|value| < 2 arcsec", eop.yp_rad);
+}
 
+void validate_orbit(const OrbitConfig& orbit) {
   require(orbit.altitude_m >= 150e3 && orbit.altitude_m <= 3000e3, "orbit.altitude_km",
           "150..3000 km", orbit.altitude_m / 1e3);
   require(orbit.inclination_rad >= 0.0 && orbit.inclination_rad <= kPi, "orbit.inclination_deg",
@@ -64,7 +62,10 @@ void ScenarioConfig::validate() const {
           orbit.arg_latitude_rad);
   require(orbit.step_s > 0.0 && orbit.step_s <= 60.0, "orbit.integration_step_s", "0 < step <= 60 s",
           orbit.step_s);
+}
 
+// Returns the area names.
+std::set<std::string> validate_areas(const std::vector<AreaConfig>& areas) {
   if (areas.empty()) fail("area", "at least one [[area]] is required");
   std::set<std::string> names;
   for (std::size_t i = 0; i < areas.size(); ++i) {
@@ -82,7 +83,10 @@ void ScenarioConfig::validate() const {
               "120 s .. 10 days after the epoch", *a.pass_time_s);
     }
   }
+  return names;
+}
 
+void validate_markers(const MarkerConfig& markers) {
   require(markers.grid_size >= 2 && markers.grid_size <= 9, "markers.grid_size", "2..9",
           markers.grid_size);
   positive(markers.grid_side_m, "markers.grid_side_km");
@@ -95,7 +99,9 @@ void ScenarioConfig::validate() const {
     }
   }
   // The aim point is the midpoint of markers 1 and n^2, which always exist.
+}
 
+void validate_imaging(const ImagingConfig& imaging) {
   require(imaging.images_per_pass >= 1 && imaging.images_per_pass <= 99, "imaging.images_per_pass",
           "1..99", imaging.images_per_pass);
   positive(imaging.interval_s, "imaging.interval_s");
@@ -106,7 +112,9 @@ void ScenarioConfig::validate() const {
           imaging.yaw_rad / kRadPerDeg);
   non_negative(imaging.pointing_sigma_m, "imaging.pointing_sigma_m");
   positive(imaging.exposure_grid_s, "imaging.exposure_grid_s");
+}
 
+void validate_camera(const CameraConfig& camera) {
   positive(camera.focal_length_m, "camera.focal_length_m");
   positive(camera.half_width_x_m, "camera.half_width_x_m");
   positive(camera.half_width_y_m, "camera.half_width_y_m");
@@ -116,7 +124,10 @@ void ScenarioConfig::validate() const {
   non_negative(camera.reading_error_halfwidth_m, "camera.reading_error_halfwidth_m");
   require(camera.C_EK_model_rotation.allFinite(), "camera.c_ek_model_rotation_arcsec",
           "finite values", camera.C_EK_model_rotation.norm());
+}
 
+void validate_sensors(const MisalignmentConfig& misalignment, const StarTrackerConfig& star_tracker,
+                      const GpsConfig& gps) {
   require(misalignment.sigma_theta_rad >= 0.0 && misalignment.sigma_theta_rad <= 5.0 * kRadPerDeg,
           "misalignment.sigma_theta_arcmin", "0..300 arcmin",
           misalignment.sigma_theta_rad / kRadPerArcmin);
@@ -131,15 +142,32 @@ void ScenarioConfig::validate() const {
   non_negative(gps.position_sigma_m, "gps.position_sigma_m");
   non_negative(gps.velocity_sigma_m_per_s, "gps.velocity_sigma_m_per_s");
   non_negative(gps.margin_s, "gps.margin_s");
+}
 
-  marker_list(catalogue.markers, n_markers, "catalogue.markers");
-  non_negative(catalogue.sigma_per_axis_m, "catalogue.sigma_3d_rms_m");
-
-  if (names.count(referencing.area) == 0) {
+void validate_referencing(const ReferencingConfig& referencing, const std::set<std::string>& area_names,
+                          int n_markers) {
+  if (area_names.count(referencing.area) == 0) {
     fail("referencing.area", "area '" + referencing.area + "' is not one of the [[area]] names");
   }
   require(referencing.object >= 1 && referencing.object <= n_markers, "referencing.object",
           "a marker number 1..grid_size^2", referencing.object);
+}
+
+}  // namespace
+
+void ScenarioConfig::validate() const {
+  require(runs >= 0, "runs", "an integer >= 0", runs);
+  validate_epoch(eop);
+  validate_orbit(orbit);
+  const std::set<std::string> area_names = validate_areas(areas);
+  validate_markers(markers);
+  validate_imaging(imaging);
+  validate_camera(camera);
+  validate_sensors(misalignment, star_tracker, gps);
+  const int n_markers = markers.grid_size * markers.grid_size;
+  marker_list(catalogue.markers, n_markers, "catalogue.markers");
+  non_negative(catalogue.sigma_per_axis_m, "catalogue.sigma_3d_rms_m");
+  validate_referencing(referencing, area_names, n_markers);
 }
 
 ScenarioConfig noise_free(ScenarioConfig cfg) {

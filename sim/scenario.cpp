@@ -167,6 +167,127 @@ PoleModel pole_model(TableReader& r, const std::string& key) {
   r.fail(key, "expected \"itrs_at_epoch\" or \"gcrs_z\", got \"" + s + "\"", r.find(key));
 }
 
+// One reader per section; each rejects the section's unknown keys.
+EarthOrientationParams read_epoch(TableReader t) {
+  EarthOrientationParams e;
+  e.epoch_jd_utc = t.number("jd_utc");
+  e.tai_minus_utc_s = t.number("tai_minus_utc_s");
+  e.ut1_minus_utc_s = t.number("ut1_minus_utc_s");
+  e.xp_rad = t.number("xp_arcsec") * kRadPerArcsec;
+  e.yp_rad = t.number("yp_arcsec") * kRadPerArcsec;
+  t.finish();
+  return e;
+}
+
+OrbitConfig read_orbit(TableReader t) {
+  OrbitConfig o;
+  o.altitude_m = t.number("altitude_km") * 1e3;
+  o.inclination_rad = t.number("inclination_deg") * kRadPerDeg;
+  o.raan_rad = t.number("raan_deg") * kRadPerDeg;
+  o.arg_latitude_rad = t.number("arg_latitude_deg") * kRadPerDeg;
+  o.step_s = t.number("integration_step_s");
+  o.pole = pole_model(t, "j2_pole");
+  t.finish();
+  return o;
+}
+
+AreaConfig read_area(TableReader& t) {
+  AreaConfig a;
+  a.name = t.string("name");
+  a.cross_track_m = t.number("cross_track_km") * 1e3;
+  a.revolution = t.small_int("revolution");
+  a.arg_latitude_rad = t.number("arg_latitude_deg") * kRadPerDeg;
+  a.pass_time_s = t.optional_number("pass_time_s");
+  t.finish();
+  return a;
+}
+
+MarkerConfig read_markers(TableReader t) {
+  MarkerConfig m;
+  m.grid_size = t.small_int("grid_size");
+  m.grid_side_m = t.number("grid_side_km") * 1e3;
+  const toml::node* rep = t.find("reported");
+  if (rep != nullptr && rep->is_string()) {
+    if (rep->as_string()->get() != "all") t.fail("reported", "expected an array of integers or \"all\"", rep);
+    m.reported.clear();
+    for (int k = 1; k <= m.grid_size * m.grid_size; ++k) m.reported.push_back(k);
+  } else {
+    m.reported = t.int_list("reported");
+  }
+  m.for_calibration = t.int_list("for_calibration");
+  t.finish();
+  return m;
+}
+
+ImagingConfig read_imaging(TableReader t) {
+  ImagingConfig i;
+  i.images_per_pass = t.small_int("images_per_pass");
+  i.interval_s = t.number("interval_s");
+  i.gap_after_image = t.small_int("gap_after_image");
+  i.extra_gap_s = t.number("extra_gap_s");
+  i.yaw_rad = t.number("yaw_deg") * kRadPerDeg;
+  i.pointing_sigma_m = t.number("pointing_sigma_m");
+  i.exposure_grid_s = t.number("exposure_grid_s");
+  t.finish();
+  return i;
+}
+
+CameraConfig read_camera(TableReader t) {
+  CameraConfig c;
+  c.focal_length_m = t.number("focal_length_m");
+  c.half_width_x_m = t.number("half_width_x_m");
+  c.half_width_y_m = t.number("half_width_y_m");
+  c.focal_length_rel_sigma = t.number("focal_length_sigma_percent") / 100.0;
+  c.reading_error_halfwidth_m = t.number("reading_error_halfwidth_m");
+  c.C_EK_model_rotation = t.vec3("c_ek_model_rotation_arcsec") * kRadPerArcsec;
+  t.finish();
+  return c;
+}
+
+MisalignmentConfig read_misalignment(TableReader t) {
+  MisalignmentConfig m;
+  m.sigma_theta_rad = t.number("sigma_theta_arcmin") * kRadPerArcmin;
+  t.finish();
+  return m;
+}
+
+StarTrackerConfig read_star_tracker(TableReader t) {
+  StarTrackerConfig s;
+  s.count = t.small_int("count");
+  s.rate_hz = t.number("rate_hz");
+  s.sigma_rad = t.vec3("sigma_arcsec") * kRadPerArcsec;
+  s.margin_s = t.number("margin_s");
+  t.finish();
+  return s;
+}
+
+GpsConfig read_gps(TableReader t) {
+  GpsConfig g;
+  g.rate_hz = t.number("rate_hz");
+  g.position_sigma_m = t.number("position_sigma_m");
+  g.velocity_sigma_m_per_s = t.number("velocity_sigma_m_per_s");
+  g.margin_s = t.number("margin_s");
+  t.finish();
+  return g;
+}
+
+CatalogueConfig read_catalogue(TableReader t) {
+  CatalogueConfig c;
+  c.enabled = t.boolean("enabled");
+  c.markers = t.int_list("markers");
+  c.sigma_per_axis_m = t.number("sigma_3d_rms_m") / std::sqrt(3.0);
+  t.finish();
+  return c;
+}
+
+ReferencingConfig read_referencing(TableReader t) {
+  ReferencingConfig r;
+  r.area = t.string("area");
+  r.object = t.small_int("object");
+  t.finish();
+  return r;
+}
+
 ScenarioConfig read(const toml::table& root, const std::string& file) {
   ScenarioConfig c;
   TableReader top(root, file, "");
@@ -175,107 +296,18 @@ ScenarioConfig read(const toml::table& root, const std::string& file) {
   if (seed < 0) top.fail("seed", "expected an integer >= 0", top.find("seed"));
   c.seed = static_cast<std::uint64_t>(seed);
   c.runs = top.small_int("runs");
-
-  {
-    TableReader t = top.table("epoch");
-    c.eop.epoch_jd_utc = t.number("jd_utc");
-    c.eop.tai_minus_utc_s = t.number("tai_minus_utc_s");
-    c.eop.ut1_minus_utc_s = t.number("ut1_minus_utc_s");
-    c.eop.xp_rad = t.number("xp_arcsec") * kRadPerArcsec;
-    c.eop.yp_rad = t.number("yp_arcsec") * kRadPerArcsec;
-    t.finish();
-  }
-  {
-    TableReader t = top.table("orbit");
-    c.orbit.altitude_m = t.number("altitude_km") * 1e3;
-    c.orbit.inclination_rad = t.number("inclination_deg") * kRadPerDeg;
-    c.orbit.raan_rad = t.number("raan_deg") * kRadPerDeg;
-    c.orbit.arg_latitude_rad = t.number("arg_latitude_deg") * kRadPerDeg;
-    c.orbit.step_s = t.number("integration_step_s");
-    c.orbit.pole = pole_model(t, "j2_pole");
-    t.finish();
-  }
+  c.eop = read_epoch(top.table("epoch"));
+  c.orbit = read_orbit(top.table("orbit"));
   c.areas.clear();
-  for (TableReader& t : top.array_of_tables("area")) {
-    AreaConfig a;
-    a.name = t.string("name");
-    a.cross_track_m = t.number("cross_track_km") * 1e3;
-    a.revolution = t.small_int("revolution");
-    a.arg_latitude_rad = t.number("arg_latitude_deg") * kRadPerDeg;
-    a.pass_time_s = t.optional_number("pass_time_s");
-    t.finish();
-    c.areas.push_back(a);
-  }
-  {
-    TableReader t = top.table("markers");
-    c.markers.grid_size = t.small_int("grid_size");
-    c.markers.grid_side_m = t.number("grid_side_km") * 1e3;
-    const toml::node* rep = t.find("reported");
-    if (rep != nullptr && rep->is_string()) {
-      if (rep->as_string()->get() != "all") t.fail("reported", "expected an array of integers or \"all\"", rep);
-      c.markers.reported.clear();
-      for (int k = 1; k <= c.markers.grid_size * c.markers.grid_size; ++k) c.markers.reported.push_back(k);
-    } else {
-      c.markers.reported = t.int_list("reported");
-    }
-    c.markers.for_calibration = t.int_list("for_calibration");
-    t.finish();
-  }
-  {
-    TableReader t = top.table("imaging");
-    c.imaging.images_per_pass = t.small_int("images_per_pass");
-    c.imaging.interval_s = t.number("interval_s");
-    c.imaging.gap_after_image = t.small_int("gap_after_image");
-    c.imaging.extra_gap_s = t.number("extra_gap_s");
-    c.imaging.yaw_rad = t.number("yaw_deg") * kRadPerDeg;
-    c.imaging.pointing_sigma_m = t.number("pointing_sigma_m");
-    c.imaging.exposure_grid_s = t.number("exposure_grid_s");
-    t.finish();
-  }
-  {
-    TableReader t = top.table("camera");
-    c.camera.focal_length_m = t.number("focal_length_m");
-    c.camera.half_width_x_m = t.number("half_width_x_m");
-    c.camera.half_width_y_m = t.number("half_width_y_m");
-    c.camera.focal_length_rel_sigma = t.number("focal_length_sigma_percent") / 100.0;
-    c.camera.reading_error_halfwidth_m = t.number("reading_error_halfwidth_m");
-    c.camera.C_EK_model_rotation = t.vec3("c_ek_model_rotation_arcsec") * kRadPerArcsec;
-    t.finish();
-  }
-  {
-    TableReader t = top.table("misalignment");
-    c.misalignment.sigma_theta_rad = t.number("sigma_theta_arcmin") * kRadPerArcmin;
-    t.finish();
-  }
-  {
-    TableReader t = top.table("star_tracker");
-    c.star_tracker.count = t.small_int("count");
-    c.star_tracker.rate_hz = t.number("rate_hz");
-    c.star_tracker.sigma_rad = t.vec3("sigma_arcsec") * kRadPerArcsec;
-    c.star_tracker.margin_s = t.number("margin_s");
-    t.finish();
-  }
-  {
-    TableReader t = top.table("gps");
-    c.gps.rate_hz = t.number("rate_hz");
-    c.gps.position_sigma_m = t.number("position_sigma_m");
-    c.gps.velocity_sigma_m_per_s = t.number("velocity_sigma_m_per_s");
-    c.gps.margin_s = t.number("margin_s");
-    t.finish();
-  }
-  {
-    TableReader t = top.table("catalogue");
-    c.catalogue.enabled = t.boolean("enabled");
-    c.catalogue.markers = t.int_list("markers");
-    c.catalogue.sigma_per_axis_m = t.number("sigma_3d_rms_m") / std::sqrt(3.0);
-    t.finish();
-  }
-  {
-    TableReader t = top.table("referencing");
-    c.referencing.area = t.string("area");
-    c.referencing.object = t.small_int("object");
-    t.finish();
-  }
+  for (TableReader& t : top.array_of_tables("area")) c.areas.push_back(read_area(t));
+  c.markers = read_markers(top.table("markers"));
+  c.imaging = read_imaging(top.table("imaging"));
+  c.camera = read_camera(top.table("camera"));
+  c.misalignment = read_misalignment(top.table("misalignment"));
+  c.star_tracker = read_star_tracker(top.table("star_tracker"));
+  c.gps = read_gps(top.table("gps"));
+  c.catalogue = read_catalogue(top.table("catalogue"));
+  c.referencing = read_referencing(top.table("referencing"));
   top.finish();
   return c;
 }

@@ -127,30 +127,76 @@ VariantData Simulator::run_referencing_pass(std::uint64_t seed, std::uint64_t k)
   return v;
 }
 
-void Simulator::simulate_pass(const PassGeometry& p, const PassSeeds& seeds, VariantData& v) const {
-  const Area& area = p.area;
-  const int a = area.index;
-  const Mat3 C_KE = v.truth.C_EK.transpose();
+namespace {
 
-  // Aim points: nominal midpoint plus N(0, sigma) along and across the track.
-  Rng pointing = stream(seeds.pointing, a);
+// Aim points: nominal midpoint plus N(0, sigma) along and across the track.
+std::vector<Vec3> aim_points(const PassGeometry& p, double pointing_sigma_m, Rng rng) {
   std::vector<Vec3> aims;
   for (std::size_t i = 0; i < p.exposure_t.size(); ++i) {
-    const double d_along = pointing.normal(cfg_.imaging.pointing_sigma_m);
-    const double d_right = pointing.normal(cfg_.imaging.pointing_sigma_m);
-    aims.push_back(area.aim_J + d_along * area.along_J + d_right * area.right_J);
+    const double d_along = rng.normal(pointing_sigma_m);
+    const double d_right = rng.normal(pointing_sigma_m);
+    aims.push_back(p.area.aim_J + d_along * p.area.along_J + d_right * p.area.right_J);
   }
+  return aims;
+}
+
+// C_JK commanded at a sample of the pass.
+Mat3 attitude_at(const PointingSchedule& schedule, const EarthFixedState& s) {
+  const PointingSchedule::Command c = schedule.at(s.t_s);
+  return camera_attitude(s.R_J, s.V_J, c.aim_J, c.yaw_rad);
+}
+
+// The truth of exposure i of the pass.
+ExposureTruth exposure_truth(const PassGeometry& p, std::size_t i, const Mat3& C_JK, const Mat3& C_KE,
+                             const Vec3& aim_J) {
+  const EarthFixedState& s = p.exposures[i];
+  const int number = static_cast<int>(i) + 1;
+  ExposureTruth e;
+  e.image_id = static_cast<std::uint32_t>(100 * p.area.index + number);
+  e.area_index = p.area.index;
+  e.image_number = number;
+  e.t_s = s.t_s;
+  e.yaw_rad = p.yaw_rad[i];
+  e.C_JK = C_JK;
+  e.C_JE = e.C_JK * C_KE;
+  e.C_JI = s.C_JI;
+  e.R_J = s.R_J;
+  e.V_J = s.V_J;
+  e.aim_J = aim_J;
+  e.off_nadir_rad = off_nadir_angle(s.R_J, aim_J);
+  return e;
+}
+
+// The reported markers' centroids in one exposure (`reported`: ascending marker numbers), through the true camera.
+void image_markers(const CameraConfig& cam, const std::vector<int>& reported, const Area& area, const ExposureTruth& e,
+                   Rng& rng, VariantData& v) {
+  const CameraModel true_camera{cam.focal_length_m, cam.half_width_x_m, cam.half_width_y_m};
+  for (int kk : reported) {
+    const Marker& m = area.markers[static_cast<std::size_t>(kk - 1)];
+    const auto c = camera_centroid(true_camera, e.C_JK, e.R_J, m.r_J, cam.reading_error_halfwidth_m, rng);
+    if (c) {
+      v.centroids.push_back({e.image_id, m.id, e.t_s, c->x(), c->y()});
+      ++v.summary.centroids_reported;
+    } else {
+      v.summary.off_detector.emplace_back(e.image_id, m.id);
+      ++v.summary.centroids_off_detector;
+    }
+  }
+}
+
+}  // namespace
+
+void Simulator::simulate_pass(const PassGeometry& p, const PassSeeds& seeds, VariantData& v) const {
+  const int a = p.area.index;
+  const Mat3 C_KE = v.truth.C_EK.transpose();
+  const std::vector<Vec3> aims = aim_points(p, cfg_.imaging.pointing_sigma_m, stream(seeds.pointing, a));
   const PointingSchedule schedule(p.exposure_t, aims, p.yaw_rad);
-  const auto attitude = [&](const EarthFixedState& s) {
-    const PointingSchedule::Command c = schedule.at(s.t_s);
-    return camera_attitude(s.R_J, s.V_J, c.aim_J, c.yaw_rad);
-  };
 
   // Star trackers: one stream per tracker so tracker j's noise does not depend on the count.
   std::vector<Rng> trackers;
   for (int j = 0; j < cfg_.star_tracker.count; ++j) trackers.push_back(stream(seeds.tracker, a, j));
   for (const EarthFixedState& s : p.tracker) {
-    const Mat3 C_IE = s.C_JI.transpose() * attitude(s) * C_KE;
+    const Mat3 C_IE = s.C_JI.transpose() * attitude_at(schedule, s) * C_KE;
     for (int j = 0; j < cfg_.star_tracker.count; ++j) {
       v.star_tracker.push_back({s.t_s,
                                 star_tracker_quaternion(C_IE, cfg_.star_tracker.sigma_rad, trackers[j]),
@@ -164,42 +210,15 @@ void Simulator::simulate_pass(const PassGeometry& p, const PassSeeds& seeds, Var
                             cfg_.gps.velocity_sigma_m_per_s, gps));
   }
 
-  const CameraModel true_camera{cfg_.camera.focal_length_m, cfg_.camera.half_width_x_m,
-                                cfg_.camera.half_width_y_m};
   std::vector<int> reported = cfg_.markers.reported;
   std::sort(reported.begin(), reported.end());
   Rng camera = stream(seeds.camera, a);
   for (std::size_t i = 0; i < p.exposure_t.size(); ++i) {
-    const EarthFixedState& s = p.exposures[i];
-    const int number = static_cast<int>(i) + 1;
-    ExposureTruth e;
-    e.image_id = static_cast<std::uint32_t>(100 * a + number);
-    e.area_index = a;
-    e.image_number = number;
-    e.t_s = s.t_s;
-    e.yaw_rad = p.yaw_rad[i];
-    e.C_JK = attitude(s);
-    e.C_JE = e.C_JK * C_KE;
-    e.C_JI = s.C_JI;
-    e.R_J = s.R_J;
-    e.V_J = s.V_J;
-    e.aim_J = aims[i];
-    e.off_nadir_rad = off_nadir_angle(s.R_J, aims[i]);
-    for (int kk : reported) {
-      const Marker& m = area.markers[static_cast<std::size_t>(kk - 1)];
-      const auto c = camera_centroid(true_camera, e.C_JK, s.R_J, m.r_J,
-                                     cfg_.camera.reading_error_halfwidth_m, camera);
-      if (c) {
-        v.centroids.push_back({e.image_id, m.id, s.t_s, c->x(), c->y()});
-        ++v.summary.centroids_reported;
-      } else {
-        v.summary.off_detector.emplace_back(e.image_id, m.id);
-        ++v.summary.centroids_off_detector;
-      }
-    }
+    const ExposureTruth e = exposure_truth(p, i, attitude_at(schedule, p.exposures[i]), C_KE, aims[i]);
+    image_markers(cfg_.camera, reported, p.area, e, camera, v);
     v.truth.exposures.push_back(e);
   }
-  for (const Marker& m : area.markers) {
+  for (const Marker& m : p.area.markers) {
     v.truth.markers.push_back({m.id, a, m.k, m.col, m.row, m.r_J});
   }
 }

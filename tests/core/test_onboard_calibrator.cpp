@@ -5,6 +5,7 @@
 #include "calib/core/measurement.hpp"
 #include "calib/core/onboard_calibrator.hpp"
 #include "calib/core/rotations.hpp"
+#include "calib/core/scoring.hpp"
 #include "synthetic.hpp"
 
 using namespace calib;
@@ -193,7 +194,7 @@ TEST(OnboardCalibrator, RecoversThetaWithNuisanceStates) {
   EXPECT_EQ(cal.counters().marker_slots_recycled, 0u);  // 16 markers fit the 16 slots
   // The tracker error per image is common to all of its markers: theta1,2 are
   // known only to ~5 arcsec / sqrt(12 images), whatever the number of markers.
-  const Vec3 sigma = cal.covariance().diagonal().cwiseSqrt() * kArcsecPerRad;
+  const Vec3 sigma = sigma_arcsec(cal.covariance());
   // Noise-free data: what is left is the pull of the 2-deg prior, (sigma/prior)^2 theta,
   // a small fraction of the posterior sigma.
   const Vec3 err = residual_arcsec(s.C_EK_true, cal.C_EK());

@@ -95,26 +95,24 @@ TEST(KnownMarkers, GeoreferencingWithTheTrueAlignmentIsExactWithoutNoise) {
 }
 
 TEST(MonteCarlo, ResultsDoNotDependOnTheThreadCount) {
-  const auto fn = [](std::uint64_t k) -> VariantOutcome {
+  const auto fn = [](std::uint64_t k) {
     sim::Rng rng = sim::Rng::for_variant(42, k);
-    VariantOutcome out;
     const double a = rng.normal(), b = rng.normal(), c = rng.normal();
-    out["x"] = Vec3(a, b, c);
-    return out;
+    return Vec3(a, b, c);
   };
   const auto one = run_monte_carlo(40, 1, fn, ProgressOptions{false, ""});
   const auto four = run_monte_carlo(40, 4, fn, ProgressOptions{false, ""});
   ASSERT_EQ(one.size(), four.size());
-  for (std::size_t k = 0; k < one.size(); ++k) EXPECT_EQ(one[k].at("x"), four[k].at("x"));
-  const Statistics s = statistics(column(one, "x"));
+  for (std::size_t k = 0; k < one.size(); ++k) EXPECT_EQ(one[k], four[k]);
+  const Statistics s = statistics(one);
   EXPECT_EQ(s.n, 40);
   EXPECT_LT(s.mean.cwiseAbs().maxCoeff(), 4.0 / std::sqrt(40.0));
 }
 
 TEST(MonteCarlo, AFailingVariantIsReportedWithItsNumber) {
-  const auto fn = [](std::uint64_t k) -> VariantOutcome {
+  const auto fn = [](std::uint64_t k) -> Vec3 {
     if (k == 3) throw std::runtime_error("boom");
-    return {};
+    return Vec3::Zero();
   };
   try {
     run_monte_carlo(8, 2, fn, ProgressOptions{false, ""});

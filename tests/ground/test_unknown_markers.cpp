@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "calib/core/rotations.hpp"
+#include "calib/core/scoring.hpp"
 #include "calib/ground/bundle_adjustment.hpp"
 #include "calib/ground/calibration_data.hpp"
 #include "calib/ground/georeference.hpp"
@@ -27,8 +28,6 @@ sim::ScenarioConfig noise_free_table1(double sigma_theta_rad) {
   cfg.misalignment.sigma_theta_rad = sigma_theta_rad;
   return cfg;
 }
-
-Vec3 error_arcsec(const Mat3& C_true, const Mat3& C_est) { return rotation_difference(C_true, C_est) * kArcsecPerRad; }
 
 std::map<std::uint32_t, Vec3> true_positions(const sim::VariantData& v) {
   std::map<std::uint32_t, Vec3> out;
@@ -96,7 +95,7 @@ TEST(UnknownMarkers, RowsVanishAtTheTrueAlignment) {
     }
     C = orthonormalize(rot_exp(N.ldlt().solve(b)) * C);
   }
-  EXPECT_LT(error_arcsec(v.truth.C_EK, C).cwiseAbs().maxCoeff(), 1e-3);
+  EXPECT_LT(calibration_residual_arcsec(v.truth.C_EK, C).cwiseAbs().maxCoeff(), 1e-3);
 }
 
 TEST(UnknownMarkers, NoiseFreeEstimatorsRecoverTheta) {
@@ -109,18 +108,19 @@ TEST(UnknownMarkers, NoiseFreeEstimatorsRecoverTheta) {
     const double size = v.truth.theta.norm() * kArcsecPerRad;
     const CalibrationData d = assemble(v);
     // Linearised once: the |theta|^2 error, a few percent of |theta| at 10'.
-    const Vec3 e_lsq = error_arcsec(v.truth.C_EK, unknown_lsq_once(d, v.calibration_marker_ids).C_EK);
+    const Vec3 e_lsq = calibration_residual_arcsec(v.truth.C_EK, unknown_lsq_once(d, v.calibration_marker_ids).C_EK);
     EXPECT_LT(e_lsq.cwiseAbs().maxCoeff(), 0.03 * size) << e_lsq.transpose();
     // The observer: alpha floored at the linearisation error (1e-6 rad) of these rows.
     PaperObserverTuning t;
     t.prior_sigma_rad = cfg.misalignment.sigma_theta_rad;
     t.alpha_floor = 1e-12;
-    const Vec3 e_obs = error_arcsec(v.truth.C_EK, unknown_paper_observer(d, v.calibration_marker_ids, noise, t).C_EK);
+    const Vec3 e_obs =
+        calibration_residual_arcsec(v.truth.C_EK, unknown_paper_observer(d, v.calibration_marker_ids, noise, t).C_EK);
     EXPECT_LT(e_obs.cwiseAbs().maxCoeff(), 0.03 * size) << e_obs.transpose();
     // Bundle adjustment: exact.
     const BundleAdjustmentResult ba = bundle_adjust(d, v.calibration_marker_ids, noise);
     EXPECT_TRUE(ba.converged);
-    EXPECT_LT(error_arcsec(v.truth.C_EK, ba.C_EK).cwiseAbs().maxCoeff(), 1e-3);
+    EXPECT_LT(calibration_residual_arcsec(v.truth.C_EK, ba.C_EK).cwiseAbs().maxCoeff(), 1e-3);
     for (const auto& [id, r] : ba.markers) EXPECT_LT((r - true_positions(v).at(id)).norm(), 1e-3) << id;
   }
 }
@@ -135,7 +135,8 @@ TEST(UnknownMarkers, ObserverAtASmallMisalignmentIsCloseToTheTruth) {
   PaperObserverTuning t;
   t.prior_sigma_rad = cfg.misalignment.sigma_theta_rad;
   t.alpha_floor = 1e-14;
-  const Vec3 e = error_arcsec(v.truth.C_EK, unknown_paper_observer(d, v.calibration_marker_ids, sensor_noise(cfg), t).C_EK);
+  const UnknownMarkerEstimate obs = unknown_paper_observer(d, v.calibration_marker_ids, sensor_noise(cfg), t);
+  const Vec3 e = calibration_residual_arcsec(v.truth.C_EK, obs.C_EK);
   EXPECT_LT(e.cwiseAbs().maxCoeff(), 1.0) << e.transpose();
 }
 
@@ -155,7 +156,7 @@ TEST(UnknownMarkers, BoundIsTheBundleAdjustmentCovarianceAndMoreMarkersLowerIt) 
     EXPECT_GT(ba.covariance(i, i), 0.9 * bound(i, i)) << i;
     EXPECT_LT(ba.covariance(i, i), 1.1 * bound(i, i)) << i;
     // The error is of the size the covariance says (loosely: one variant).
-    EXPECT_LT(std::abs(error_arcsec(v.truth.C_EK, ba.C_EK)(i)), 5.0 * std::sqrt(bound(i, i)) * kArcsecPerRad) << i;
+    EXPECT_LT(std::abs(calibration_residual_arcsec(v.truth.C_EK, ba.C_EK)(i)), 5.0 * sigma_arcsec(bound)(i)) << i;
   }
   // Information only adds: all 16 markers bound theta at least as tightly.
   std::vector<std::uint32_t> all;
@@ -189,11 +190,11 @@ TEST(UnknownMarkers, RobustLossBoundsAGrossCentroidError) {
   BundleAdjustmentOptions plain;
   plain.robust = false;
   const BundleAdjustmentResult l2 = bundle_adjust(bad, v.calibration_marker_ids, noise, plain);
-  const Vec3 d_robust = rotation_difference(ref.C_EK, robust.C_EK) * kArcsecPerRad;
-  const Vec3 d_l2 = rotation_difference(ref.C_EK, l2.C_EK) * kArcsecPerRad;
+  const Vec3 d_robust = calibration_residual_arcsec(ref.C_EK, robust.C_EK);
+  const Vec3 d_l2 = calibration_residual_arcsec(ref.C_EK, l2.C_EK);
   // Huber: the outlier pulls like a 3-sigma residual, well inside one sigma of
   // theta; plain least squares is dragged several sigmas (theta3 most).
-  const Vec3 sigma = ref.covariance.diagonal().cwiseSqrt() * kArcsecPerRad;
+  const Vec3 sigma = sigma_arcsec(ref.covariance);
   for (int i = 0; i < 3; ++i) EXPECT_LT(std::abs(d_robust(i)), sigma(i)) << i << ": " << d_robust.transpose();
   EXPECT_GT(d_l2.cwiseQuotient(sigma).cwiseAbs().maxCoeff(), 3.0) << d_l2.transpose();
 }
@@ -264,7 +265,9 @@ TEST(UnknownMarkers, ExperimentProducesEveryRow) {
   for (const auto& row : r.table.referencing) EXPECT_EQ(row.units, "m");
   ASSERT_EQ(r.area_markers.size(), 4u);
   EXPECT_EQ(r.area_markers.front().n, 3 * 16);
-  EXPECT_EQ(r.ba_converged, std::vector<int>{3});
+  ASSERT_EQ(r.solvers.size(), 1u);
+  EXPECT_EQ(r.solvers[0].method, "bundle_adjustment");
+  EXPECT_EQ(r.solvers[0].converged, 3);
   // Known-marker scenarios are refused.
   EXPECT_THROW(run_unknown_marker_experiment(sim::load_scenario(std::string(CALIB_SCENARIO_DIR) + "/table3.toml"), opt),
                std::invalid_argument);
