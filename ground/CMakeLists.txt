@@ -25,8 +25,7 @@ target_link_libraries(calib_ground PRIVATE Ceres::ceres)
 target_compile_options(calib_ground PRIVATE ${CALIB_WARNINGS})
 
 add_executable(calib-ground main.cpp)
-target_link_libraries(calib-ground PRIVATE calib_ground CLI11::CLI11)
-target_compile_definitions(calib-ground PRIVATE CALIB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/sim/scenarios")
+target_link_libraries(calib-ground PRIVATE calib_ground calib_common CLI11::CLI11)
 
 # The DDS monitor/logger (ground/dds) registers its subcommand when present.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dds/CMakeLists.txt)

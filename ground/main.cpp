@@ -8,6 +8,7 @@
 #include <exception>
 #include <iostream>
 
+#include "calib/common/build_info.hpp"
 #include "calib/core/scoring.hpp"
 #include "calib/ground/estimators.hpp"
 #include "calib/ground/experiment.hpp"
@@ -22,9 +23,6 @@
 #include "calib/ground/dds/monitor_command.hpp"
 #endif
 
-#ifndef CALIB_SCENARIO_DIR
-#define CALIB_SCENARIO_DIR "sim/scenarios"
-#endif
 
 using namespace calib;
 using namespace calib::ground;
@@ -164,7 +162,7 @@ void add_paper_command(CLI::App& app, PaperCommand& c) {
 
 int run_paper(PaperCommand& c) {
   const char* file = c.table <= 2 ? "/table1.toml" : c.table == 5 ? "/table5.toml" : "/table3.toml";
-  sim::ScenarioConfig cfg = load(std::string(CALIB_SCENARIO_DIR) + file, c.seed, c.runs, c.opt);
+  sim::ScenarioConfig cfg = load(std::string(scenario_dir()) + file, c.seed, c.runs, c.opt);
   if (c.table >= 3) return run_experiment(c.table, cfg, c.opt, c.json);
   if (c.markers == "all") use_all_markers(cfg);
   return run_unknown_experiment(c.table, cfg, c.opt, c.json);
@@ -225,7 +223,7 @@ int run_montecarlo(MonteCarloCommand& c) {
 // calib-ground convergence
 struct ConvergenceCommand {
   CLI::App* command{nullptr};
-  std::string scenario{std::string(CALIB_SCENARIO_DIR) + "/table3.toml"};
+  std::string scenario{std::string(scenario_dir()) + "/table3.toml"};
   ExperimentOptions opt;  // the seed
   CLI::Option* seed{nullptr};
   std::uint64_t variant{0};
@@ -251,6 +249,7 @@ int run_convergence_command(ConvergenceCommand& c) {
 
 int main(int argc, char** argv) {
   CLI::App app{"Ground tool of the camera / star-tracker calibration"};
+  app.set_version_flag("--version", std::string("calib-ground ") + calib::version() + " (" + calib::git_describe() + ")");
   app.require_subcommand(1);
   PaperCommand paper;
   add_paper_command(app, paper);

@@ -17,6 +17,7 @@
 #include <cstring>
 
 #include "calib/app/task_node.hpp"
+#include "calib/common/build_info.hpp"
 #include "calib/dds/environment.hpp"
 #include "calib/dds/signals.hpp"
 
@@ -36,6 +37,7 @@ void usage(std::FILE* f) {
       "  --linger-s S         after the end of the run keep serving S s before exiting (default 0)\n"
       "  --serve              do not exit at the end of a run; wait for the next one\n"
       "  --quiet              no progress lines\n"
+      "  --version            print the version and git state, then exit\n"
       "Uses $CYCLONEDDS_URI, or the repository's loopback config if unset.\n",
       f);
 }
@@ -106,6 +108,10 @@ int parse_options(int argc, char** argv, calib::app::TaskNodeOptions& opt) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
       usage(stdout);
+      return 0;
+    }
+    if (std::strcmp(argv[i], "--version") == 0) {
+      std::printf("calib-task %s (%s)\n", calib::version(), calib::git_describe());
       return 0;
     }
     const int at = i;

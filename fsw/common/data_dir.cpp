@@ -1,3 +1,5 @@
+#include <climits>
+#include <cstdlib>
 #include <unistd.h>
 
 #include <cstdio>
@@ -36,8 +38,14 @@ bool installed_data_dir(char* out, std::size_t size) {
   char* slash = std::strrchr(exe, '/');
   if (slash == nullptr) return false;
   *slash = '\0';
-  const int m = std::snprintf(out, size, "%s/%s", exe, CALIB_INSTALL_DATA_REL);
-  return m > 0 && static_cast<std::size_t>(m) < size && readable(out, "config/cyclonedds.xml");
+  char joined[4096];
+  const int m = std::snprintf(joined, sizeof joined, "%s/%s", exe, CALIB_INSTALL_DATA_REL);
+  if (m <= 0 || m >= static_cast<int>(sizeof joined)) return false;
+  // realpath into a caller buffer of PATH_MAX: "PREFIX/share/calib", not "PREFIX/bin/../share/calib".
+  char resolved[PATH_MAX];
+  if (realpath(joined, resolved) == nullptr) return false;
+  const int k = std::snprintf(out, size, "%s", resolved);
+  return k > 0 && static_cast<std::size_t>(k) < size && readable(out, "config/cyclonedds.xml");
 }
 
 const DataDirs& dirs() {

@@ -6,9 +6,6 @@
 find_package(CycloneDDS REQUIRED)
 find_package(Threads REQUIRED)
 
-set(CALIB_CYCLONEDDS_CONFIG "${CMAKE_SOURCE_DIR}/config/cyclonedds.xml" CACHE FILEPATH
-    "Cyclone DDS configuration the calib-* processes use unless CYCLONEDDS_URI is set")
-
 add_library(calib_dds STATIC
   topics.cpp
   qos.cpp
@@ -18,6 +15,5 @@ add_library(calib_dds STATIC
   node.cpp
 )
 calib_public_headers(calib_dds dds)
-target_link_libraries(calib_dds PUBLIC calib_idl calib_task calib_core CycloneDDS::ddsc Threads::Threads)
-target_compile_definitions(calib_dds PRIVATE CALIB_CYCLONEDDS_CONFIG="${CALIB_CYCLONEDDS_CONFIG}")
+target_link_libraries(calib_dds PUBLIC calib_idl calib_task calib_core calib_common CycloneDDS::ddsc Threads::Threads)
 target_compile_options(calib_dds PRIVATE ${CALIB_FSW_FLAGS} ${CALIB_WARNINGS})

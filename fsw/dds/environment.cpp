@@ -3,18 +3,21 @@
 #include <cstdio>
 #include <cstdlib>
 
-#ifndef CALIB_CYCLONEDDS_CONFIG
-#error "CALIB_CYCLONEDDS_CONFIG (absolute path of config/cyclonedds.xml) must be defined by the build"
-#endif
+#include "calib/common/build_info.hpp"
+
 
 namespace calib::dds {
 
 namespace {
 bool g_from_user = false;
-char g_uri[4096];
+char g_path[4096];
+char g_uri[4200];
 }  // namespace
 
-const char* repo_cyclone_config_path() { return CALIB_CYCLONEDDS_CONFIG; }
+const char* repo_cyclone_config_path() {
+  if (g_path[0] == '\0') std::snprintf(g_path, sizeof g_path, "%s/cyclonedds.xml", config_dir());
+  return g_path;
+}
 
 const char* ensure_cyclone_config() {
   const char* cur = std::getenv("CYCLONEDDS_URI");
@@ -22,7 +25,7 @@ const char* ensure_cyclone_config() {
     g_from_user = true;
     return cur;
   }
-  std::snprintf(g_uri, sizeof g_uri, "file://%s", CALIB_CYCLONEDDS_CONFIG);
+  std::snprintf(g_uri, sizeof g_uri, "file://%s", repo_cyclone_config_path());
   (void)setenv("CYCLONEDDS_URI", g_uri, 1);
   const char* now = std::getenv("CYCLONEDDS_URI");
   return now != nullptr ? now : g_uri;

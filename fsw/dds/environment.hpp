@@ -3,11 +3,12 @@
 // configuration (config/cyclonedds.xml): ensure_cyclone_config() sets
 // CYCLONEDDS_URI to it unless the user has set CYCLONEDDS_URI already. Call it
 // before the first DDS entity is created (Cyclone reads the variable when the
-// domain is created). The path is baked in at build time (CMake cache variable
-// CALIB_CYCLONEDDS_CONFIG, default <repo>/config/cyclonedds.xml).
+// domain is created). The file is found relative to the program
+// (calib::config_dir(): PREFIX/share/calib/config when installed, the source
+// tree's config/ when run from a build directory).
 namespace calib::dds {
 
-// Absolute path of the repository's configuration file.
+// Absolute path of the project's loopback configuration file.
 const char* repo_cyclone_config_path();
 
 // Sets CYCLONEDDS_URI=file://<repo config> if unset or empty; returns the value

@@ -7,7 +7,6 @@ find_package(CLI11 REQUIRED)
 add_library(calib_sil STATIC sil_run.cpp lockstep_player.cpp)
 calib_public_headers(calib_sil sim/dds)
 target_link_libraries(calib_sil PUBLIC calib_sim calib_dds)
-target_compile_definitions(calib_sil PRIVATE CALIB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/sim/scenarios")
 target_compile_options(calib_sil PRIVATE ${CALIB_WARNINGS})
 
 add_executable(calib-sim calib_sim_main.cpp)

@@ -14,6 +14,7 @@
 #include <string>
 #include <thread>
 
+#include "calib/common/build_info.hpp"
 #include "calib/dds/environment.hpp"
 #include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
@@ -149,13 +150,15 @@ int play(const Options& o, const sil::SilRun& run) {
 
 int main(int argc, char** argv) {
   CLI::App app{"calib-sim: plays a scenario variant over DDS to calib-task, in lock-step"};
+  app.set_version_flag("--version", std::string("calib-sim ") + calib::version() + " (" + calib::git_describe() + ")");
   Options o;
-  app.add_option("--scenario", o.sil.scenario_path, "Scenario TOML file (default: the paper's Table 3)")
-      ->check(CLI::ExistingFile);
+  app.add_option("--scenario", o.sil.scenario_path, "Scenario TOML file (the paper's Table 3 by default)")
+      ->check(CLI::ExistingFile)
+      ->capture_default_str();
   app.add_option("--seed", o.seed, "Random seed (default: the scenario's)");
-  app.add_option("--variant", o.sil.variant, "Monte Carlo variant index k");
-  app.add_option("--n-st", o.n_st, "Number of star trackers (default: the scenario's)")->check(CLI::Range(1, 255));
-  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 230));
+  app.add_option("--variant", o.sil.variant, "Monte Carlo variant index k")->capture_default_str();
+  app.add_option("--n-st", o.n_st, "Number of star trackers (default: the scenario's)")->check(CLI::Range(1, calib::kMaxTrackers));
+  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 230))->capture_default_str();
   app.add_option("--realtime-factor", o.realtime_factor,
                  "Pace the ticks at F x real time (gaps capped at 2 s); 0 = as fast as lock-step allows")
       ->check(CLI::Range(0.0, 1e6));

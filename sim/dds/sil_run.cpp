@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "calib/common/build_info.hpp"
 #include "calib/dds/inputs.hpp"
 #include "calib/task/calibration_task.hpp"
 #include "calib/sim/sensor_noise.hpp"
@@ -9,13 +10,10 @@
 #include "calib/sim/scenario.hpp"
 #include "calib/sim/simulator.hpp"
 
-#ifndef CALIB_SCENARIO_DIR
-#define CALIB_SCENARIO_DIR "sim/scenarios"
-#endif
 
 namespace calib::sil {
 
-std::string default_scenario_path() { return std::string(CALIB_SCENARIO_DIR) + "/table3.toml"; }
+std::string default_scenario_path() { return std::string(scenario_dir()) + "/table3.toml"; }
 
 std::vector<double> sil_tick_times(const sim::VariantData& v) {
   return sim::rig_tick_times(v, TaskConfig{}.max_wait_s);

@@ -21,5 +21,6 @@ export PKG_CONFIG_PATH
 c++ -std=c++20 -o "$SCRATCH/one_update_pc" "$SRC/tests/install/consumer/main.cpp" $(pkg-config --cflags --libs calib)
 "$SCRATCH/one_update_pc"
 # The installed programs find their data in the prefix, not in this source tree.
-"$PREFIX/bin/calib-ground" --help >/dev/null
+for p in calib-ground calib-sim calib-task; do "$PREFIX/bin/$p" --version; done
+"$PREFIX/bin/calib-sim" --help | grep -q "$PREFIX/share/calib/scenarios/table3.toml" || { echo "calib-sim does not default to the installed scenarios"; exit 1; }
 echo "consumer: OK"
