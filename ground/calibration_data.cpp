@@ -3,7 +3,6 @@
 #include <stdexcept>
 
 #include "calib/core/earth_orientation.hpp"
-#include "calib/core/rotations.hpp"
 #include "calib/task/interpolation.hpp"
 
 namespace calib::ground {
@@ -49,18 +48,14 @@ CalibrationData assemble(const sim::VariantData& v) {
     im.image_id = image_id;
     im.area_index = area_of.count(image_id) ? area_of[image_id] : static_cast<int>(image_id / 100);
     im.t_s = cs.front()->t_exposure_s;
-    const auto q = attitude_at(spans.data(), static_cast<int>(spans.size()), im.t_s, tol);
-    const auto g = interpolate_gps(v.gps.data(), static_cast<int>(v.gps.size()), im.t_s);
-    if (!q.ok() || !g.ok()) {
-      d.rejected[std::string("image_") + to_string(q.ok() ? g.reason : q.reason)] += cs.size();
+    const auto g = exposure_geometry_at([&](double t) { return itrs_from_gcrs(v.eop, t); }, spans.data(),
+                                        static_cast<int>(spans.size()), v.gps.data(),
+                                        static_cast<int>(v.gps.size()), im.t_s, tol);
+    if (!g.ok()) {
+      d.rejected[std::string("image_") + to_string(g.reason)] += cs.size();
       continue;
     }
-    const auto C_IE = dcm_from_quaternion(q.value);
-    if (!C_IE.ok()) {
-      d.rejected[to_string(C_IE.status)] += cs.size();
-      continue;
-    }
-    im.C_JE = itrs_from_gcrs(v.eop, im.t_s) * C_IE.value;
+    im.C_JE = g.value.C_JE;
     im.R_J = g.value.R_J;
     for (const MarkerCentroid* c : cs) {
       const auto e_K = line_of_sight(d.camera, c->x_m, c->y_m);

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <map>
 #include <stdexcept>
+#include <vector>
 
 #include "calib/core/measurement.hpp"
 #include "calib/core/rotations.hpp"
@@ -11,86 +12,101 @@ namespace calib::ground {
 
 namespace {
 
+// One catalogued sighting: its two rows and their sensitivities to the shared errors.
 struct Row {
   int image;
   int marker;
   Eigen::Matrix<double, 2, 1> z;
   Eigen::Matrix<double, 2, 3> H;
-  Eigen::Matrix<double, 2, 3> J_position;  // d z / d(R_J) = -d z / d(r_J)
-  Eigen::Matrix<double, 2, 1> J_focal;     // d z / d(f/f - 1)
-  Eigen::Matrix<double, 2, 2> J_centroid;  // d z / d(x, y)
+  KnownMarkerSensitivities<2> sens;
 };
 
-}  // namespace
-
-LinearSystem linearise_known_markers(const CalibrationData& d, const Mat3& C_EK, const SensorNoise& noise,
-                                     bool with_covariance) {
+struct Rows {
   std::vector<Row> rows;
+  int n_images{0};   // images with at least one catalogued sighting
+  int n_markers{0};  // catalogued markers seen
+};
+
+Row sighting_rows(const ImageData& im, const Sighting& s, const Vec3& r_J, const Mat3& C_EK,
+                  const CameraModel& camera) {
+  const auto r = known_marker_rows(im.C_JE, C_EK, s.e_K, im.R_J, r_J);
+  if (!r.ok()) throw std::runtime_error(std::string("known_marker_rows: ") + to_string(r.status));
+  // The basis is taken from the measured direction e_J, which does not move
+  // with the linearisation point: the rows of every iteration are then in
+  // the frame of the covariance factorised at the first one.
+  const Vec3 e_meas = r.value.z + r.value.e_model_J;
+  const auto B = tangent_basis(e_meas);
+  const Vec3 p_K(s.x_m, s.y_m, camera.focal_length_m);
+  const auto sens = known_marker_sensitivities<2>(B, im.C_JE, C_EK, s.e_K, p_K, im.R_J, r_J);
+  if (!sens.ok()) throw std::runtime_error(std::string("known_marker_sensitivities: ") + to_string(sens.status));
+  Row row;
+  row.z = B.transpose() * r.value.z;
+  row.H = B.transpose() * r.value.H;
+  row.sens = sens.value;
+  return row;
+}
+
+Rows catalogued_rows(const CalibrationData& d, const Mat3& C_EK) {
+  Rows out;
   std::map<std::uint32_t, int> marker_index;
-  int n_images = 0;
   for (const auto& im : d.images) {
     bool used = false;
     for (const auto& s : im.sightings) {
       const auto cat = d.catalogue.find(s.marker_id);
       if (cat == d.catalogue.end()) continue;
-      const auto r = known_marker_rows(im.C_JE, C_EK, s.e_K, im.R_J, cat->second);
-      if (!r.ok()) throw std::runtime_error(std::string("known_marker_rows: ") + to_string(r.status));
-      // The basis is taken from the measured direction e_J, which does not move
-      // with the linearisation point: the rows of every iteration are then in
-      // the frame of the covariance factorised at the first one.
-      const Vec3 e_meas = r.value.z + r.value.e_model_J;
-      const auto B = tangent_basis(e_meas);
-      Row row;
-      row.image = n_images;
+      Row row = sighting_rows(im, s, cat->second, C_EK, d.camera);
+      row.image = out.n_images;
       row.marker = marker_index.emplace(s.marker_id, static_cast<int>(marker_index.size())).first->second;
-      row.z = B.transpose() * r.value.z;
-      row.H = B.transpose() * r.value.H;
-      const Vec3 los = im.R_J - cat->second;
-      const Vec3 e = los.normalized();
-      row.J_position = B.transpose() * (Mat3::Identity() - e * e.transpose()) / los.norm();
-      // e_K = p/|p| with p = (x, y, f): de_K/dp = (E3 - e_K e_K^T)/|p|.
-      const Vec3 p(s.x_m, s.y_m, d.camera.focal_length_m);
-      const Mat3 de_dp = (Mat3::Identity() - s.e_K * s.e_K.transpose()) / p.norm();
-      const Eigen::Matrix<double, 2, 3> M = B.transpose() * im.C_JE * C_EK * de_dp;
-      row.J_focal = M.col(2) * d.camera.focal_length_m;
-      row.J_centroid = M.leftCols<2>();
-      rows.push_back(row);
+      out.rows.push_back(row);
       used = true;
     }
-    if (used) ++n_images;
+    if (used) ++out.n_images;
   }
-  if (rows.empty()) throw std::runtime_error("no sighting of a catalogued marker");
+  if (out.rows.empty()) throw std::runtime_error("no sighting of a catalogued marker");
+  out.n_markers = static_cast<int>(marker_index.size());
+  return out;
+}
 
-  const auto n = static_cast<Eigen::Index>(2 * rows.size());
+// R = A A^T + block-diagonal reading error, A holding the sigma-scaled
+// sensitivities to the errors shared between rows.
+Eigen::MatrixXd sensor_covariance(const Rows& rs, const SensorNoise& noise) {
+  const auto n = static_cast<Eigen::Index>(2 * rs.rows.size());
+  const Eigen::Index n_images = rs.n_images;
+  const Eigen::Index cols = 6 * n_images + 3 * Eigen::Index{rs.n_markers} + 1;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, cols);
+  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, n);
+  for (std::size_t k = 0; k < rs.rows.size(); ++k) {
+    const KnownMarkerSensitivities<2>& s = rs.rows[k].sens;
+    const auto i = static_cast<Eigen::Index>(2 * k);
+    const Eigen::Index image = 6 * Eigen::Index{rs.rows[k].image};
+    A.block<2, 3>(i, image) = s.tracker * noise.star_tracker_sigma_rad.asDiagonal();
+    A.block<2, 3>(i, image + 3) = s.spacecraft * noise.gps_sigma_m;
+    A.block<2, 3>(i, 6 * n_images + 3 * rs.rows[k].marker) = s.marker * noise.catalogue_sigma_m;
+    A.block<2, 1>(i, cols - 1) = s.focal_scale * noise.focal_rel_sigma;
+    R.block<2, 2>(i, i) = s.centroid * s.centroid.transpose() * (noise.image_sigma_m * noise.image_sigma_m);
+  }
+  R.noalias() += A * A.transpose();
+  // A floor of (1e-12 rad)^2 keeps R invertible in noise-free test scenarios;
+  // real sensor variances are ~1e-11 and above.
+  R.diagonal().array() += 1e-24;
+  return R;
+}
+
+}  // namespace
+
+LinearSystem linearise_known_markers(const CalibrationData& d, const Mat3& C_EK, const SensorNoise& noise,
+                                     bool with_covariance) {
+  const Rows rs = catalogued_rows(d, C_EK);
+  const auto n = static_cast<Eigen::Index>(2 * rs.rows.size());
   LinearSystem sys;
   sys.z.resize(n);
   sys.H.resize(n, 3);
-  for (std::size_t k = 0; k < rows.size(); ++k) {
+  for (std::size_t k = 0; k < rs.rows.size(); ++k) {
     const auto i = static_cast<Eigen::Index>(2 * k);
-    sys.z.segment<2>(i) = rows[k].z;
-    sys.H.middleRows<2>(i) = rows[k].H;
+    sys.z.segment<2>(i) = rs.rows[k].z;
+    sys.H.middleRows<2>(i) = rs.rows[k].H;
   }
-  if (!with_covariance) return sys;
-
-  // R = A A^T + block-diagonal reading error, A holding the sigma-scaled
-  // Jacobians of the nuisances shared between rows.
-  const Eigen::Index n_marker = static_cast<Eigen::Index>(marker_index.size());
-  const Eigen::Index cols = 6 * n_images + 3 * n_marker + 1;
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, cols);
-  sys.R = Eigen::MatrixXd::Zero(n, n);
-  for (std::size_t k = 0; k < rows.size(); ++k) {
-    const Row& r = rows[k];
-    const auto i = static_cast<Eigen::Index>(2 * k);
-    A.block<2, 3>(i, 6 * r.image) = r.H * noise.star_tracker_sigma_rad.asDiagonal();
-    A.block<2, 3>(i, 6 * r.image + 3) = r.J_position * noise.gps_sigma_m;
-    A.block<2, 3>(i, 6 * n_images + 3 * r.marker) = r.J_position * noise.catalogue_sigma_m;
-    A.block<2, 1>(i, cols - 1) = r.J_focal * noise.focal_rel_sigma;
-    sys.R.block<2, 2>(i, i) = r.J_centroid * r.J_centroid.transpose() * (noise.image_sigma_m * noise.image_sigma_m);
-  }
-  sys.R.noalias() += A * A.transpose();
-  // A floor of (1e-12 rad)^2 keeps R invertible in noise-free test scenarios;
-  // real sensor variances are ~1e-11 and above.
-  sys.R.diagonal().array() += 1e-24;
+  if (with_covariance) sys.R = sensor_covariance(rs, noise);
   return sys;
 }
 

@@ -11,6 +11,10 @@ namespace {
 constexpr double kMinNorm = 1e-12;
 
 bool finite(const LineOfSight& l) { return l.R_J.allFinite() && l.e_J.allFinite() && l.G.allFinite(); }
+
+// e*_E = C_EK e_K: the model line of sight in E, whose G both the rows and the
+// tracker sensitivity use.
+Vec3 model_direction_E(const Mat3& C_EK, const Vec3& e_K) { return C_EK * e_K.normalized(); }
 }  // namespace
 
 Mat3 los_jacobian(const Mat3& C_JE, const Vec3& e_E) { return -C_JE * skew(e_E); }
@@ -42,13 +46,45 @@ Result<KnownMarkerRows> known_marker_rows(const Mat3& C_JE, const Mat3& C_EK, co
   if (!(e_K.norm() > kMinNorm)) return Result<KnownMarkerRows>::failure(Status::kZeroVector);
   const Result<Vec3> e_J = direction_to_spacecraft(R_J, r_J);
   if (!e_J.ok()) return Result<KnownMarkerRows>::failure(e_J.status);
-  const Vec3 e_E = C_EK * e_K.normalized();
+  const Vec3 e_E = model_direction_E(C_EK, e_K);
   KnownMarkerRows rows;
   rows.e_model_J = C_JE * e_E;
   rows.z = e_J.value - rows.e_model_J;
   rows.H = los_jacobian(C_JE, e_E);
   return Result<KnownMarkerRows>::success(rows);
 }
+
+template <int Rows>
+Result<KnownMarkerSensitivities<Rows>> known_marker_sensitivities(const Eigen::Matrix<double, 3, Rows>& B,
+                                                                  const Mat3& C_JE, const Mat3& C_EK,
+                                                                  const Vec3& e_K, const Vec3& p_K,
+                                                                  const Vec3& R_J, const Vec3& r_J) {
+  using R = Result<KnownMarkerSensitivities<Rows>>;
+  if (!B.allFinite() || !C_JE.allFinite() || !C_EK.allFinite() || !e_K.allFinite() || !p_K.allFinite()) {
+    return R::failure(Status::kNonFinite);
+  }
+  if (!(e_K.norm() > kMinNorm) || !(p_K.norm() > kMinNorm)) return R::failure(Status::kZeroVector);
+  const Result<Vec3> e_J = direction_to_spacecraft(R_J, r_J);
+  if (!e_J.ok()) return R::failure(e_J.status);
+  KnownMarkerSensitivities<Rows> out;
+  const Eigen::Matrix<double, Rows, 3> BG = B.transpose() * los_jacobian(C_JE, model_direction_E(C_EK, e_K));
+  out.tracker = -BG;
+  const Vec3 los = R_J - r_J;
+  out.spacecraft = B.transpose() * (Mat3::Identity() - e_J.value * e_J.value.transpose()) / los.norm();
+  out.marker = -out.spacecraft;
+  const Mat3 de_dp = (Mat3::Identity() - e_K * e_K.transpose()) / p_K.norm();
+  const Eigen::Matrix<double, Rows, 3> M = B.transpose() * C_JE * C_EK * de_dp;
+  out.focal_scale = -(M.col(2) * p_K.z());
+  out.centroid = -M.template leftCols<2>();
+  return R::success(out);
+}
+
+template Result<KnownMarkerSensitivities<2>> known_marker_sensitivities<2>(const Eigen::Matrix<double, 3, 2>&,
+                                                                           const Mat3&, const Mat3&, const Vec3&,
+                                                                           const Vec3&, const Vec3&, const Vec3&);
+template Result<KnownMarkerSensitivities<3>> known_marker_sensitivities<3>(const Mat3&, const Mat3&, const Mat3&,
+                                                                           const Vec3&, const Vec3&, const Vec3&,
+                                                                           const Vec3&);
 
 namespace {
 

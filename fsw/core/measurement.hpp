@@ -29,6 +29,39 @@ struct KnownMarkerRows {
 Result<KnownMarkerRows> known_marker_rows(const Mat3& C_JE, const Mat3& C_EK, const Vec3& e_K,
                                           const Vec3& R_J, const Vec3& r_J);
 
+// Sensitivities of the rows B^T z of known_marker_rows() to the errors of the
+// data they are made of: the nuisance states of the onboard filter and the
+// shared errors the weighted batch puts into its covariance. Every error is
+// "measured minus true" and every column is d(B^T z)/d(measured input), so that
+//   B^T z = B^T H theta + tracker eps + spacecraft g + marker c + focal_scale s
+//           + centroid (dx, dy) + (higher order):
+//   eps  tracker attitude error, a rotation in E: C_JE(measured) = C_JE(true) rot_exp(eps).
+//        It moves e*_J = C_JE C_EK e_K by -G eps (G = los_jacobian): column -B^T G.
+//   g    GPS error, R_J(measured) - R_J(true): de_J/dR_J = (E3 - e_J e_J^T)/|R_J - r_J| = J,
+//        column +B^T J.
+//   c    catalogue error, r_J(catalogue) - r_J(true): column -B^T J.
+//   s    focal-length scale error of the model, f* = f (1 + s) (s = f*/f - 1 to first
+//        order): e_K is built from p_K = (x, y, f*), de_K/dp = (E3 - e_K e_K^T)/|p_K|, and
+//        e*_J moves by C_JE C_EK (de_K/dp)_z f* s: column -B^T C_JE C_EK (de_K/dp)_z f*.
+//   dx, dy  centroid reading error: column -B^T C_JE C_EK (de_K/dp)_{x,y}.
+// B = E3 gives the three rows of (10); the ground batch projects on tangent_basis().
+// e_K is the unit vector of p_K (line_of_sight); both are passed so that the
+// caller's e_K is the one differentiated.
+template <int Rows>
+struct KnownMarkerSensitivities {
+  Eigen::Matrix<double, Rows, 3> tracker;
+  Eigen::Matrix<double, Rows, 3> spacecraft;
+  Eigen::Matrix<double, Rows, 3> marker;
+  Eigen::Matrix<double, Rows, 1> focal_scale;
+  Eigen::Matrix<double, Rows, 2> centroid;
+};
+// Instantiated for Rows = 2 (ground) and 3 (onboard).
+template <int Rows>
+Result<KnownMarkerSensitivities<Rows>> known_marker_sensitivities(const Eigen::Matrix<double, 3, Rows>& B,
+                                                                  const Mat3& C_JE, const Mat3& C_EK,
+                                                                  const Vec3& e_K, const Vec3& p_K,
+                                                                  const Vec3& R_J, const Vec3& r_J);
+
 // One line of sight for triangulation: projection centre R_J, unit direction
 // e_J (from the ground point to R_J) and its theta Jacobian G (eq. 1).
 struct LineOfSight {

@@ -11,6 +11,59 @@ namespace {
 using VecS = OnboardCalibrator::Observer::VecN;
 using MatS = OnboardCalibrator::Observer::MatN;
 using Mat3S = Eigen::Matrix<double, 3, kOnboardStates>;
+using Slots = std::array<std::uint32_t, kMaxMarkerSlots>;
+
+// The checks of one observation before any state is touched; e_K is its line of sight.
+Status check_observation(const MarkerObservation& obs, const CameraModel& camera, Vec3& e_K) {
+  if (!obs.C_JE.allFinite() || !obs.R_J.allFinite() || !obs.r_J.allFinite()) return Status::kNonFinite;
+  if ((obs.C_JE * obs.C_JE.transpose() - Mat3::Identity()).cwiseAbs().maxCoeff() > 1e-6) {
+    return Status::kBadParameter;
+  }
+  const Result<Vec3> los = line_of_sight(camera, obs.x_m, obs.y_m);
+  if (!los.ok()) return los.status;
+  const Result<Vec3> e_J = direction_to_spacecraft(obs.R_J, obs.r_J);
+  if (!e_J.ok()) return e_J.status;
+  e_K = los.value;
+  return Status::kOk;
+}
+
+// The slot that holds marker_id's catalogue error, -1 if none (last_use 0 = free).
+int find_slot(const Slots& marker, const Slots& last_use, std::uint32_t marker_id) {
+  int slot = -1;
+  for (int k = 0; k < kMaxMarkerSlots; ++k) {
+    if (last_use[k] != 0 && marker[k] == marker_id) slot = k;
+  }
+  return slot;
+}
+
+// A free slot, else the least recently used one.
+int least_recently_used(const Slots& last_use) {
+  int slot = 0;
+  for (int k = 1; k < kMaxMarkerSlots; ++k) {
+    if (last_use[k] < last_use[slot]) slot = k;
+  }
+  return slot;
+}
+
+// The nuisance columns of the three rows (their meaning and signs: measurement.hpp).
+void add_nuisance_columns(const KnownMarkerSensitivities<3>& sens, int slot, Mat3S& H) {
+  H.middleCols<3>(kTrackerIndex) = sens.tracker;
+  H.middleCols<3>(kGpsIndex) = sens.spacecraft;
+  H.col(kFocalIndex) = sens.focal_scale;
+  if (slot >= 0) H.middleCols<3>(kMarkerIndex + 3 * slot) = sens.marker;
+}
+
+// Normalised innovation squared of the rows y = H x + noise against the prior,
+// in the plane orthogonal to e*: along e* the residual of two unit vectors is
+// -|z|^2/2, second order, and H has no component there (2 degrees of freedom).
+double normalised_innovation(const OnboardCalibrator::Observer& prior, const Mat3S& H, const Vec3& y,
+                             const Vec3& e_model_J, double alpha) {
+  const Eigen::Matrix<double, 3, 2> B = tangent_basis(e_model_J.normalized());
+  const Vec2 innovation = B.transpose() * (y - H * prior.state());
+  const Eigen::Matrix<double, 2, kOnboardStates> HB = B.transpose() * H;
+  const Eigen::Matrix2d S = HB * prior.covariance() * HB.transpose() + alpha * Eigen::Matrix2d::Identity();
+  return innovation.dot(S.ldlt().solve(innovation));
+}
 }  // namespace
 
 Status NuisanceModel::validate() const {
@@ -83,123 +136,116 @@ Vec3 OnboardCalibrator::theta_hat() const { return rot_log(C_EK_ * config_.C_EK_
 
 Status OnboardCalibrator::update(const MarkerObservation& obs) {
   if (!initialised_) return reject(Status::kNotInitialised);
-  if (!obs.C_JE.allFinite() || !obs.R_J.allFinite() || !obs.r_J.allFinite()) {
-    return reject(Status::kNonFinite);
-  }
-  if ((obs.C_JE * obs.C_JE.transpose() - Mat3::Identity()).cwiseAbs().maxCoeff() > 1e-6) {
-    return reject(Status::kBadParameter);
-  }
-  const Result<Vec3> e_K = line_of_sight(config_.camera, obs.x_m, obs.y_m);
-  if (!e_K.ok()) return reject(e_K.status);
-  const Result<Vec3> e_J = direction_to_spacecraft(obs.R_J, obs.r_J);
-  if (!e_J.ok()) return reject(e_J.status);
-
+  Vec3 e_K;
+  Status s = check_observation(obs, config_.camera, e_K);
+  if (s != Status::kOk) return reject(s);
   // Everything below works on copies; the calibrator changes only on success.
-  Observer prior = observer_;
+  Draft draft{observer_, slot_marker_, slot_last_use_, use_clock_};
+  s = renew_nuisances(obs, draft);
+  if (s != Status::kOk) return reject(s);
+  Observer trial;
+  Passes passes;
+  s = iterate(obs, e_K, draft, trial, passes);
+  if (s != Status::kOk) return reject(s);
+  commit(obs, draft, trial, passes);
+  return Status::kOk;
+}
+
+Status OnboardCalibrator::renew_nuisances(const MarkerObservation& obs, Draft& d) const {
   const NuisanceModel& nz = config_.nuisance;
-  const bool nuisances = nz.any();
-  std::array<std::uint32_t, kMaxMarkerSlots> slot_ids = slot_marker_;
-  std::array<std::uint32_t, kMaxMarkerSlots> slot_use = slot_last_use_;
-  std::uint32_t clock = use_clock_;
-  bool recycled = false;
-  int slot = -1;
-  if (nuisances) {
-    if (!have_image_ || obs.image_id != image_id_) {
-      Vec6 v;
-      v << nz.star_tracker_sigma_rad.cwiseAbs2(), Vec3::Constant(nz.gps_sigma_m * nz.gps_sigma_m);
-      const Status s = prior.renew_block<6>(kTrackerIndex, v);
-      if (s != Status::kOk) return reject(s);
-    }
-    if (nz.catalogue_sigma_m > 0.0) {
-      for (int k = 0; k < kMaxMarkerSlots; ++k) {
-        if (slot_use[k] != 0 && slot_ids[k] == obs.marker_id) slot = k;
-      }
-      if (slot < 0) {
-        // A free slot, else the least recently used one.
-        slot = 0;
-        for (int k = 1; k < kMaxMarkerSlots; ++k) {
-          if (slot_use[k] < slot_use[slot]) slot = k;
-        }
-        recycled = slot_use[slot] != 0;
-        const Status s = prior.renew_block<3>(kMarkerIndex + 3 * slot,
-                                              Vec3::Constant(nz.catalogue_sigma_m * nz.catalogue_sigma_m));
-        if (s != Status::kOk) return reject(s);
-        slot_ids[slot] = obs.marker_id;
-      }
-      slot_use[slot] = ++clock;
-    }
+  if (!nz.any()) return Status::kOk;
+  if (!have_image_ || obs.image_id != image_id_) {
+    // A new image: fresh tracker and GPS errors.
+    Vec6 v;
+    v << nz.star_tracker_sigma_rad.cwiseAbs2(), Vec3::Constant(nz.gps_sigma_m * nz.gps_sigma_m);
+    const Status s = d.prior.renew_block<6>(kTrackerIndex, v);
+    if (s != Status::kOk) return s;
   }
+  return nz.catalogue_sigma_m > 0.0 ? take_marker_slot(obs.marker_id, d) : Status::kOk;
+}
 
-  // Jacobians of the rows with respect to the position errors (GPS +, catalogue -)
-  // and the focal-length scale; they do not depend on theta at first order.
-  const Vec3 los = obs.R_J - obs.r_J;
-  const Mat3 J_pos = (Mat3::Identity() - e_J.value * e_J.value.transpose()) / los.norm();
-  const Vec3 p(obs.x_m, obs.y_m, config_.camera.focal_length_m);
-  const Vec3 de_K_df = (Mat3::Identity() - e_K.value * e_K.value.transpose()).col(2) / p.norm();
+Status OnboardCalibrator::take_marker_slot(std::uint32_t marker_id, Draft& d) const {
+  d.slot = find_slot(d.slot_marker, d.slot_last_use, marker_id);
+  if (d.slot < 0) {
+    // A marker not in view so far: a fresh catalogue error in a free or the least recently used slot.
+    const int k = least_recently_used(d.slot_last_use);
+    const double sigma = config_.nuisance.catalogue_sigma_m;
+    const Status s = d.prior.renew_block<3>(kMarkerIndex + 3 * k, Vec3::Constant(sigma * sigma));
+    if (s != Status::kOk) return s;
+    d.recycled = d.slot_last_use[k] != 0;
+    d.slot_marker[k] = marker_id;
+    d.slot = k;
+  }
+  d.slot_last_use[d.slot] = ++d.use_clock;
+  return Status::kOk;
+}
 
+Status OnboardCalibrator::iterate(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, Observer& trial,
+                                  Passes& out) const {
   // Iterated update: delta is the provisional correction of C_EK_, the
   // linearisation point of the next pass; each pass restarts from the prior.
   Vec3 delta = Vec3::Zero();
-  Observer trial = prior;
-  std::uint32_t iterations = 0;
-  bool converged = false;
   for (int it = 0; it < config_.max_iterations; ++it) {
-    const Mat3 C_lin = rot_exp(delta) * C_EK_;
-    const Result<KnownMarkerRows> rows = known_marker_rows(obs.C_JE, C_lin, e_K.value, obs.R_J, obs.r_J);
-    if (!rows.ok()) return reject(rows.status);
-    Mat3S H = Mat3S::Zero();
-    H.middleCols<3>(kThetaIndex) = rows.value.H;
-    if (nuisances) {
-      // The tracker error rotates e* exactly as theta does (both live in E).
-      H.middleCols<3>(kTrackerIndex) = rows.value.H;
-      H.middleCols<3>(kGpsIndex) = J_pos;
-      H.col(kFocalIndex) = -(obs.C_JE * C_lin * de_K_df) * config_.camera.focal_length_m;
-      if (slot >= 0) H.middleCols<3>(kMarkerIndex + 3 * slot) = -J_pos;
-    }
-    // y = H x + noise: the rows as measurements of the state, whose theta part
-    // has its prior centred at zero (the current C_EK_).
-    const Vec3 y = rows.value.z + rows.value.H * delta;
-    if (it == 0 && config_.gate_nis > 0.0) {
-      // In the plane orthogonal to e*: along e* the residual of two unit vectors
-      // is -|z|^2/2, second order, and H has no component there (2 degrees of freedom).
-      const Eigen::Matrix<double, 3, 2> B = tangent_basis(rows.value.e_model_J.normalized());
-      const Vec2 innovation = B.transpose() * (y - H * prior.state());
-      const Eigen::Matrix<double, 2, kOnboardStates> HB = B.transpose() * H;
-      const Eigen::Matrix2d S = HB * prior.covariance() * HB.transpose() +
-                                config_.observer.alpha * Eigen::Matrix2d::Identity();
-      const double nis = innovation.dot(S.ldlt().solve(innovation));
-      if (!(nis <= config_.gate_nis)) return reject(Status::kInnovationGate);
-    }
-    trial = prior;
-    for (int r = 0; r < 3; ++r) {
-      const Status s = trial.update(H.row(r).transpose(), y(r), config_.observer);
-      if (s != Status::kOk) return reject(s);
-    }
-    ++iterations;
+    const Status s = pass(obs, e_K, d, delta, it == 0, trial);
+    if (s != Status::kOk) return s;
+    ++out.iterations;
     const double step = (trial.theta() - delta).norm();
     delta = trial.theta();
     if (step <= config_.iteration_tolerance_rad) {
-      converged = true;
+      out.converged = true;
       break;
     }
   }
-  if (!delta.allFinite()) return reject(Status::kNonFinite);
+  if (!delta.allFinite()) return Status::kNonFinite;
+  out.delta = delta;
+  return Status::kOk;
+}
 
-  C_EK_ = orthonormalize(rot_exp(delta) * C_EK_);
+Status OnboardCalibrator::pass(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, const Vec3& delta,
+                               bool first, Observer& trial) const {
+  const Mat3 C_lin = rot_exp(delta) * C_EK_;
+  const Result<KnownMarkerRows> rows = known_marker_rows(obs.C_JE, C_lin, e_K, obs.R_J, obs.r_J);
+  if (!rows.ok()) return rows.status;
+  Mat3S H = Mat3S::Zero();
+  H.middleCols<3>(kThetaIndex) = rows.value.H;
+  if (config_.nuisance.any()) {
+    const Vec3 p_K(obs.x_m, obs.y_m, config_.camera.focal_length_m);
+    const Result<KnownMarkerSensitivities<3>> sens =
+        known_marker_sensitivities<3>(Mat3::Identity(), obs.C_JE, C_lin, e_K, p_K, obs.R_J, obs.r_J);
+    if (!sens.ok()) return sens.status;
+    add_nuisance_columns(sens.value, d.slot, H);
+  }
+  // y = H x + noise: the rows as measurements of the state, whose theta part
+  // has its prior centred at zero (the current C_EK_).
+  const Vec3 y = rows.value.z + rows.value.H * delta;
+  if (first && config_.gate_nis > 0.0 &&
+      !(normalised_innovation(d.prior, H, y, rows.value.e_model_J, config_.observer.alpha) <= config_.gate_nis)) {
+    return Status::kInnovationGate;
+  }
+  trial = d.prior;
+  for (int r = 0; r < 3; ++r) {
+    const Status s = trial.update(H.row(r).transpose(), y(r), config_.observer);
+    if (s != Status::kOk) return s;
+  }
+  return Status::kOk;
+}
+
+void OnboardCalibrator::commit(const MarkerObservation& obs, const Draft& d, Observer& trial, const Passes& p) {
+  C_EK_ = orthonormalize(rot_exp(p.delta) * C_EK_);
+  // The correction is applied: the error state of theta is zero again.
   VecS x = trial.state();
   x.segment<3>(kThetaIndex).setZero();
   trial.set_state(x);
   observer_ = trial;
   image_id_ = obs.image_id;
   have_image_ = true;
-  slot_marker_ = slot_ids;
-  slot_last_use_ = slot_use;
-  use_clock_ = clock;
+  slot_marker_ = d.slot_marker;
+  slot_last_use_ = d.slot_last_use;
+  use_clock_ = d.use_clock;
   ++counters_.accepted;
-  if (recycled) ++counters_.marker_slots_recycled;
-  counters_.last_iterations = iterations;
-  if (!converged && config_.max_iterations > 1) ++counters_.unconverged;
-  return Status::kOk;
+  if (d.recycled) ++counters_.marker_slots_recycled;
+  counters_.last_iterations = p.iterations;
+  if (!p.converged && config_.max_iterations > 1) ++counters_.unconverged;
 }
 
 }  // namespace calib

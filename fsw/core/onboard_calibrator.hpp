@@ -105,7 +105,30 @@ class OnboardCalibrator {
   [[nodiscard]] bool initialised() const { return initialised_; }
 
  private:
+  // What one update changes, built on copies: committed only on success.
+  struct Draft {
+    Observer prior;  // the observer with this observation's nuisance blocks renewed
+    std::array<std::uint32_t, kMaxMarkerSlots> slot_marker;
+    std::array<std::uint32_t, kMaxMarkerSlots> slot_last_use;
+    std::uint32_t use_clock;
+    int slot{-1};           // the marker's catalogue-error slot, -1 = none
+    bool recycled{false};   // the slot was taken from another marker
+  };
+  // Outcome of the iterated update of one marker.
+  struct Passes {
+    Vec3 delta{Vec3::Zero()};  // the correction of C_EK_
+    std::uint32_t iterations{0};
+    bool converged{false};
+  };
+
   Status reject(Status s);
+  Status renew_nuisances(const MarkerObservation& obs, Draft& d) const;
+  Status take_marker_slot(std::uint32_t marker_id, Draft& d) const;
+  Status iterate(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, Observer& trial,
+                 Passes& out) const;
+  Status pass(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, const Vec3& delta, bool first,
+              Observer& trial) const;
+  void commit(const MarkerObservation& obs, const Draft& d, Observer& trial, const Passes& p);
 
   OnboardConfig config_{};
   Mat3 C_EK_{Mat3::Identity()};

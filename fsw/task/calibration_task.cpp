@@ -248,16 +248,10 @@ bool CalibrationTask::resolve_pending(double tick) {
       reject_pending(TaskRejectReason::kUnknownMarker, m);
       continue;
     }
-    const TaskResult<Quat> q = attitude_at(spans, config_.num_trackers, t, config_.interpolation);
-    const TaskResult<GpsFix> g = interpolate_gps(gps_.data(), n_gps, t, config_.interpolation.max_gps_gap_s);
-    const TaskRejectReason why = combine_reasons(q.reason, g.reason);
-    if (why == TaskRejectReason::kNoSampleYet) break;  // strict order: wait for a later tick
-    if (why != TaskRejectReason::kNone) {
-      reject_pending(why, m);
-      continue;
-    }
     const TaskResult<MarkerObservation> obs =
-        make_marker_observation(C_JI_at(t), q.value, g.value.R_J, entry->r_J, m);
+        observation_at([this](double t_exposure) -> const Mat3& { return C_JI_at(t_exposure); }, spans,
+                       config_.num_trackers, gps_.data(), n_gps, m, entry->r_J, config_.interpolation);
+    if (obs.reason == TaskRejectReason::kNoSampleYet) break;  // strict order: wait for a later tick
     if (!obs.ok()) {
       reject_pending(obs.reason, m);
       continue;

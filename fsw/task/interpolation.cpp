@@ -20,16 +20,6 @@ bool finite_fix(const GpsFix& f) { return std::isfinite(f.t_s) && f.R_J.allFinit
 
 bool valid_gap(double g) { return g > 0.0; }  // false for NaN; +inf allowed
 
-// Copies the centroid's ids into the observation if the core's
-// MarkerObservation has such fields (compile-time check, no cost).
-template <class Obs>
-void copy_ids(Obs& o, const MarkerCentroid& c) {
-  if constexpr (requires { o.image_id = c.image_id; o.marker_id = c.marker_id; }) {
-    o.image_id = c.image_id;
-    o.marker_id = c.marker_id;
-  }
-}
-
 }  // namespace
 
 Status InterpolationTolerances::validate() const {
@@ -149,54 +139,30 @@ TaskResult<GpsFix> interpolate_gps(const GpsFix* fixes, int n, double t, double 
   return R::success(out);
 }
 
-TaskResult<MarkerObservation> make_marker_observation(const Mat3& C_JI, const Quat& q_IE,
-                                                      const Vec3& R_J, const Vec3& r_J,
-                                                      double x_m, double y_m) {
-  using R = TaskResult<MarkerObservation>;
-  if (!C_JI.allFinite() || !R_J.allFinite() || !r_J.allFinite() || !std::isfinite(x_m) ||
-      !std::isfinite(y_m)) {
-    return R::failure(TaskRejectReason::kNonFinite);
-  }
+TaskResult<ExposureGeometry> exposure_geometry(const Mat3& C_JI, const Quat& q_IE, const Vec3& R_J) {
+  using R = TaskResult<ExposureGeometry>;
+  if (!C_JI.allFinite() || !R_J.allFinite()) return R::failure(TaskRejectReason::kNonFinite);
   const Result<Mat3> C_IE = dcm_from_quaternion(q_IE);
   if (!C_IE.ok()) return R::failure(reason_from_status(C_IE.status));
-  MarkerObservation obs{};
-  obs.C_JE = C_JI * C_IE.value;
-  obs.R_J = R_J;
-  obs.r_J = r_J;
-  obs.x_m = x_m;
-  obs.y_m = y_m;
-  return R::success(obs);
+  return R::success(ExposureGeometry{C_JI * C_IE.value, R_J});
 }
 
-TaskResult<MarkerObservation> make_marker_observation(const EarthOrientationParams& eop, double t_s,
-                                                      const Quat& q_IE, const Vec3& R_J,
-                                                      const Vec3& r_J, double x_m, double y_m) {
-  if (!std::isfinite(t_s)) return TaskResult<MarkerObservation>::failure(TaskRejectReason::kNonFinite);
-  return make_marker_observation(itrs_from_gcrs(eop, t_s), q_IE, R_J, r_J, x_m, y_m);
-}
-
-TaskResult<MarkerObservation> make_marker_observation(const Mat3& C_JI, const Quat& q_IE,
-                                                      const Vec3& R_J, const Vec3& r_J,
+TaskResult<MarkerObservation> make_marker_observation(const ExposureGeometry& g, const Vec3& r_J,
                                                       const MarkerCentroid& c) {
-  TaskResult<MarkerObservation> r = make_marker_observation(C_JI, q_IE, R_J, r_J, c.x_m, c.y_m);
-  if (r.ok()) copy_ids(r.value, c);
-  return r;
-}
-
-TaskResult<MarkerObservation> observation_at(const EarthOrientationParams& eop,
-                                             const TrackerSpan* trackers, int n_trackers,
-                                             const GpsFix* fixes, int n_fixes,
-                                             const MarkerCentroid& c, const Vec3& r_J,
-                                             const InterpolationTolerances& tol) {
   using R = TaskResult<MarkerObservation>;
-  const double t = c.t_exposure_s;
-  const TaskResult<Quat> q = attitude_at(trackers, n_trackers, t, tol);
-  if (q.reason == TaskRejectReason::kBadArgument) return R::failure(q.reason);
-  const TaskResult<GpsFix> g = interpolate_gps(fixes, n_fixes, t, tol.max_gps_gap_s);
-  const TaskRejectReason reason = combine_reasons(q.reason, g.reason);
-  if (reason != TaskRejectReason::kNone) return R::failure(reason);
-  if (!std::isfinite(t)) return R::failure(TaskRejectReason::kNonFinite);
-  return make_marker_observation(itrs_from_gcrs(eop, t), q.value, g.value.R_J, r_J, c);
+  if (!g.C_JE.allFinite() || !g.R_J.allFinite() || !r_J.allFinite() || !std::isfinite(c.x_m) ||
+      !std::isfinite(c.y_m)) {
+    return R::failure(TaskRejectReason::kNonFinite);
+  }
+  MarkerObservation obs{};
+  obs.C_JE = g.C_JE;
+  obs.R_J = g.R_J;
+  obs.r_J = r_J;
+  obs.x_m = c.x_m;
+  obs.y_m = c.y_m;
+  obs.image_id = c.image_id;
+  obs.marker_id = c.marker_id;
+  return R::success(obs);
 }
 
 }  // namespace calib

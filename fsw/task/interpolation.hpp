@@ -145,31 +145,6 @@ TaskResult<Quat> attitude_at(const TrackerSpan* trackers, int n_trackers, double
 TaskResult<GpsFix> interpolate_gps(const GpsFix* fixes, int n, double t,
                                    double max_gap_s = kNoGapLimit);
 
-// The calib::MarkerObservation of one centroid from interpolated sensor data:
-//   C_JE = C_JI * dcm_from_quaternion(q_IE),  R_J,  r_J (catalogue),  (x, y).
-// C_JI is itrs_from_gcrs(eop, t) at the exposure time.
-TaskResult<MarkerObservation> make_marker_observation(const Mat3& C_JI, const Quat& q_IE,
-                                                      const Vec3& R_J, const Vec3& r_J,
-                                                      double x_m, double y_m);
-TaskResult<MarkerObservation> make_marker_observation(const EarthOrientationParams& eop, double t_s,
-                                                      const Quat& q_IE, const Vec3& R_J,
-                                                      const Vec3& r_J, double x_m, double y_m);
-// The same from a centroid: (x, y) and, where calib::MarkerObservation carries
-// them (image_id / marker_id, which key the core's per-image and per-marker
-// nuisance states), the centroid's ids. The task and observation_at use this one.
-TaskResult<MarkerObservation> make_marker_observation(const Mat3& C_JI, const Quat& q_IE,
-                                                      const Vec3& R_J, const Vec3& r_J,
-                                                      const MarkerCentroid& c);
-
-// Everything at once, for callers that hold whole sample arrays (the ground
-// tool): attitude_at + interpolate_gps at c.t_exposure_s + make_marker_observation.
-// Sensor failures combine as in attitude_at (trackers first, then GPS).
-TaskResult<MarkerObservation> observation_at(const EarthOrientationParams& eop,
-                                             const TrackerSpan* trackers, int n_trackers,
-                                             const GpsFix* fixes, int n_fixes,
-                                             const MarkerCentroid& c, const Vec3& r_J,
-                                             const InterpolationTolerances& tol);
-
 // Precedence of failures when several sensors are needed: a permanent failure
 // beats kNoSampleYet, which beats success; between two permanent ones the
 // first wins.
@@ -184,6 +159,54 @@ constexpr TaskRejectReason combine_reasons(TaskRejectReason first, TaskRejectRea
     return TaskRejectReason::kNoSampleYet;
   }
   return TaskRejectReason::kNone;
+}
+
+// The tracker frame and the spacecraft at one exposure: the one place where
+// "the sensors at the exposure time" is computed (the flight task, the ground
+// tool and the tests all come here).
+struct ExposureGeometry {
+  Mat3 C_JE;  // C_JI(t) C_IE(t): the trackers interpolated and averaged, in J
+  Vec3 R_J;   // GPS position interpolated to t
+};
+
+// C_JE = C_JI * dcm_from_quaternion(q_IE) and R_J, checked (kNonFinite, the quaternion's checks).
+TaskResult<ExposureGeometry> exposure_geometry(const Mat3& C_JI, const Quat& q_IE, const Vec3& R_J);
+
+// The geometry at t from the sensor histories: attitude_at and interpolate_gps
+// at t (failures combined, trackers first, then GPS), then C_JE with
+// C_JI = earth_rotation(t). earth_rotation is any callable double -> Mat3 (or
+// const Mat3&): itrs_from_gcrs at fixed parameters, or the task's per-exposure
+// cache. It is called only when both sensors are available, so a cache sees
+// only the times that are used.
+template <class EarthRotation>
+TaskResult<ExposureGeometry> exposure_geometry_at(EarthRotation&& earth_rotation, const TrackerSpan* trackers,
+                                                  int n_trackers, const GpsFix* fixes, int n_fixes, double t,
+                                                  const InterpolationTolerances& tol) {
+  using R = TaskResult<ExposureGeometry>;
+  const TaskResult<Quat> q = attitude_at(trackers, n_trackers, t, tol);
+  const TaskResult<GpsFix> g = interpolate_gps(fixes, n_fixes, t, tol.max_gps_gap_s);
+  const TaskRejectReason reason = combine_reasons(q.reason, g.reason);
+  if (reason != TaskRejectReason::kNone) return R::failure(reason);  // t is finite past here
+  const Mat3& C_JI = earth_rotation(t);
+  return exposure_geometry(C_JI, q.value, g.value.R_J);
+}
+
+// The calib::MarkerObservation of centroid c: the geometry at its exposure, the
+// catalogue position r_J, its (x, y) and its ids (which key the core's
+// per-image and per-marker nuisance states).
+TaskResult<MarkerObservation> make_marker_observation(const ExposureGeometry& g, const Vec3& r_J,
+                                                      const MarkerCentroid& c);
+
+// exposure_geometry_at(c.t_exposure_s) + make_marker_observation.
+template <class EarthRotation>
+TaskResult<MarkerObservation> observation_at(EarthRotation&& earth_rotation, const TrackerSpan* trackers,
+                                             int n_trackers, const GpsFix* fixes, int n_fixes,
+                                             const MarkerCentroid& c, const Vec3& r_J,
+                                             const InterpolationTolerances& tol) {
+  const TaskResult<ExposureGeometry> g =
+      exposure_geometry_at(earth_rotation, trackers, n_trackers, fixes, n_fixes, c.t_exposure_s, tol);
+  if (!g.ok()) return TaskResult<MarkerObservation>::failure(g.reason);
+  return make_marker_observation(g.value, r_J, c);
 }
 
 }  // namespace calib

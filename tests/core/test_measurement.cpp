@@ -67,6 +67,136 @@ TEST(Measurement, KnownMarkerResidualVanishesAtTruthAndIsLinearNearIt) {
   }
 }
 
+namespace {
+
+// One sighting with every input the nuisance states stand for: the tracker
+// attitude C_JE, the spacecraft R_J (GPS), the marker r_J (catalogue), the model
+// camera (its focal length f*) and the centroid (x, y). The residual z is
+// recomputed from them as the flight code does (line_of_sight, then
+// known_marker_rows), so a finite difference perturbs the measured input itself.
+struct SightingInputs {
+  Mat3 C_JE;
+  Mat3 C_EK;
+  Vec3 R_J;
+  Vec3 r_J;
+  CameraModel camera;
+  Vec2 p;
+
+  Vec3 e_K() const { return line_of_sight(camera, p.x(), p.y()).value; }
+  Vec3 p_K() const { return Vec3(p.x(), p.y(), camera.focal_length_m); }
+  KnownMarkerRows rows() const { return known_marker_rows(C_JE, C_EK, e_K(), R_J, r_J).value; }
+  Vec3 z() const { return rows().z; }
+  template <int Rows>
+  KnownMarkerSensitivities<Rows> sensitivities(const Eigen::Matrix<double, 3, Rows>& B) const {
+    const auto s = known_marker_sensitivities<Rows>(B, C_JE, C_EK, e_K(), p_K(), R_J, r_J);
+    EXPECT_TRUE(s.ok());
+    return s.value;
+  }
+};
+
+// A sighting through a C_EK that is neither the truth (z is not zero) nor E3
+// (no special structure).
+SightingInputs sighting(const synth::SyntheticScene& s, int i, int m) {
+  const Vec2 p = synth::centroid(s, i, m);
+  return SightingInputs{s.images[i].C_JE, rot_exp(Vec3(0.01, -0.02, 0.005)), s.images[i].R_J, s.markers[m],
+                        s.camera, p};
+}
+
+}  // namespace
+
+// Every column of known_marker_sensitivities against central differences of z,
+// each perturbing one measured input. A central difference errs by about
+// h^2/6 |d3z| (truncation) plus eps |z|/h (rounding, eps = 2.2e-16, |z| <= 1 per
+// component); each step below keeps both under ~1e-9 of the column, and 1e-7 is
+// asserted. A wrong sign or factor shows as a relative error of order 1.
+TEST(Measurement, KnownMarkerSensitivitiesMatchFiniteDifferences) {
+  const auto scene = make_scene(kTheta);
+  for (int i : {0, 4, 11}) {
+    for (int m = 0; m < 2; ++m) {
+      const SightingInputs in = sighting(scene, i, m);
+      const KnownMarkerSensitivities<3> sens = in.sensitivities<3>(Mat3::Identity());
+
+      // Tracker error eps, C_JE(measured) = C_JE(true) rot_exp(eps), a rotation in E.
+      // h = 1e-6 rad: truncation ~2e-13, rounding ~2e-10.
+      const auto tracker = [&](const Vec3& eps) {
+        SightingInputs x = in;
+        x.C_JE = in.C_JE * rot_exp(eps);
+        return x.z();
+      };
+      EXPECT_LT(relative_error(numeric_jacobian<3>(tracker, Vec3::Zero(), 1e-6), sens.tracker), 1e-7) << i;
+      // It is -G: the tracker error turns e* as theta turns the truth, so it enters z with the opposite sign.
+      EXPECT_EQ(sens.tracker, Mat3(-in.rows().H));
+
+      // GPS error g = R_J(measured) - R_J(true). Range L ~ 700 km, h = 10 m:
+      // truncation (h/L)^2 ~ 2e-10; the column is ~1/L per m, rounding eps L/(2h) ~ 8e-12.
+      const auto gps = [&](const Vec3& g) {
+        SightingInputs x = in;
+        x.R_J = in.R_J + g;
+        return x.z();
+      };
+      EXPECT_LT(relative_error(numeric_jacobian<3>(gps, Vec3::Zero(), 10.0), sens.spacecraft), 1e-7) << i;
+
+      // Catalogue error c = r_J(catalogue) - r_J(true), the same step.
+      const auto catalogue = [&](const Vec3& c) {
+        SightingInputs x = in;
+        x.r_J = in.r_J + c;
+        return x.z();
+      };
+      EXPECT_LT(relative_error(numeric_jacobian<3>(catalogue, Vec3::Zero(), 10.0), sens.marker), 1e-7) << i;
+
+      // Focal-scale error s: the model focal length is f* = f (1 + s). The column
+      // is ~|x|/f ~ 1e-2 and z is smooth on the scale 1 in s: with h = 1e-4
+      // truncation ~h^2 = 1e-8 relative, rounding eps / (2 h 1e-2) ~ 1e-10.
+      const auto focal = [&](double s) {
+        SightingInputs x = in;
+        x.camera.focal_length_m = in.camera.focal_length_m * (1.0 + s);
+        return x.z();
+      };
+      const double h_f = 1e-4;
+      const Vec3 fd_focal = (focal(h_f) - focal(-h_f)) / (2.0 * h_f);
+      EXPECT_LT(relative_error(fd_focal, sens.focal_scale), 1e-7) << i;
+
+      // Centroid reading error (dx, dy), h = 1e-6 m (a tenth of a pixel): the
+      // column is ~1/f per m, truncation (h/f)^2 ~ 3e-14, rounding eps f/(2h) ~ 7e-10.
+      const auto centroid = [&](const Vec3& d) {
+        SightingInputs x = in;
+        x.p = in.p + d.head<2>();
+        return x.z();
+      };
+      const Eigen::Matrix<double, 3, 2> fd_centroid = numeric_jacobian<3>(centroid, Vec3::Zero(), 1e-6).leftCols<2>();
+      EXPECT_LT(relative_error(fd_centroid, sens.centroid), 1e-7) << i;
+
+      // On a tangent basis (the ground batch's rows) they are B^T times these.
+      const Eigen::Matrix<double, 3, 2> B = tangent_basis(in.z() + in.rows().e_model_J);
+      const KnownMarkerSensitivities<2> sb = in.sensitivities<2>(B);
+      using M23 = Eigen::Matrix<double, 2, 3>;
+      EXPECT_LT(relative_error(sb.tracker, M23(B.transpose() * sens.tracker)), 1e-14);
+      EXPECT_LT(relative_error(sb.spacecraft, M23(B.transpose() * sens.spacecraft)), 1e-14);
+      EXPECT_LT(relative_error(sb.marker, M23(B.transpose() * sens.marker)), 1e-14);
+      EXPECT_LT(relative_error(sb.focal_scale, Vec2(B.transpose() * sens.focal_scale)), 1e-14);
+      EXPECT_LT(relative_error(sb.centroid, Eigen::Matrix2d(B.transpose() * sens.centroid)), 1e-14);
+    }
+  }
+}
+
+TEST(Measurement, KnownMarkerSensitivitiesRejectBadInput) {
+  const auto scene = make_scene(kTheta);
+  const SightingInputs in = sighting(scene, 3, 1);
+  const Mat3 E3 = Mat3::Identity();
+  EXPECT_TRUE(known_marker_sensitivities<3>(E3, in.C_JE, in.C_EK, in.e_K(), in.p_K(), in.R_J, in.r_J).ok());
+  EXPECT_EQ(known_marker_sensitivities<3>(E3, in.C_JE, in.C_EK, in.e_K(), in.p_K(), in.r_J, in.r_J).status,
+            Status::kZeroVector);
+  EXPECT_EQ(known_marker_sensitivities<3>(E3, in.C_JE, in.C_EK, in.e_K(), Vec3::Zero(), in.R_J, in.r_J).status,
+            Status::kZeroVector);
+  Mat3 bad = in.C_JE;
+  bad(0, 2) = std::nan("");
+  EXPECT_EQ(known_marker_sensitivities<3>(E3, bad, in.C_EK, in.e_K(), in.p_K(), in.R_J, in.r_J).status,
+            Status::kNonFinite);
+  EXPECT_EQ(
+      known_marker_sensitivities<3>(E3, in.C_JE, in.C_EK, in.e_K(), in.p_K(), Vec3(INFINITY, 0, 0), in.r_J).status,
+      Status::kNonFinite);
+}
+
 TEST(Measurement, TriangulationIsExactForIntersectingRays) {
   const auto s = make_scene(kTheta);
   for (int m = 0; m < 2; ++m) {

@@ -177,3 +177,41 @@ TEST(KnownMarkers, OnboardCovarianceIsConsistentWithItsErrors) {
   }
   EXPECT_LT(nees_paper(2), 0.2);  // claims a theta3 sigma several times its error
 }
+
+TEST(KnownMarkers, ExploreTMP) {
+  for (double th : {10.0 * kRadPerArcmin, 1.0 * kRadPerArcsec}) {
+    for (const char* file : {"table3.toml", "table3_all16.toml"}) {
+      sim::ScenarioConfig cfg = scenario(file);
+      cfg.misalignment.sigma_theta_rad = th;
+      const sim::Simulator simulator(cfg);
+      const SensorNoise noise = sensor_noise(cfg);
+      const char* names[] = {"none", "focal1.1", "focal2", "gps2", "gps0", "batchfocal2", "gps1.1", "st1.1", "cat1.1"};
+      double worst[9] = {0};
+      for (std::uint64_t k = 0; k < 5; ++k) {
+        const sim::VariantData v = simulator.run_variant(cfg.seed, k);
+        const CalibrationData d = assemble(v);
+        const BatchEstimate b = lsq_iterated(d, noise);
+        const Vec3 sigma = b.covariance.diagonal().cwiseSqrt();
+        for (int t = 0; t < 9; ++t) {
+          SensorNoise n = noise;
+          if (t == 1) n.focal_rel_sigma *= 1.1;
+          if (t == 2) n.focal_rel_sigma *= 2;
+          if (t == 3) n.gps_sigma_m *= 2;
+          if (t == 4) n.gps_sigma_m *= 0;
+          if (t == 6) n.gps_sigma_m *= 1.1;
+          if (t == 7) n.star_tracker_sigma_rad *= 1.1;
+          if (t == 8) n.catalogue_sigma_m *= 1.1;
+          SensorNoise nb = noise;
+          if (t == 5) { nb.focal_rel_sigma *= 2; n = noise; }
+          const BatchEstimate bb = t == 5 ? lsq_iterated(d, nb) : b;
+          const ReplayResult r = replay_task(v, task_config_for(v, make_onboard_config(n, v.camera_model, v.C_EK_model)));
+          const Vec3 diff = rotation_difference(bb.C_EK, r.estimate.C_EK).cwiseQuotient(sigma);
+          worst[t] = std::max(worst[t], diff.cwiseAbs().maxCoeff());
+        }
+      }
+      std::printf("%s theta %.1f arcsec:", file, th * kArcsecPerRad);
+      for (int t = 0; t < 9; ++t) std::printf(" %s=%.2e", names[t], worst[t]);
+      std::printf("\n");
+    }
+  }
+}

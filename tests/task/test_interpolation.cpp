@@ -1,5 +1,5 @@
 // Interpolation of star-tracker attitude (slerp), tracker averaging and GPS
-// (cubic Hermite), plus the MarkerObservation builder.
+// (cubic Hermite), plus the geometry at an exposure and the MarkerObservation builder.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -335,21 +335,39 @@ TEST(MarkerObservation, BuildsCJEFromEarthOrientationAndAttitude) {
   const Vec3 R(7.0e6, 1.0e5, -2.0e5);
   const Vec3 r(6.3e6, 2.0e4, 1.0e4);
   const double t = 1234.5;
-  const auto o = make_marker_observation(eop, t, q, R, r, 0.01, -0.02);
+  const Mat3 C_JI = itrs_from_gcrs(eop, t);
+  const auto g = exposure_geometry(C_JI, q, R);
+  ASSERT_TRUE(g.ok());
+  const Mat3 expected = C_JI * dcm_from_quaternion(q).value;
+  EXPECT_EQ(std::memcmp(g.value.C_JE.data(), expected.data(), sizeof(Mat3)), 0);
+  EXPECT_EQ(g.value.R_J, R);
+  MarkerCentroid c;
+  c.x_m = 0.01;
+  c.y_m = -0.02;
+  c.image_id = 12;
+  c.marker_id = 16;
+  const auto o = make_marker_observation(g.value, r, c);
   ASSERT_TRUE(o.ok());
-  const Mat3 expected = itrs_from_gcrs(eop, t) * dcm_from_quaternion(q).value;
   EXPECT_EQ(std::memcmp(o.value.C_JE.data(), expected.data(), sizeof(Mat3)), 0);
   EXPECT_EQ(o.value.R_J, R);
   EXPECT_EQ(o.value.r_J, r);
   EXPECT_EQ(o.value.x_m, 0.01);
   EXPECT_EQ(o.value.y_m, -0.02);
+  // The ids key the core's per-image and per-marker nuisance states.
+  EXPECT_EQ(o.value.image_id, 12u);
+  EXPECT_EQ(o.value.marker_id, 16u);
 
   Quat bad = q;
   bad.coeffs() *= 1.1;
-  EXPECT_EQ(make_marker_observation(eop, t, bad, R, r, 0.0, 0.0).reason,
-            TaskRejectReason::kNonUnitQuaternion);
-  EXPECT_EQ(make_marker_observation(eop, NAN, q, R, r, 0.0, 0.0).reason, TaskRejectReason::kNonFinite);
-  EXPECT_EQ(make_marker_observation(eop, t, q, R, r, NAN, 0.0).reason, TaskRejectReason::kNonFinite);
+  EXPECT_EQ(exposure_geometry(C_JI, bad, R).reason, TaskRejectReason::kNonUnitQuaternion);
+  Mat3 nan_C = C_JI;
+  nan_C(2, 1) = NAN;
+  EXPECT_EQ(exposure_geometry(nan_C, q, R).reason, TaskRejectReason::kNonFinite);
+  EXPECT_EQ(exposure_geometry(C_JI, q, Vec3(NAN, 0.0, 0.0)).reason, TaskRejectReason::kNonFinite);
+  c.x_m = NAN;
+  EXPECT_EQ(make_marker_observation(g.value, r, c).reason, TaskRejectReason::kNonFinite);
+  c.x_m = 0.01;
+  EXPECT_EQ(make_marker_observation(g.value, Vec3(0.0, INFINITY, 0.0), c).reason, TaskRejectReason::kNonFinite);
 }
 
 TEST(MarkerObservation, ObservationAtCombinesSensors) {
@@ -363,31 +381,47 @@ TEST(MarkerObservation, ObservationAtCombinesSensors) {
   MarkerCentroid mc;
   mc.t_exposure_s = 53.21;
   mc.x_m = 0.001;
-  const Vec3 r_J(6.3e6, 0.0, 0.0);
-  const auto o = observation_at(eop, &span, 1, f.data(), 10, mc, r_J, tol);
-  ASSERT_TRUE(o.ok());
-  const auto q = interpolate_attitude(s.data(), 100, mc.t_exposure_s);
-  const auto g = interpolate_gps(f.data(), 10, mc.t_exposure_s);
-  const auto direct = make_marker_observation(eop, mc.t_exposure_s, q.value, g.value.R_J, r_J, 0.001, 0.0);
-  EXPECT_EQ(std::memcmp(o.value.C_JE.data(), direct.value.C_JE.data(), sizeof(Mat3)), 0);
-  EXPECT_EQ(o.value.R_J, direct.value.R_J);
-
-  // Where the core's MarkerObservation carries the ids, they are the centroid's.
   mc.image_id = 12;
   mc.marker_id = 16;
-  const auto with_ids = observation_at(eop, &span, 1, f.data(), 10, mc, r_J, tol);
-  ASSERT_TRUE(with_ids.ok());
-  [](const auto& obs) {  // generic, so the check compiles with either core version
-    if constexpr (requires { obs.image_id; obs.marker_id; }) {
-      EXPECT_EQ(obs.image_id, 12u);
-      EXPECT_EQ(obs.marker_id, 16u);
-    }
-  }(with_ids.value);
+  const Vec3 r_J(6.3e6, 0.0, 0.0);
+  // The Earth's orientation is asked for once, at the exposure time, and only
+  // when both sensors are available (the task caches it per exposure).
+  std::vector<double> asked;
+  const auto earth = [&](double t) {
+    asked.push_back(t);
+    return itrs_from_gcrs(eop, t);
+  };
+  const auto o = observation_at(earth, &span, 1, f.data(), 10, mc, r_J, tol);
+  ASSERT_TRUE(o.ok());
+  ASSERT_EQ(asked.size(), 1u);
+  EXPECT_EQ(asked[0], mc.t_exposure_s);
+  const auto q = interpolate_attitude(s.data(), 100, mc.t_exposure_s);
+  const auto g = interpolate_gps(f.data(), 10, mc.t_exposure_s);
+  const Mat3 C_JE = itrs_from_gcrs(eop, mc.t_exposure_s) * dcm_from_quaternion(q.value).value;
+  EXPECT_EQ(std::memcmp(o.value.C_JE.data(), C_JE.data(), sizeof(Mat3)), 0);
+  EXPECT_EQ(o.value.R_J, g.value.R_J);
+  EXPECT_EQ(o.value.r_J, r_J);
+  EXPECT_EQ(o.value.x_m, 0.001);
+  EXPECT_EQ(o.value.image_id, 12u);
+  EXPECT_EQ(o.value.marker_id, 16u);
+  // The geometry alone (what the ground tool keeps per image) is the same.
+  const auto geo = exposure_geometry_at(earth, &span, 1, f.data(), 10, mc.t_exposure_s, tol);
+  ASSERT_TRUE(geo.ok());
+  EXPECT_EQ(std::memcmp(geo.value.C_JE.data(), C_JE.data(), sizeof(Mat3)), 0);
+  EXPECT_EQ(geo.value.R_J, g.value.R_J);
 
+  asked.clear();
   mc.t_exposure_s = 59.5;  // tracker has data (to 59.9), GPS ends at 59: wait
-  EXPECT_EQ(observation_at(eop, &span, 1, f.data(), 10, mc, r_J, tol).reason, TaskRejectReason::kNoSampleYet);
+  EXPECT_EQ(observation_at(earth, &span, 1, f.data(), 10, mc, r_J, tol).reason, TaskRejectReason::kNoSampleYet);
   mc.t_exposure_s = 49.95;  // before the first tracker sample and the first fix
-  EXPECT_EQ(observation_at(eop, &span, 1, f.data(), 10, mc, r_J, tol).reason, TaskRejectReason::kNotBracketed);
+  EXPECT_EQ(observation_at(earth, &span, 1, f.data(), 10, mc, r_J, tol).reason, TaskRejectReason::kNotBracketed);
+  mc.t_exposure_s = 55.0;  // GPS bracketed, but one tracker of two ends at 54.9: its failure, and no C_JI
+  const auto early = sample(m, 50.0, 0.1, 50);
+  const TrackerSpan two[2] = {span, TrackerSpan{early.data(), 50}};
+  EXPECT_EQ(observation_at(earth, two, 2, f.data(), 10, mc, r_J, tol).reason, TaskRejectReason::kNoSampleYet);
+  mc.t_exposure_s = NAN;
+  EXPECT_EQ(observation_at(earth, &span, 1, f.data(), 10, mc, r_J, tol).reason, TaskRejectReason::kNonFinite);
+  EXPECT_TRUE(asked.empty());
 }
 
 }  // namespace
