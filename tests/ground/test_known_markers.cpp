@@ -178,40 +178,76 @@ TEST(KnownMarkers, OnboardCovarianceIsConsistentWithItsErrors) {
   EXPECT_LT(nees_paper(2), 0.2);  // claims a theta3 sigma several times its error
 }
 
-TEST(KnownMarkers, ExploreTMP) {
-  for (double th : {10.0 * kRadPerArcmin, 1.0 * kRadPerArcsec}) {
-    for (const char* file : {"table3.toml", "table3_all16.toml"}) {
-      sim::ScenarioConfig cfg = scenario(file);
-      cfg.misalignment.sigma_theta_rad = th;
-      const sim::Simulator simulator(cfg);
-      const SensorNoise noise = sensor_noise(cfg);
-      const char* names[] = {"none", "focal1.1", "focal2", "gps2", "gps0", "batchfocal2", "gps1.1", "st1.1", "cat1.1"};
-      double worst[9] = {0};
-      for (std::uint64_t k = 0; k < 5; ++k) {
-        const sim::VariantData v = simulator.run_variant(cfg.seed, k);
-        const CalibrationData d = assemble(v);
-        const BatchEstimate b = lsq_iterated(d, noise);
-        const Vec3 sigma = b.covariance.diagonal().cwiseSqrt();
-        for (int t = 0; t < 9; ++t) {
-          SensorNoise n = noise;
-          if (t == 1) n.focal_rel_sigma *= 1.1;
-          if (t == 2) n.focal_rel_sigma *= 2;
-          if (t == 3) n.gps_sigma_m *= 2;
-          if (t == 4) n.gps_sigma_m *= 0;
-          if (t == 6) n.gps_sigma_m *= 1.1;
-          if (t == 7) n.star_tracker_sigma_rad *= 1.1;
-          if (t == 8) n.catalogue_sigma_m *= 1.1;
-          SensorNoise nb = noise;
-          if (t == 5) { nb.focal_rel_sigma *= 2; n = noise; }
-          const BatchEstimate bb = t == 5 ? lsq_iterated(d, nb) : b;
-          const ReplayResult r = replay_task(v, task_config_for(v, make_onboard_config(n, v.camera_model, v.C_EK_model)));
-          const Vec3 diff = rotation_difference(bb.C_EK, r.estimate.C_EK).cwiseQuotient(sigma);
-          worst[t] = std::max(worst[t], diff.cwiseAbs().maxCoeff());
-        }
-      }
-      std::printf("%s theta %.1f arcsec:", file, th * kArcsecPerRad);
-      for (int t = 0; t < 9; ++t) std::printf(" %s=%.2e", names[t], worst[t]);
-      std::printf("\n");
+namespace {
+
+// The scenario with every sensor error scaled by `factor` (the geometry, and
+// with it the aim error, unchanged).
+sim::ScenarioConfig scaled_sensor_errors(sim::ScenarioConfig cfg, double factor) {
+  cfg.star_tracker.sigma_rad *= factor;
+  cfg.gps.position_sigma_m *= factor;
+  cfg.gps.velocity_sigma_m_per_s *= factor;
+  cfg.catalogue.sigma_per_axis_m *= factor;
+  cfg.camera.reading_error_halfwidth_m *= factor;
+  cfg.camera.focal_length_rel_sigma *= factor;
+  return cfg;
+}
+
+// The weighted batch with the onboard filter's prior on theta added (mean zero
+// at C*_EK, covariance P0), to first order: what the filter should reproduce.
+struct Estimate {
+  Vec3 theta;
+  Mat3 P;
+};
+Estimate batch_with_prior(const BatchEstimate& b, const Mat3& P0) {
+  const Mat3 N = b.covariance.inverse();
+  const Mat3 P = (N + P0.inverse()).inverse();
+  return Estimate{P * N * b.theta, P};
+}
+
+}  // namespace
+
+TEST(KnownMarkers, OnboardEqualsWeightedBatchToFirstOrderSoEveryNuisanceColumnCounts) {
+  // The filter with nuisance states is the sequential form of the weighted batch
+  // (with the filter's prior): the two differ by the second-order remainder of
+  // the linearisation only, which shrinks with the sensor errors and theta,
+  // whereas a nuisance column off by a factor - in the filter, or in the batch's
+  // covariance - moves theta and P by a fixed fraction of sigma. Hence sensor
+  // errors / 100 and a 10-arcsec theta (noisy, seeded data). Observed over the 8
+  // variants: theta agrees to 3.9e-5 sigma and P to 4.8e-6 (correlation units)
+  // with two catalogued markers, 8.1e-4 and 2.0e-4 with one; the tolerances are
+  // 4x those. Planted, each of these fails (tolerance multiples, worst variant):
+  // the filter's focal column x1.1 (theta 3.0x with two markers; theta 8x, P 18x
+  // with one), x2 (theta 14x; 98x, 210x); its GPS column x2 (theta 80x, P 4100x)
+  // and x0 (theta 29x, P 1400x); the batch's focal sensitivity x2 (theta 14x;
+  // theta 91x, P 180x).
+  struct Case {
+    const char* name;
+    std::vector<int> catalogue;
+    double tol_theta_sigma;
+    double tol_P;
+  };
+  // Two markers (Table 3): the tracker, GPS and catalogue columns shape P; the
+  // focal scale is fixed by the markers' separation and enters theta only.
+  // One marker: the focal scale is nearly degenerate with theta1,2, and its prior
+  // sets how the filter splits the two.
+  const Case cases[] = {{"two markers", {1, 16}, 1.5e-4, 2e-5}, {"one marker", {1}, 3e-3, 8e-4}};
+  for (const Case& c : cases) {
+    sim::ScenarioConfig cfg = scaled_sensor_errors(scenario("table3.toml"), 0.01);
+    cfg.catalogue.markers = c.catalogue;
+    cfg.misalignment.sigma_theta_rad = 10.0 * kRadPerArcsec;
+    const sim::Simulator simulator(cfg);
+    const SensorNoise noise = sensor_noise(cfg);
+    for (std::uint64_t k = 0; k < 8; ++k) {
+      const sim::VariantData v = simulator.run_variant(cfg.seed, k);
+      const OnboardConfig onboard = make_onboard_config(noise, v.camera_model, v.C_EK_model);
+      const ReplayResult r = replay_task(v, task_config_for(v, onboard));
+      ASSERT_EQ(r.estimate.accepted, 3u * 12u * c.catalogue.size());
+      const Estimate batch = batch_with_prior(lsq_iterated(assemble(v), noise), onboard.P0);
+      const Vec3 sigma = batch.P.diagonal().cwiseSqrt();
+      const Vec3 d_theta = (r.estimate.theta_hat - batch.theta).cwiseQuotient(sigma);
+      const Mat3 d_P = (r.estimate.P - batch.P).cwiseQuotient(sigma * sigma.transpose());
+      EXPECT_LT(d_theta.cwiseAbs().maxCoeff(), c.tol_theta_sigma) << c.name << ", variant " << k;
+      EXPECT_LT(d_P.cwiseAbs().maxCoeff(), c.tol_P) << c.name << ", variant " << k;
     }
   }
 }
