@@ -36,14 +36,17 @@ Result<KnownMarkerRows> known_marker_rows(const Mat3& C_JE, const Mat3& C_EK, co
 //   B^T z = B^T H theta + tracker eps + spacecraft g + marker c + focal_scale s
 //           + centroid (dx, dy) + (higher order):
 //   eps  tracker attitude error, a rotation in E: C_JE(measured) = C_JE(true) rot_exp(eps).
-//        It moves e*_J = C_JE C_EK e_K by -G eps (G = los_jacobian): column -B^T G.
+//        It turns e*_J = C_JE C_EK e_K by G eps, as theta turns the truth (G =
+//        los_jacobian, eq. 1), so z moves by -G eps: column -B^T G.
 //   g    GPS error, R_J(measured) - R_J(true): de_J/dR_J = (E3 - e_J e_J^T)/|R_J - r_J| = J,
 //        column +B^T J.
 //   c    catalogue error, r_J(catalogue) - r_J(true): column -B^T J.
-//   s    focal-length scale error of the model, f* = f (1 + s) (s = f*/f - 1 to first
-//        order): e_K is built from p_K = (x, y, f*), de_K/dp = (E3 - e_K e_K^T)/|p_K|, and
-//        e*_J moves by C_JE C_EK (de_K/dp)_z f* s: column -B^T C_JE C_EK (de_K/dp)_z f*.
-//   dx, dy  centroid reading error: column -B^T C_JE C_EK (de_K/dp)_{x,y}.
+//   s    focal-length scale error of the model, f* = f (1 + s), i.e. s = f*/f - 1:
+//        e_K is built from p_K = (x, y, f*), de_K/dp = (E3 - e_K e_K^T)/|p_K|, so
+//        e*_J moves by C_JE C_EK (de_K/dp)_z f s (f = f* to first order):
+//        column -B^T C_JE C_EK (de_K/dp)_z f*.
+//   dx, dy  centroid reading error, measured minus true: e*_J moves by
+//        C_JE C_EK (de_K/dp)_{x,y} (dx, dy): column -B^T C_JE C_EK (de_K/dp)_{x,y}.
 // B = E3 gives the three rows of (10); the ground batch projects on tangent_basis().
 // e_K is the unit vector of p_K (line_of_sight); both are passed so that the
 // caller's e_K is the one differentiated.

@@ -14,7 +14,8 @@
 // GPS's errors of the current image (common to every marker of that image,
 // renewed at each new image), the focal-length scale error (common to all), and
 // the catalogue error of each marker in view (common to all images of that
-// marker, kept in a fixed number of slots). With their sigmas zero the filter is
+// marker, kept in a fixed number of slots); their columns and signs are
+// known_marker_sensitivities() (measurement.hpp). With their sigmas zero the filter is
 // the paper's three-state observer; with them set it is the sequential form of
 // the fully weighted batch solution, and P is the covariance it claims.
 //

@@ -18,7 +18,6 @@
 #include <cmath>
 #include <limits>
 
-#include "calib/core/earth_orientation.hpp"
 #include "calib/core/onboard_calibrator.hpp"
 #include "calib/core/sensor_samples.hpp"
 #include "calib/core/types.hpp"

@@ -145,14 +145,14 @@ TEST(Measurement, KnownMarkerSensitivitiesMatchFiniteDifferences) {
       EXPECT_LT(relative_error(numeric_jacobian<3>(catalogue, Vec3::Zero(), 10.0), sens.marker), 1e-7) << i;
 
       // Focal-scale error s: the model focal length is f* = f (1 + s). The column
-      // is ~|x|/f ~ 1e-2 and z is smooth on the scale 1 in s: with h = 1e-4
-      // truncation ~h^2 = 1e-8 relative, rounding eps / (2 h 1e-2) ~ 1e-10.
+      // is ~|x|/f ~ 1e-2 and z varies on the scale 1 in s: with h = 3e-5
+      // truncation ~h^2 = 1e-9 relative, rounding eps / (2 h 1e-2) ~ 4e-10.
       const auto focal = [&](double s) {
         SightingInputs x = in;
         x.camera.focal_length_m = in.camera.focal_length_m * (1.0 + s);
         return x.z();
       };
-      const double h_f = 1e-4;
+      const double h_f = 3e-5;
       const Vec3 fd_focal = (focal(h_f) - focal(-h_f)) / (2.0 * h_f);
       EXPECT_LT(relative_error(fd_focal, sens.focal_scale), 1e-7) << i;
 

@@ -214,3 +214,45 @@ TEST(OnboardCalibrator, InnovationGatePassesAConsistentMarkerAtOneDegree) {
     for (int m = 0; m < 2; ++m) EXPECT_EQ(cal.update(synth::observation(s, static_cast<int>(i), m)), Status::kOk);
   EXPECT_EQ(cal.counters().rejected_total, 0u);
 }
+
+TEST(OnboardCalibrator, ARejectedObservationRenewsNoNuisanceAndTakesNoSlot) {
+  // The update renews the image's tracker and GPS states and takes a catalogue
+  // slot before the rows are formed; a rejection after that (here the gate)
+  // must leave all of it as it was: the run with the outlier equals, bit for
+  // bit, the run without it.
+  const auto s = make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerArcmin, 12, 50e3, 5e3, 16);
+  OnboardConfig c = config_for(s, 0.2 * kRadPerArcsec, 20.0 * kRadPerArcmin);
+  c.nuisance = NuisanceModel{Vec3(5, 5, 12) * kRadPerArcsec, 3.0, 0.0025, 0.58};
+  c.gate_nis = 25.0;
+  auto run = [&](bool with_outlier) {
+    OnboardCalibrator cal;
+    EXPECT_EQ(cal.init(c), Status::kOk);
+    for (int i = 0; i < 6; ++i) {
+      for (int m = 0; m < 16; ++m) {
+        if (with_outlier && i == 3 && m == 4) {
+          // Amid image 103, a new image and a 17th marker (the 16 slots are
+          // full) with a 3 km catalogue blunder. Had it renewed the image, the
+          // tracker and GPS states of image 103 would restart at its next marker;
+          // had it taken a slot, marker 1's catalogue state would be dropped.
+          MarkerObservation o = synth::observation(s, i, 15);
+          o.image_id = 999;
+          o.marker_id = 99;
+          o.r_J += Vec3(3000.0, 0.0, 0.0);
+          EXPECT_EQ(cal.update(o), Status::kInnovationGate);
+        }
+        MarkerObservation o = synth::observation(s, i, m);
+        o.image_id = static_cast<std::uint32_t>(100 + i);
+        o.marker_id = static_cast<std::uint32_t>(m + 1);
+        EXPECT_EQ(cal.update(o), Status::kOk);
+      }
+    }
+    return cal;
+  };
+  const OnboardCalibrator plain = run(false);
+  const OnboardCalibrator outlier = run(true);
+  EXPECT_EQ(outlier.counters().rejected[static_cast<int>(Status::kInnovationGate)], 1u);
+  EXPECT_EQ(outlier.counters().accepted, plain.counters().accepted);
+  EXPECT_EQ(outlier.counters().marker_slots_recycled, 0u);
+  EXPECT_EQ(outlier.C_EK(), plain.C_EK());
+  EXPECT_EQ(outlier.covariance(), plain.covariance());
+}

@@ -215,11 +215,12 @@ TEST(KnownMarkers, OnboardEqualsWeightedBatchToFirstOrderSoEveryNuisanceColumnCo
   // errors / 100 and a 10-arcsec theta (noisy, seeded data). Observed over the 8
   // variants: theta agrees to 3.9e-5 sigma and P to 4.8e-6 (correlation units)
   // with two catalogued markers, 8.1e-4 and 2.0e-4 with one; the tolerances are
-  // 4x those. Planted, each of these fails (tolerance multiples, worst variant):
-  // the filter's focal column x1.1 (theta 3.0x with two markers; theta 8x, P 18x
-  // with one), x2 (theta 14x; 98x, 210x); its GPS column x2 (theta 80x, P 4100x)
-  // and x0 (theta 29x, P 1400x); the batch's focal sensitivity x2 (theta 14x;
-  // theta 91x, P 180x).
+  // 4x those. Planted, each of these made the test fail (worst variant, in
+  // multiples of the tolerance; two markers | one marker): the filter's focal
+  // column x1.1 (theta 3.2 | theta 8.3, P 18) and x2 (theta 14 | theta 98, P 209);
+  // its GPS column x2 (theta 80, P 4133 | theta 6.2, P 99) and x0 (theta 30,
+  // P 1379 | theta 2.1, P 33); the batch's focal sensitivity x2 (theta 14 |
+  // theta 91, P 179). No other test caught any of them.
   struct Case {
     const char* name;
     std::vector<int> catalogue;
