@@ -150,8 +150,8 @@ TaskResult<ExposureGeometry> exposure_geometry(const Mat3& C_JI, const Quat& q_I
 TaskResult<MarkerObservation> make_marker_observation(const ExposureGeometry& g, const Vec3& r_J,
                                                       const MarkerCentroid& c) {
   using R = TaskResult<MarkerObservation>;
-  if (!g.C_JE.allFinite() || !g.R_J.allFinite() || !r_J.allFinite() || !std::isfinite(c.x_m) ||
-      !std::isfinite(c.y_m)) {
+  // g is exposure_geometry()'s, already checked.
+  if (!r_J.allFinite() || !std::isfinite(c.x_m) || !std::isfinite(c.y_m)) {
     return R::failure(TaskRejectReason::kNonFinite);
   }
   MarkerObservation obs{};

@@ -190,9 +190,9 @@ TaskResult<ExposureGeometry> exposure_geometry_at(EarthRotation&& earth_rotation
   return exposure_geometry(C_JI, q.value, g.value.R_J);
 }
 
-// The calib::MarkerObservation of centroid c: the geometry at its exposure, the
-// catalogue position r_J, its (x, y) and its ids (which key the core's
-// per-image and per-marker nuisance states).
+// The calib::MarkerObservation of centroid c: the geometry at its exposure (from
+// exposure_geometry), the catalogue position r_J, its (x, y) and its ids (which
+// key the core's per-image and per-marker nuisance states).
 TaskResult<MarkerObservation> make_marker_observation(const ExposureGeometry& g, const Vec3& r_J,
                                                       const MarkerCentroid& c);
 
