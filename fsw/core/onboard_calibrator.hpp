@@ -14,7 +14,8 @@
 // GPS's errors of the current image (common to every marker of that image,
 // renewed at each new image), the focal-length scale error (common to all), and
 // the catalogue error of each marker in view (common to all images of that
-// marker, kept in a fixed number of slots). With their sigmas zero the filter is
+// marker, kept in a fixed number of slots); their columns and signs are
+// known_marker_sensitivities() (measurement.hpp). With their sigmas zero the filter is
 // the paper's three-state observer; with them set it is the sequential form of
 // the fully weighted batch solution, and P is the covariance it claims.
 //
@@ -105,7 +106,30 @@ class OnboardCalibrator {
   [[nodiscard]] bool initialised() const { return initialised_; }
 
  private:
+  // What one update changes, built on copies: committed only on success.
+  struct Draft {
+    Observer prior;  // the observer with this observation's nuisance blocks renewed
+    std::array<std::uint32_t, kMaxMarkerSlots> slot_marker;
+    std::array<std::uint32_t, kMaxMarkerSlots> slot_last_use;
+    std::uint32_t use_clock;
+    int slot{-1};           // the marker's catalogue-error slot, -1 = none
+    bool recycled{false};   // the slot was taken from another marker
+  };
+  // Outcome of the iterated update of one marker.
+  struct Passes {
+    Vec3 delta{Vec3::Zero()};  // the correction of C_EK_
+    std::uint32_t iterations{0};
+    bool converged{false};
+  };
+
   Status reject(Status s);
+  Status renew_nuisances(const MarkerObservation& obs, Draft& d) const;
+  Status take_marker_slot(std::uint32_t marker_id, Draft& d) const;
+  Status iterate(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, Observer& trial,
+                 Passes& out) const;
+  Status pass(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, const Vec3& delta, bool first,
+              Observer& trial) const;
+  void commit(const MarkerObservation& obs, const Draft& d, Observer& trial, const Passes& p);
 
   OnboardConfig config_{};
   Mat3 C_EK_{Mat3::Identity()};
