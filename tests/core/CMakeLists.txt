@@ -5,6 +5,8 @@ add_executable(test_core
   test_fuzzy_observer.cpp
   test_onboard_calibrator.cpp
   test_earth_orientation.cpp
+  test_references.cpp
+  test_counters.cpp
 )
 # calib_sim for the portable RNG (sim/random.hpp, header-only) the property tests draw from.
 target_link_libraries(test_core PRIVATE calib_core calib_sim GTest::gtest_main)

@@ -233,6 +233,7 @@ TEST(FuzzyObserver, LeadingBlockRenewalEqualsTheGeneralFormula) {
     ASSERT_EQ(obs.update(h, rng.normal(), FuzzyObserverParams{0.1, 1.0, Vec3(0.01, 0.01, 0.01)}), Status::kOk);
   }
   const Eigen::Matrix<double, 6, 6> before = obs.covariance();
+  const Eigen::Matrix<double, 6, 1> x_before = obs.state();
   const Vec3 theta = obs.theta();
   EXPECT_EQ(theta, obs.state().tail<3>());
   ASSERT_EQ(obs.renew_block<3>(0, Vec3(0.5, 0.0, 2.0)), Status::kOk);
@@ -242,6 +243,9 @@ TEST(FuzzyObserver, LeadingBlockRenewalEqualsTheGeneralFormula) {
   const Eigen::Matrix<double, 6, 6> diff = obs.covariance() - expect;
   EXPECT_LT(diff.cwiseAbs().maxCoeff(), 1e-12 * expect.cwiseAbs().maxCoeff());
   EXPECT_EQ(obs.theta(), theta);
+  // The renewed block is a fresh state: mean zero (x0 and five updates left it non-zero).
+  ASSERT_NE(Vec3(x_before.head<3>()), Vec3::Zero());
+  EXPECT_EQ(Vec3(obs.state().head<3>()), Vec3::Zero());
   const Mat3 dth = obs.theta_covariance() - Mat3(before.bottomRightCorner<3, 3>());
   EXPECT_LT(dth.cwiseAbs().maxCoeff(), 1e-12);
 }

@@ -22,3 +22,15 @@ set_tests_properties(dds.task_node_no_heap_in_loop PROPERTIES
   TIMEOUT 120
   LABELS dds
   ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+
+# The QoS, config, health and estimate tables checked whole (label dds).
+add_executable(test_dds_tables test_tables.cpp)
+target_link_libraries(test_dds_tables PRIVATE calib_dds GTest::gtest_main)
+target_compile_options(test_dds_tables PRIVATE ${CALIB_WARNINGS})
+gtest_discover_tests(test_dds_tables
+  DISCOVERY_TIMEOUT 60
+  TEST_PREFIX "dds."
+  PROPERTIES
+    TIMEOUT 60
+    LABELS dds
+    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")

@@ -511,7 +511,10 @@ TEST_F(TaskTest, WaitsForBracketingAndPublishesOnlyOnChange) {
   EXPECT_EQ(task->estimate().t_s, t);
   EXPECT_EQ(task->estimate().tick_s, sc.t_c + 1.0);
   EXPECT_EQ(task->estimate().accepted, 2u);
-  EXPECT_GT(task->estimate().theta_hat.norm(), 0.0);
+  // Two noise-free markers at opposite corners determine theta: what is left is
+  // the pull of the 34-arcmin prior, (sigma_post/sigma_prior)^2 ~ 1e-7 of theta,
+  // and the interpolation error (~1e-9 rad): far below 1e-6 rad (0.2 arcsec).
+  EXPECT_LT((task->estimate().theta_hat - sc.theta_true).norm(), 1e-6);
   task->step(sc.t_c + 1.1);
   EXPECT_FALSE(task->has_new_estimate());
   EXPECT_EQ(task->sequence(), 1u);
