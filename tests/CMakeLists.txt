@@ -14,5 +14,8 @@ find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
   add_test(NAME tools.check_layers_self_test COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/check_layers.py --self-test)
   add_test(NAME tools.check_layers COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/check_layers.py ${CMAKE_SOURCE_DIR})
-  set_tests_properties(tools.check_layers_self_test tools.check_layers PROPERTIES LABELS tools TIMEOUT 60)
+  # Every mutant of tools/mutants.toml still applies (its text is in the tree
+  # exactly once): code that moves takes its mutants along (docs/testing.md).
+  add_test(NAME tools.mutants_apply COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/mutate.py --check)
+  set_tests_properties(tools.check_layers_self_test tools.check_layers tools.mutants_apply PROPERTIES LABELS tools TIMEOUT 60)
 endif()

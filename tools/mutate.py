@@ -268,7 +268,10 @@ def main() -> int:
         return 1 if stale else 0
 
     tree = args.scratch / "tree"
-    build = args.scratch / "build"
+    # The build dir sits in the copy as build/ sits in the repository, so that paths
+    # relative to it are the same and ccache (with CCACHE_BASEDIR) hits the
+    # repository build's objects for every file a mutant did not touch.
+    build = tree / "build"
     logs = args.scratch / "logs"
     logs.mkdir(parents=True, exist_ok=True)
     copied = sync_tree(REPO, tree)

@@ -146,6 +146,7 @@ TEST(OnboardCounters, EveryRejectionIsCountedUnderItsStatus) {
   EXPECT_EQ(cal.update(synth::observation(s, 0, 0)), Status::kNotInitialised);
   EXPECT_EQ(cal.counters().rejected[static_cast<int>(Status::kNotInitialised)], 1u);
   OnboardConfig c = base_config(s);
+  c.observer.alpha = std::pow(1.0 * kRadPerArcsec, 2);  // noise-free rows pass a 25 gate with room
   c.gate_nis = 25.0;
   ASSERT_EQ(cal.init(c), Status::kOk);  // init resets the counters
   EXPECT_EQ(cal.counters().rejected_total, 0u);
@@ -172,4 +173,43 @@ TEST(OnboardCounters, EveryRejectionIsCountedUnderItsStatus) {
   }
   EXPECT_EQ(k.rejected_total, 5u);
   EXPECT_EQ(k.accepted, 4u);
+}
+
+// The innovation gate at its natural size: markers whose centroids carry
+// exactly the noise alpha describes are consistent, so a gate at the 95 %
+// point of chi-square(2) (5.991) refuses 5 % of them. Over n updates the
+// refused fraction has standard deviation sqrt(0.05 * 0.95 / n) (binomial);
+// asserted within 3.5 of it. (A gate whose S under- or over-counts alpha by
+// a factor 2 refuses 22 % or 0.25 %.)
+TEST(OnboardCounters, GateRefusesTheChiSquareFractionOfConsistentMarkers) {
+  const auto s = make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerArcmin * 10.0, 12, 50e3, 5e3, 16);
+  OnboardConfig c = base_config(s);
+  const double sigma_rad = 2.0 * kRadPerArcsec;
+  c.observer.alpha = sigma_rad * sigma_rad;
+  c.gate_nis = 5.991;
+  OnboardCalibrator cal;
+  ASSERT_EQ(cal.init(c), Status::kOk);
+  // A centroid error of sigma * f per axis is an error of sigma (rad) of e_K
+  // in the tangent plane (to 3e-4 relative at the detector's edge).
+  const double sigma_m = sigma_rad * s.camera.focal_length_m;
+  sim::Rng rng(2024);
+  int n = 0, refused = 0;
+  for (int round = 0; round < 10; ++round) {
+    for (int i = 0; i < 12; ++i) {
+      for (int m = 0; m < 16; ++m) {
+        MarkerObservation o = synth::observation(s, i, m);
+        o.x_m += rng.normal(sigma_m);
+        o.y_m += rng.normal(sigma_m);
+        const Status st = cal.update(o);
+        ASSERT_TRUE(st == Status::kOk || st == Status::kInnovationGate) << to_string(st);
+        ++n;
+        if (st == Status::kInnovationGate) ++refused;
+      }
+    }
+  }
+  const double p = 0.05;
+  const double fraction = static_cast<double>(refused) / n;
+  EXPECT_NEAR(fraction, p, 3.5 * std::sqrt(p * (1.0 - p) / n)) << refused << " of " << n;
+  EXPECT_EQ(cal.counters().rejected[static_cast<int>(Status::kInnovationGate)], static_cast<std::uint32_t>(refused));
+  EXPECT_EQ(cal.counters().accepted, static_cast<std::uint32_t>(n - refused));
 }

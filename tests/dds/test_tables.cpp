@@ -66,28 +66,39 @@ const Row kTable[] = {
 void expect_spec(const QosSpec& s, const Expected& e, bool writer, const std::string& what) {
   EXPECT_EQ(s.reliable, e.reliable) << what;
   EXPECT_EQ(s.keep_all, e.keep_all) << what;
-  if (!e.keep_all) EXPECT_EQ(s.depth, e.depth) << what;
+  if (!e.keep_all) {
+    EXPECT_EQ(s.depth, e.depth) << what;
+  }
   EXPECT_EQ(s.transient_local, e.transient_local) << what;
-  if (e.transient_local) EXPECT_EQ(s.durability_service_depth, e.ds_depth) << what;
-  if (writer) EXPECT_EQ(s.max_blocking, e.max_blocking) << what;
+  if (e.transient_local) {
+    EXPECT_EQ(s.durability_service_depth, e.ds_depth) << what;
+  }
+  if (writer) {
+    EXPECT_EQ(s.max_blocking, e.max_blocking) << what;
+  }
 }
 
-// The policies Cyclone reports for an entity (or a dds_qos_t).
-void expect_qos(const dds_qos_t* q, const Expected& e, bool writer, const std::string& what) {
+// The policies Cyclone reports for an entity (or a dds_qos_t). The durability
+// service is a writer-side policy (a reader's QoS need not report it).
+void expect_qos(const dds_qos_t* q, const Expected& e, bool writer, const std::string& what, bool check_ds = true) {
   dds_reliability_kind_t rk{};
   dds_duration_t blocking{};
   ASSERT_TRUE(dds_qget_reliability(q, &rk, &blocking)) << what;
   EXPECT_EQ(rk, e.reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT) << what;
-  if (writer) EXPECT_EQ(blocking, e.max_blocking) << what;
+  if (writer) {
+    EXPECT_EQ(blocking, e.max_blocking) << what;
+  }
   dds_history_kind_t hk{};
   std::int32_t depth = 0;
   ASSERT_TRUE(dds_qget_history(q, &hk, &depth)) << what;
   EXPECT_EQ(hk, e.keep_all ? DDS_HISTORY_KEEP_ALL : DDS_HISTORY_KEEP_LAST) << what;
-  if (!e.keep_all) EXPECT_EQ(depth, e.depth) << what;
+  if (!e.keep_all) {
+    EXPECT_EQ(depth, e.depth) << what;
+  }
   dds_durability_kind_t dk{};
   ASSERT_TRUE(dds_qget_durability(q, &dk)) << what;
   EXPECT_EQ(dk, e.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE) << what;
-  if (e.transient_local) {
+  if (e.transient_local && check_ds) {
     dds_duration_t cleanup{};
     std::int32_t ds_depth = 0, ms = 0, mi = 0, mspi = 0;
     ASSERT_TRUE(dds_qget_durability_service(q, &cleanup, &hk, &ds_depth, &ms, &mi, &mspi)) << what;
@@ -137,7 +148,7 @@ void check_entities(const Participant& p) {
   ASSERT_EQ(dds_get_qos(w.get(), q.get()), DDS_RETCODE_OK);
   expect_qos(q.get(), row->writer, true, std::string(row->name) + " writer entity");
   ASSERT_EQ(dds_get_qos(r.get(), q.get()), DDS_RETCODE_OK);
-  expect_qos(q.get(), row->reader, false, std::string(row->name) + " reader entity");
+  expect_qos(q.get(), row->reader, false, std::string(row->name) + " reader entity", false);
 }
 
 // What Cyclone applied to real entities, for every topic (two ends each).

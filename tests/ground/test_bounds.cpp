@@ -47,7 +47,8 @@ struct FisherSetup {
   Mat3 C_EK_true;
   double focal_true;                           // the true focal length, from the variant's truth
   std::map<std::uint32_t, Vec3> positions;     // true positions of the markers used
-  double marker_prior_sigma;                   // per axis; 0 = unknown marker (no prior)
+  double marker_prior_sigma;                   // per axis (known markers: the catalogue's; 0 = exact)
+  bool markers_unknown;                        // true: positions free, no prior (bundle adjustment)
   SensorNoise noise;
   ThetaParam theta_param;
 };
@@ -143,11 +144,9 @@ FisherResult fisher_bound(const FisherSetup& s) {
       prior(3 + 6 * i + 3 + k, s.noise.gps_sigma_m);
     }
   }
-  for (int m = 0; m < n_mk; ++m) {
-    for (int k = 0; k < 3; ++k) {
-      const int idx = 3 + 6 * n_img + 3 * m + k;
-      if (s.marker_prior_sigma > 0.0) J(idx, idx) += 1.0 / (s.marker_prior_sigma * s.marker_prior_sigma);
-    }
+  if (!s.markers_unknown) {
+    for (int m = 0; m < n_mk; ++m)
+      for (int k = 0; k < 3; ++k) prior(3 + 6 * n_img + 3 * m + k, s.marker_prior_sigma);
   }
   prior(n - 1, s.noise.focal_rel_sigma);
   const Eigen::MatrixXd cov = J.ldlt().solve(Eigen::MatrixXd::Identity(n, n));
@@ -179,7 +178,7 @@ TEST(Bounds, KnownMarkerBoundIsTheFisherInformationOfTheCentroids) {
   for (std::uint64_t k : {0u, 1u}) {
     const sim::VariantData v = simulator.run_variant(cfg.seed, k);
     const CalibrationData truth = assemble_truth(v);
-    FisherSetup s{&truth, v.truth.C_EK, v.truth.focal_length_m, {}, noise.catalogue_sigma_m, noise,
+    FisherSetup s{&truth, v.truth.C_EK, v.truth.focal_length_m, {}, noise.catalogue_sigma_m, false, noise,
                   ThetaParam::kLeft};
     for (const auto& [id, r] : truth.catalogue) s.positions[id] = true_positions(v).at(id);
     ASSERT_GT(noise.catalogue_sigma_m, 0.0);
@@ -207,8 +206,8 @@ TEST(Bounds, KnownMarkerBoundCountsEveryNuisance) {
   cases[3].focal_rel_sigma = full.focal_rel_sigma;
   const char* names[] = {"tracker", "gps", "catalogue", "focal"};
   for (std::size_t c = 0; c < cases.size(); ++c) {
-    FisherSetup s{&truth, v.truth.C_EK, v.truth.focal_length_m, {}, cases[c].catalogue_sigma_m, cases[c],
-                  ThetaParam::kLeft};
+    FisherSetup s{&truth, v.truth.C_EK, v.truth.focal_length_m, {}, cases[c].catalogue_sigma_m, false,
+                  cases[c], ThetaParam::kLeft};
     for (const auto& [id, r] : truth.catalogue) s.positions[id] = true_positions(v).at(id);
     expect_same_bound(fisher_bound(s).bound, known_marker_bound(truth, v.truth.C_EK, cases[c]), 1e-6, names[c]);
   }
@@ -221,7 +220,7 @@ TEST(Bounds, UnknownMarkerBoundIsTheFisherInformationOfTheCentroids) {
   const sim::VariantData v = simulator.run_variant(cfg.seed, 3);
   const CalibrationData truth = assemble_truth(v);
   const auto all = true_positions(v);
-  FisherSetup s{&truth, v.truth.C_EK, v.truth.focal_length_m, {}, 0.0, noise, ThetaParam::kAbsolute};
+  FisherSetup s{&truth, v.truth.C_EK, v.truth.focal_length_m, {}, 0.0, true, noise, ThetaParam::kAbsolute};
   for (const std::uint32_t id : v.calibration_marker_ids) s.positions[id] = all.at(id);
   const FisherResult f = fisher_bound(s);
   EXPECT_LT(f.worst_model_residual_m, 1e-12);
@@ -231,12 +230,10 @@ TEST(Bounds, UnknownMarkerBoundIsTheFisherInformationOfTheCentroids) {
 }
 
 TEST(Bounds, BundleAdjustmentPriorsActWithTheirStatedSigma) {
-  // A prior changes the estimate only through its weight: estimating with a
-  // nuisance's prior sigma scaled by 2 must move theta, and by the amount the
-  // information-matrix algebra predicts (to first order, the change of the
-  // estimate is what the change of the prior weight pulls). Checked by its
-  // sign-free consequence: the BA covariance with the tracker sigma doubled is
-  // the Fisher bound computed with the doubled sigma, not the nominal one.
+  // The priors checked by their effect: with the tracker sigma doubled the
+  // estimate moves (by a fraction of its sigma, far above rounding), and each
+  // run's covariance is the independent Fisher bound of ITS sigmas (at the
+  // truth; the estimate is ~1e-5 rad away, which moves it by well under 2 %).
   const sim::ScenarioConfig cfg = scenario("table1.toml");
   const sim::Simulator simulator(cfg);
   const sim::VariantData v = simulator.run_variant(cfg.seed, 3);
@@ -250,19 +247,20 @@ TEST(Bounds, BundleAdjustmentPriorsActWithTheirStatedSigma) {
   const BundleAdjustmentResult a = bundle_adjust(d, v.calibration_marker_ids, nominal);
   const BundleAdjustmentResult b = bundle_adjust(d, v.calibration_marker_ids, doubled);
   ASSERT_TRUE(a.converged && b.converged && a.covariance_ok && b.covariance_ok);
-  // The estimate moves when the prior changes (by a fraction of its sigma, not by rounding).
   const Vec3 sigma = a.covariance.diagonal().cwiseSqrt();
   EXPECT_GT(((b.theta - a.theta).cwiseQuotient(sigma)).cwiseAbs().maxCoeff(), 1e-3);
 
-  // And each covariance is the Fisher bound of its own sigmas (evaluated at the
-  // truth; the estimate is 1e-5 rad from it, which moves the covariance by ~1e-3).
-  for (const SensorNoise* n : {&nominal, &doubled}) {
-    FisherSetup s{&truth, v.truth.C_EK, v.truth.focal_length_m, {}, 0.0, *n, ThetaParam::kAbsolute};
+  const auto fisher = [&](const SensorNoise& n) {
+    FisherSetup s{&truth, v.truth.C_EK, v.truth.focal_length_m, {}, 0.0, true, n, ThetaParam::kAbsolute};
     for (const std::uint32_t id : v.calibration_marker_ids) s.positions[id] = all.at(id);
-    const Mat3 f = fisher_bound(s).bound;
-    const Mat3& c = (n == &nominal) ? a.covariance : b.covariance;
-    for (int i = 0; i < 3; ++i) EXPECT_NEAR(c(i, i), f(i, i), 0.02 * f(i, i)) << (n == &nominal ? "nominal" : "doubled");
+    return fisher_bound(s).bound;
+  };
+  const Mat3 fa = fisher(nominal);
+  const Mat3 fb = fisher(doubled);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(a.covariance(i, i), fa(i, i), 0.02 * fa(i, i)) << "nominal axis " << i;
+    EXPECT_NEAR(b.covariance(i, i), fb(i, i), 0.02 * fb(i, i)) << "doubled axis " << i;
   }
-  // The doubled tracker sigma is worth a visibly larger theta1,2 sigma.
+  // The doubled tracker sigma is worth a visibly larger theta1 sigma.
   EXPECT_GT(b.covariance(0, 0), 1.2 * a.covariance(0, 0));
 }

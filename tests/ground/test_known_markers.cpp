@@ -142,10 +142,36 @@ TEST(Experiment, SmallKnownMarkerRunIsDeterministicAndSane) {
     EXPECT_EQ(a.calibration[i].mean, b.calibration[i].mean);
     EXPECT_EQ(a.calibration[i].std, b.calibration[i].std);
     EXPECT_EQ(a.calibration[i].n, 6);
-    // Arcsec-level errors from a 10-arcmin start: calibration happened.
-    EXPECT_LT(a.calibration[i].std.maxCoeff(), 60.0) << a.calibration[i].method;
   }
-  for (const auto& r : a.referencing) EXPECT_LT(r.std.maxCoeff(), 40.0) << r.method;
+  for (std::size_t i = 0; i < a.referencing.size(); ++i) {
+    EXPECT_EQ(a.referencing[i].method, b.referencing[i].method);
+    EXPECT_EQ(a.referencing[i].mean, b.referencing[i].mean);
+    EXPECT_EQ(a.referencing[i].std, b.referencing[i].std);
+    EXPECT_EQ(a.referencing[i].n, 6);
+  }
+  // Sizes, against the bound row (sigma_b = rms of the per-variant bound, about
+  // 0.8 / 0.8 / 14.5 arcsec). n = 6 variants: a sample std has a standard
+  // deviation of sigma / sqrt(2 (n - 1)) = 0.32 sigma and a mean sigma / sqrt(n),
+  // so at 3.5 of those the efficient estimators (weighted batch, onboard) lie
+  // below 2.1 sigma_b with a mean within 1.4 sigma_b. The paper's two methods
+  // are not efficient (the observer's theta3 is ~2.3 sigma_b at 100 variants,
+  // docs/results.md): for them only "not below the bound's order" and "below
+  // 3 x 2.1 sigma_b". The statistically sharper check, at 30 variants and with
+  // the geo-referencing, is NaturalSize.EfficientEstimatorsAndReferencingAreAtTheBound.
+  const TableRow& bound = a.calibration.back();
+  ASSERT_EQ(bound.method, "bound");
+  const double n = 6.0;
+  const double upper = 1.0 + 3.5 / std::sqrt(2.0 * (n - 1.0));
+  for (std::size_t i = 0; i + 1 < a.calibration.size(); ++i) {
+    const TableRow& r = a.calibration[i];
+    const bool efficient = r.method == "lsq_iterated" || r.method == "onboard";
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_LT(r.std(k), (efficient ? 1.0 : 3.0) * upper * bound.std(k)) << r.method << " axis " << k;
+      if (efficient) {
+        EXPECT_LT(std::abs(r.mean(k)), 3.5 * bound.std(k) / std::sqrt(n)) << r.method << " axis " << k;
+      }
+    }
+  }
 }
 
 TEST(KnownMarkers, OnboardCovarianceIsConsistentWithItsErrors) {

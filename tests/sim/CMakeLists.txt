@@ -4,6 +4,7 @@ add_executable(test_sim
   test_area.cpp
   test_scenario.cpp
   test_simulator.cpp
+  test_sensor_statistics.cpp
 )
 target_link_libraries(test_sim PRIVATE calib_sim GTest::gtest_main)
 target_compile_options(test_sim PRIVATE ${CALIB_WARNINGS})

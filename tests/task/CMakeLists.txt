@@ -4,6 +4,7 @@ add_executable(test_task
   test_interpolation.cpp
   test_calibration_task.cpp
   test_task_e2e.cpp
+  test_task_counters.cpp
 )
 target_link_libraries(test_task PRIVATE calib_task GTest::gtest_main)
 target_include_directories(test_task PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <new>
@@ -99,9 +98,14 @@ TEST(NoHeap, TenThousandTaskStepsAfterInit) {
   EXPECT_EQ(h.centroids_applied + h.centroids_pending, 16u * image_id);
   EXPECT_EQ(h.star_tracker.rejected[static_cast<int>(TaskRejectReason::kNonFinite)], 20u);
   EXPECT_EQ(h.centroid.rejected[static_cast<int>(TaskRejectReason::kUnknownMarker)], 20u);
-  const Vec3 res = rotation_difference(sc.C_EK_true, g_task.estimate().C_EK) * kArcsecPerRad;
-  std::printf("no-heap run: %u updates, residual %.3g %.3g %.3g arcsec\n", h.centroids_applied, res.x(),
-              res.y(), res.z());
+  // Noise-free data: the error left is the pull of the prior, which for the
+  // (iterated, converged) recursive solution is the batch MAP's,
+  // theta_true - theta_hat = P P0^-1 theta_true (P the posterior covariance).
+  const Vec3 res = rotation_difference(sc.C_EK_true, g_task.estimate().C_EK);
+  const Vec3 pull = g_task.estimate().P * cfg.onboard.P0.inverse() * sc.theta_true;
+  EXPECT_LT((res - pull).norm(), 0.1 * pull.norm() + 1e-12)
+      << "residual " << res.transpose() * kArcsecPerRad << " arcsec, prior pull " << pull.transpose() * kArcsecPerRad;
+  EXPECT_LT(res.norm() * kArcsecPerRad, 0.01);
 }
 
 }  // namespace

@@ -1,0 +1,38 @@
+// The task's health carries the core's counters: an iteration cap the first
+// marker cannot meet (a 15-arcmin error, cap 2) is reported as core_unconverged.
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "calib/task/calibration_task.hpp"
+#include "synthetic_scenario.hpp"
+
+namespace calib {
+namespace {
+
+TEST(TaskCounters, UnconvergedUpdatesReachTheHealth) {
+  const test::Scenario sc;
+  const test::StreamOptions opts;
+  const auto events = test::make_events(sc, opts);
+  auto run = [&](int max_iterations) {
+    auto task = std::make_unique<CalibrationTask>();
+    TaskConfig cfg = test::make_config(sc, 1);
+    cfg.onboard.max_iterations = max_iterations;
+    EXPECT_EQ(task->init(cfg), Status::kOk);
+    EXPECT_EQ(task->load_catalogue(sc.markers.data(), static_cast<int>(sc.markers.size())), Status::kOk);
+    test::run_in_order(*task, events, sc.t_c + opts.t_begin, sc.t_c + opts.t_end + 1.0, 0.1);
+    return task;
+  };
+  // Cap 2: the first update moves ~4e-3 rad, its second pass still ~2e-5 rad.
+  const auto capped = run(2);
+  EXPECT_GT(capped->health().centroids_applied, 50u);
+  EXPECT_GE(capped->calibrator().counters().unconverged, 1u);
+  EXPECT_EQ(capped->health().core_unconverged, capped->calibrator().counters().unconverged);
+  // The default cap converges every time.
+  const auto free = run(8);
+  EXPECT_EQ(free->calibrator().counters().unconverged, 0u);
+  EXPECT_EQ(free->health().core_unconverged, 0u);
+}
+
+}  // namespace
+}  // namespace calib
