@@ -53,7 +53,7 @@ class Mutant:
     labels: list[str]
     note: str = ""
     tests: str = ""  # optional ctest -R regex narrowing the labels
-    targets: list[str] = field(default_factory=list)  # build targets (default: from the labels)
+    targets: list[str] = field(default_factory=list)  # build targets (default: those of its labels)
 
     @staticmethod
     def from_dict(d: dict, label_targets: dict[str, list[str]]) -> "Mutant":
@@ -236,7 +236,7 @@ def summary(outcomes: list[Outcome]) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mutants", type=Path, default=DEFAULT_MUTANTS, help="mutant list (TOML)")
-    ap.add_argument("--ids", default="", help="comma-separated ids to run (default: all)")
+    ap.add_argument("--ids", default="", help="comma-separated ids to run, in that order (default: all)")
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")
     ap.add_argument("--check", action="store_true", help="only check that every mutant's text is in the tree")
     ap.add_argument("--scratch", type=Path, default=DEFAULT_SCRATCH, help="copy of the tree and its build dir")
@@ -255,7 +255,8 @@ def main() -> int:
         unknown = sorted(set(wanted) - {m.id for m in mutants})
         if unknown:
             sys.exit(f"unknown mutant ids: {', '.join(unknown)}")
-        mutants = [m for m in mutants if m.id in wanted]
+        by_id = {m.id: m for m in mutants}
+        mutants = [by_id[i] for i in dict.fromkeys(wanted)]  # in the order given
     if args.list:
         width = max(len(m.id) for m in mutants)
         for m in mutants:
@@ -289,6 +290,7 @@ def main() -> int:
         print(f"baseline: labels {', '.join(labels)} pass", flush=True)
 
     outcomes: list[Outcome] = []
+    dirty: set[str] = set()
     for k, m in enumerate(mutants, 1):
         t0 = time.time()
         print(f"[{k}/{len(mutants)}] {m.id} ({m.file}) ...", end=" ", flush=True)
@@ -310,15 +312,17 @@ def main() -> int:
                     else:
                         o = Outcome(m.id, "survived", detail=m.note)
             finally:
+                # The restored file is stamped now: whichever later build includes a target
+                # that was built with this mutation rebuilds it. A mutant runs only the
+                # tests of its labels, whose targets it has just built, so it never runs a
+                # binary still carrying an earlier mutation.
                 restore(tree, m, original)
-                # Only the mutant's targets were rebuilt: rebuild them clean now, so that no
-                # binary of a later mutant's labels still carries this mutation.
-                rc, tail = build_tree(build, args.jobs, args.build_timeout, logs / f"{m.id}.restore.log", m.targets)
-                if rc != 0:
-                    sys.exit(f"the restored tree does not build:\n{tail}")
+                dirty.update(m.targets)
         o.seconds = time.time() - t0
         print(o.result + (f" ({', '.join(o.failed_tests[:2])})" if o.failed_tests else ""), flush=True)
         outcomes.append(o)
+    if dirty:  # leave the copy's binaries unmutated for the next run
+        build_tree(build, args.jobs, args.build_timeout, logs / "build-restore.log", sorted(dirty))
     print()
     print_table(outcomes)
     print(summary(outcomes))

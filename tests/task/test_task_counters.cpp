@@ -34,5 +34,35 @@ TEST(TaskCounters, UnconvergedUpdatesReachTheHealth) {
   EXPECT_EQ(free->health().core_unconverged, 0u);
 }
 
+// fsw/task/README.md: out of order means EARLIER than the last accepted sample
+// of the same sensor; a sample at the same time is not (two trackers' clocks,
+// a repeated GPS epoch, the markers of one image).
+TEST(TaskCounters, EqualTimeStampsAreNotOutOfOrder) {
+  const test::Scenario sc;
+  CalibrationTask task;
+  ASSERT_EQ(task.init(test::make_config(sc, 1)), Status::kOk);
+  ASSERT_EQ(task.load_catalogue(sc.markers.data(), static_cast<int>(sc.markers.size())), Status::kOk);
+  StarTrackerSample s;
+  s.t_s = sc.t_c;
+  s.q_IE = sc.q_IE(sc.t_c);
+  EXPECT_EQ(task.on_star_tracker(s), TaskRejectReason::kNone);
+  EXPECT_EQ(task.on_star_tracker(s), TaskRejectReason::kNone);
+  s.t_s = sc.t_c - 0.1;
+  EXPECT_EQ(task.on_star_tracker(s), TaskRejectReason::kOutOfOrder);
+  GpsFix g;
+  g.t_s = sc.t_c;
+  g.R_J = sc.R_J(sc.t_c);
+  g.V_J = sc.V_J(sc.t_c);
+  EXPECT_EQ(task.on_gps(g), TaskRejectReason::kNone);
+  EXPECT_EQ(task.on_gps(g), TaskRejectReason::kNone);
+  g.t_s = sc.t_c - 1.0;
+  EXPECT_EQ(task.on_gps(g), TaskRejectReason::kOutOfOrder);
+  const TaskHealth& h = task.health();
+  EXPECT_EQ(h.star_tracker.accepted, 2u);
+  EXPECT_EQ(h.gps.accepted, 2u);
+  EXPECT_EQ(h.star_tracker.rejected[static_cast<int>(TaskRejectReason::kOutOfOrder)], 1u);
+  EXPECT_EQ(h.gps.rejected[static_cast<int>(TaskRejectReason::kOutOfOrder)], 1u);
+}
+
 }  // namespace
 }  // namespace calib
