@@ -12,7 +12,7 @@ TEST(Boundaries, DirectionsBehindTheCameraAreNeverProjected) {
   const CameraModel cam{6.0, 0.1, 0.08};
   // Behind the detector plane (e_z < 0) but close to the negative axis: the
   // pinhole formula would put them inside the detector, mirrored.
-  for (const double z : {-1.0, -0.5, -1e-3}) {
+  for (const double z : {-1.0, -0.5, -0.1}) {
     const Vec3 e = Vec3(1e-4, -2e-4, z).normalized();
     ASSERT_LT(std::abs(cam.focal_length_m * e.x() / e.z()), cam.half_width_x_m);
     EXPECT_EQ(project_to_focal_plane(cam, e).status, Status::kOffFocalPlane) << z;
