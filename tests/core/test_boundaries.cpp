@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "calib/core/camera.hpp"
+#include "calib/core/rotations.hpp"
 
 using namespace calib;
 
@@ -21,4 +22,15 @@ TEST(Boundaries, DirectionsBehindTheCameraAreNeverProjected) {
   EXPECT_EQ(project_to_focal_plane(cam, Vec3(1.0, 0.0, 0.0)).status, Status::kOffFocalPlane);
   // Just in front, on the detector: projected.
   EXPECT_EQ(project_to_focal_plane(cam, Vec3(1e-4, -2e-4, 1.0).normalized()).status, Status::kOk);
+}
+
+// Below 1e-4 rad rot_exp switches to its Taylor series: on that side of the
+// switch it must still be the closed form, to rounding (the series' truncation
+// is below 1e-20; a wrong coefficient shows as ~th^3: 2e-14 at 5e-5 rad).
+TEST(Boundaries, SmallAngleSeriesIsTheClosedForm) {
+  const Vec3 axis = Vec3(0.3, -0.5, 0.8).normalized();
+  for (const double th : {1e-7, 1e-6, 1e-5, 5e-5, 9.9e-5, 1.01e-4}) {
+    const Mat3 closed = Eigen::AngleAxisd(th, axis).toRotationMatrix();
+    EXPECT_LT((rot_exp(th * axis) - closed).cwiseAbs().maxCoeff(), 4.5e-16) << th;  // 2 ulp of 1
+  }
 }
