@@ -37,9 +37,17 @@ sim::ScenarioConfig scenario(const char* file) {
 
 Vec3 normalised(const Vec3& e, const Mat3& cov) { return e.cwiseQuotient(cov.diagonal().cwiseSqrt()); }
 
+// Normalised errors of one variant.
+struct NormalisedErrors {
+  Vec3 lsq_iterated{Vec3::Zero()};
+  Vec3 onboard{Vec3::Zero()};
+  Vec3 referencing{Vec3::Zero()};
+};
+
 // Sample mean and std of normalised errors against N(0, 1) at n variants.
-void expect_standard_normal(const std::vector<VariantOutcome>& out, const std::string& key) {
-  const Statistics s = statistics(column(out, key));
+void expect_standard_normal(const std::vector<NormalisedErrors>& out, Vec3 NormalisedErrors::*field,
+                            const std::string& key) {
+  const Statistics s = statistics(column(out, field));
   ASSERT_GT(s.n, 1) << key;
   const double tol_mean = kSigmas / std::sqrt(static_cast<double>(s.n));
   const double tol_std = kSigmas / std::sqrt(2.0 * (s.n - 1));
@@ -63,15 +71,15 @@ TEST(NaturalSize, EfficientEstimatorsAndReferencingAreAtTheBound) {
   const sim::Simulator simulator(cfg);
   const SensorNoise noise = sensor_noise(cfg);
   const auto one = [&](std::uint64_t k) {
-    VariantOutcome out;
+    NormalisedErrors out;
     const sim::VariantData v = simulator.run_variant(cfg.seed + 500, k);
     const CalibrationData d = assemble(v);
     const Mat3 B = known_marker_bound(assemble_truth(v), v.truth.C_EK, noise);
     const Mat3 C_it = lsq_iterated(d, noise).C_EK;
     const Mat3 C_on =
         replay_task(v, task_config_for(v, make_onboard_config(noise, v.camera_model, v.C_EK_model))).estimate.C_EK;
-    out["lsq_iterated"] = normalised(rotation_difference(C_it, v.truth.C_EK), B);
-    out["onboard"] = normalised(rotation_difference(C_on, v.truth.C_EK), B);
+    out.lsq_iterated = normalised(rotation_difference(C_it, v.truth.C_EK), B);
+    out.onboard = normalised(rotation_difference(C_on, v.truth.C_EK), B);
 
     const sim::VariantData ref = simulator.run_referencing_pass(cfg.seed + 500, k);
     const CalibrationData dref = assemble(ref);
@@ -88,11 +96,11 @@ TEST(NaturalSize, EfficientEstimatorsAndReferencingAreAtTheBound) {
       J.col(a) = (at(rot_exp(Vec3::Unit(a) * h) * v.truth.C_EK) - at(rot_exp(Vec3::Unit(a) * -h) * v.truth.C_EK)) /
                  (2.0 * h);
     }
-    out["referencing"] = normalised(at(C_on) - r_true_alignment, J * B * J.transpose());
+    out.referencing = normalised(at(C_on) - r_true_alignment, J * B * J.transpose());
     return out;
   };
   const auto out = run_monte_carlo(kRuns, 2, one, ProgressOptions{false, ""});
-  expect_standard_normal(out, "lsq_iterated");
-  expect_standard_normal(out, "onboard");
-  expect_standard_normal(out, "referencing");
+  expect_standard_normal(out, &NormalisedErrors::lsq_iterated, "lsq_iterated");
+  expect_standard_normal(out, &NormalisedErrors::onboard, "onboard");
+  expect_standard_normal(out, &NormalisedErrors::referencing, "referencing");
 }
