@@ -7,7 +7,46 @@
 #include <fstream>
 #include <stdexcept>
 
+#include <spawn.h>
+#include <sys/wait.h>
+
+extern char** environ;
+
 namespace calib::ground {
+
+namespace {
+
+// A gnuplot single-quoted string: a quote is written twice, and a line break
+// (which would end the command and start another) becomes a space.
+std::string gnuplot_quoted(const std::string& s) {
+  std::string out = "'";
+  for (const char c : s) {
+    if (c == '\'') {
+      out += "''";
+    } else if (c == '\n' || c == '\r') {
+      out += ' ';
+    } else {
+      out += c;
+    }
+  }
+  return out + "'";
+}
+
+// Runs gnuplot on a script with an argument vector, no shell in between.
+void run_gnuplot(const std::string& script) {
+  std::string prog = "gnuplot";
+  std::string arg = script;
+  char* argv[] = {prog.data(), arg.data(), nullptr};
+  pid_t pid = 0;
+  const int rc = posix_spawnp(&pid, "gnuplot", nullptr, nullptr, argv, environ);
+  if (rc != 0) throw std::runtime_error("cannot start gnuplot for " + script);
+  int status = 0;
+  if (waitpid(pid, &status, 0) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    throw std::runtime_error("gnuplot failed on " + script);
+  }
+}
+
+}  // namespace
 
 void write_convergence_plot(const std::vector<ConvergencePoint>& points, const std::string& title,
                             const std::string& csv_path, const std::string& png_path) {
@@ -28,11 +67,11 @@ void write_convergence_plot(const std::vector<ConvergencePoint>& points, const s
     std::ofstream gp(gp_path);
     if (!gp) throw std::runtime_error("cannot write " + gp_path);
     gp << "set terminal pngcairo size 900,900 font 'Sans,10' noenhanced\n"
-       << "set output '" << png_path << "'\n"
+       << "set output " << gnuplot_quoted(png_path) << "\n"
        << "set datafile separator ','\n"
        << "set key top right\n"
        << "set grid\n"
-       << "set multiplot layout 3,1 title '" << title << "'\n";
+       << "set multiplot layout 3,1 title " << gnuplot_quoted(title) << "\n";
     for (int i = 0; i < 3; ++i) {
       const int e = 3 + i, s = 6 + i;
       gp << "set ylabel 'theta" << i + 1 << " error [arcsec]'\n";
@@ -44,14 +83,15 @@ void write_convergence_plot(const std::vector<ConvergencePoint>& points, const s
         span = std::max({span, 4.0 * points[k].sigma_arcsec(i), 1.2 * std::abs(points[k].error_arcsec(i))});
       }
       gp << "set yrange [" << -span << ":" << span << "]\n"
-         << "plot '" << csv_path << "' every ::1 using 2:(3*$" << s << "):(-3*$" << s
+         << "plot " << gnuplot_quoted(csv_path) << " every ::1 using 2:(3*$" << s << "):(-3*$" << s
          << ") with filledcurves lc rgb '#c8d8f0' title '+-3 sigma (P)', \\\n"
          << "     '' every ::1 using 2:" << e << " with linespoints pt 7 ps 0.4 lc rgb '#b00000' title 'error'\n";
     }
     gp << "unset multiplot\n";
   }
-  const std::string cmd = "gnuplot '" + gp_path + "'";
-  if (std::system(cmd.c_str()) != 0) throw std::runtime_error("gnuplot failed: " + cmd);
+  std::remove(png_path.c_str());  // a PNG of an earlier run must not pass for this one
+  run_gnuplot(gp_path);
+  if (!std::ifstream(png_path)) throw std::runtime_error("gnuplot wrote no " + png_path);
 }
 
 }  // namespace calib::ground

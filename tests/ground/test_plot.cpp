@@ -1,0 +1,51 @@
+// Plots start gnuplot without a shell, and hostile paths and titles stay data.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <stdexcept>
+
+#include "calib/ground/plot.hpp"
+
+using namespace calib;
+using namespace calib::ground;
+
+namespace {
+
+std::vector<ConvergencePoint> some_points() {
+  std::vector<ConvergencePoint> pts;
+  for (int k = 1; k <= 8; ++k) {
+    ConvergencePoint p;
+    p.t_s = k;
+    p.markers = k;
+    p.error_arcsec = Vec3(1.0 / k, -1.0 / k, 2.0 / k);
+    p.sigma_arcsec = Vec3(2.0 / k, 2.0 / k, 4.0 / k);
+    pts.push_back(p);
+  }
+  return pts;
+}
+
+}  // namespace
+
+TEST(Plot, HostilePathAndTitleRunNothing) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "calib_plot_test" / "x'; touch PWNED_SHELL; echo '";
+  fs::remove_all(dir.parent_path());
+  fs::create_directories(dir);
+  const fs::path pwned = dir / "PWNED_GNUPLOT";
+  const std::string title = "t'\nsystem \"touch '" + pwned.string() + "'\"\nset title '";
+  const std::string out = (dir / "conv").string();
+  write_convergence_plot(some_points(), title, out + ".csv", out + ".png");
+  EXPECT_TRUE(fs::exists(out + ".png"));
+  EXPECT_FALSE(fs::exists(pwned));
+  EXPECT_FALSE(fs::exists("PWNED_SHELL"));
+  EXPECT_FALSE(fs::exists(dir / "PWNED_SHELL"));
+  fs::remove_all(dir.parent_path());
+}
+
+TEST(Plot, AFailedPlotIsAnError) {
+  namespace fs = std::filesystem;
+  const fs::path missing = fs::temp_directory_path() / "calib_plot_no_such_dir" / "sub" / "conv";
+  fs::remove_all(missing.parent_path().parent_path());
+  EXPECT_THROW(write_convergence_plot(some_points(), "t", missing.string() + ".csv", missing.string() + ".png"),
+               std::runtime_error);
+}
