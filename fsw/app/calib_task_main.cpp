@@ -147,6 +147,10 @@ int main(int argc, char** argv) {
   if (parsed >= 0) return parsed;
 
   const char* uri = calib::dds::ensure_cyclone_config();
+  if (const char* bad = calib::dds::cyclone_config_error()) {
+    std::fprintf(stderr, "calib-task: %s\n", bad);
+    return 1;
+  }
   // Signals are blocked before Cyclone starts its threads; one watcher takes them.
   if (!calib::dds::SignalWatcher::block()) {
     std::fputs("calib-task: cannot block SIGINT/SIGTERM\n", stderr);

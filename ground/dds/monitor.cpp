@@ -509,6 +509,10 @@ class Monitor {
 
 int run_monitor(const MonitorOptions& opt) {
   const char* uri = dds::ensure_cyclone_config();
+  if (const char* bad = dds::cyclone_config_error()) {
+    std::fprintf(stderr, "calib-ground monitor: %s\n", bad);
+    return 1;
+  }
   dds::SignalWatcher::block();
   std::printf("calib-ground monitor: domain %d, CYCLONEDDS_URI=%s%s, out dir %s\n", opt.domain, uri,
               dds::cyclone_config_from_user() ? " (user)" : " (repository config)", opt.out_dir.c_str());

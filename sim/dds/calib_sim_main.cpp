@@ -179,6 +179,10 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   const char* uri = dds::ensure_cyclone_config();
+  if (const char* bad = dds::cyclone_config_error()) {
+    std::fprintf(stderr, "calib-sim: %s\n", bad);
+    return 1;
+  }
   dds::SignalWatcher::block();  // before Cyclone's threads exist; the player's watcher takes them
   try {
     if (app.count("--seed") > 0) o.sil.seed = o.seed;
