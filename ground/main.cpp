@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "calib/common/build_info.hpp"
+#include "calib/sim/cli_checks.hpp"
 #include "calib/core/scoring.hpp"
 #include "calib/ground/estimators.hpp"
 #include "calib/ground/experiment.hpp"
@@ -151,7 +152,8 @@ void add_paper_command(CLI::App& app, PaperCommand& c) {
   c.runs = c.command
                ->add_option("--runs", c.opt.runs, "Monte Carlo variants per tracker count (default: the scenario's)")
                ->check(CLI::Range(2, 100000));
-  c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)");
+  c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)")
+               ->check(sim::unsigned_decimal());
   c.command->add_option("--threads", c.opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
   c.command->add_option("--json", c.json, "Write the rows as JSON to this file");
   c.command
@@ -187,7 +189,8 @@ void add_montecarlo_command(CLI::App& app, MonteCarloCommand& c) {
   c.runs = c.command
                ->add_option("--runs", c.opt.runs, "Monte Carlo variants per tracker count (default: the scenario's)")
                ->check(CLI::Range(2, 100000));
-  c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)");
+  c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)")
+               ->check(sim::unsigned_decimal());
   c.command->add_option("--threads", c.opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
   c.command->add_option("--n-st", c.n_st, "Tracker counts to run (default: 1 3)");
   c.command->add_flag("--referencing", c.opt.referencing, "Also geo-reference the scenario's object");
@@ -234,8 +237,9 @@ struct ConvergenceCommand {
 void add_convergence_command(CLI::App& app, ConvergenceCommand& c) {
   c.command = app.add_subcommand("convergence", "Plot one variant's onboard convergence with +-3 sigma from P");
   c.command->add_option("--scenario", c.scenario, "Scenario TOML file")->check(CLI::ExistingFile);
-  c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)");
-  c.command->add_option("--variant", c.variant, "Variant number");
+  c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)")
+               ->check(sim::unsigned_decimal());
+  c.command->add_option("--variant", c.variant, "Variant number")->check(sim::unsigned_decimal());
   c.command->add_option("--n-st", c.n_st, "Number of star trackers")->check(CLI::Range(1, 4));
   c.command->add_option("--out", c.out, "Output prefix: PREFIX.csv and PREFIX.png");
 }
@@ -251,6 +255,9 @@ int main(int argc, char** argv) {
   CLI::App app{"Ground tool of the camera / star-tracker calibration"};
   app.set_version_flag("--version", std::string("calib-ground ") + calib::version() + " (" + calib::git_describe() + ")");
   app.require_subcommand(1);
+  app.footer(
+      "Exit codes (the same convention as calib-sim and calib-task): 0 success, 1 error (a bad scenario file,\n"
+      "I/O, a failed plot), 2 bad arguments; 'monitor --help' lists the monitor's own.");
   PaperCommand paper;
   add_paper_command(app, paper);
   MonteCarloCommand montecarlo;
@@ -262,7 +269,11 @@ int main(int argc, char** argv) {
   MonitorCommand monitor(app);
 #endif
 
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help, --version: 0; a bad argument: 2, as calib-sim and calib-task
+  }
   try {
     if (*paper.command) return run_paper(paper);
 #ifdef CALIB_HAVE_MONITOR

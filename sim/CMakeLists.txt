@@ -4,6 +4,7 @@
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
 find_package(GeographicLib REQUIRED)
 find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
 
 add_library(calib_sim STATIC
   config.cpp
@@ -16,10 +17,11 @@ add_library(calib_sim STATIC
   sensors.cpp
   simulator.cpp
   sensor_noise.cpp
+  cli_checks.cpp
 )
 calib_public_headers(calib_sim sim)
 target_include_directories(calib_sim SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_link_libraries(calib_sim
-  PUBLIC calib_core calib_task
+  PUBLIC calib_core calib_task CLI11::CLI11
   PRIVATE ${GeographicLib_LIBRARIES} tomlplusplus::tomlplusplus)
 target_compile_options(calib_sim PRIVATE ${CALIB_WARNINGS})

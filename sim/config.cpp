@@ -28,6 +28,13 @@ void require(bool ok, const std::string& key, const std::string& what, double go
 }
 
 void positive(double v, const std::string& key) { require(v > 0.0, key, "a finite value > 0", v); }
+// lo < v <= hi: the upper limits keep a scenario's sample and step counts to
+// what a run can hold in memory (docs: sim/README.md, "Limits").
+void in_range(double v, double lo_excl, double hi, const std::string& key, const std::string& unit) {
+  std::ostringstream what;
+  what << lo_excl << " < value <= " << hi << unit;
+  require(v > lo_excl && v <= hi, key, what.str(), v);
+}
 void non_negative(double v, const std::string& key) {
   require(v >= 0.0, key, "a finite value >= 0", v);
 }
@@ -60,7 +67,7 @@ void validate_orbit(const OrbitConfig& orbit) {
   require(std::isfinite(orbit.raan_rad), "orbit.raan_deg", "a finite value", orbit.raan_rad);
   require(std::isfinite(orbit.arg_latitude_rad), "orbit.arg_latitude_deg", "a finite value",
           orbit.arg_latitude_rad);
-  require(orbit.step_s > 0.0 && orbit.step_s <= 60.0, "orbit.integration_step_s", "0 < step <= 60 s",
+  require(orbit.step_s >= 0.01 && orbit.step_s <= 60.0, "orbit.integration_step_s", "0.01 s <= step <= 60 s",
           orbit.step_s);
 }
 
@@ -104,14 +111,15 @@ void validate_markers(const MarkerConfig& markers) {
 void validate_imaging(const ImagingConfig& imaging) {
   require(imaging.images_per_pass >= 1 && imaging.images_per_pass <= 99, "imaging.images_per_pass",
           "1..99", imaging.images_per_pass);
-  positive(imaging.interval_s, "imaging.interval_s");
+  in_range(imaging.interval_s, 0.0, 600.0, "imaging.interval_s", " s");
   require(imaging.gap_after_image >= 0 && imaging.gap_after_image <= imaging.images_per_pass,
           "imaging.gap_after_image", "0..images_per_pass", imaging.gap_after_image);
-  non_negative(imaging.extra_gap_s, "imaging.extra_gap_s");
+  require(imaging.extra_gap_s >= 0.0 && imaging.extra_gap_s <= 3600.0, "imaging.extra_gap_s", "0..3600 s",
+          imaging.extra_gap_s);
   require(std::abs(imaging.yaw_rad) <= 0.5 * kPi, "imaging.yaw_deg", "|value| <= 90 deg",
           imaging.yaw_rad / kRadPerDeg);
   non_negative(imaging.pointing_sigma_m, "imaging.pointing_sigma_m");
-  positive(imaging.exposure_grid_s, "imaging.exposure_grid_s");
+  in_range(imaging.exposure_grid_s, 0.0, 60.0, "imaging.exposure_grid_s", " s");
 }
 
 void validate_camera(const CameraConfig& camera) {
@@ -132,16 +140,32 @@ void validate_sensors(const MisalignmentConfig& misalignment, const StarTrackerC
           "misalignment.sigma_theta_arcmin", "0..300 arcmin",
           misalignment.sigma_theta_rad / kRadPerArcmin);
 
-  require(star_tracker.count >= 1 && star_tracker.count <= 255, "star_tracker.count", "1..255",
+  require(star_tracker.count >= 1 && star_tracker.count <= 16, "star_tracker.count", "1..16",
           star_tracker.count);
-  positive(star_tracker.rate_hz, "star_tracker.rate_hz");
+  in_range(star_tracker.rate_hz, 0.0, 100.0, "star_tracker.rate_hz", " Hz");
   for (int i = 0; i < 3; ++i) non_negative(star_tracker.sigma_rad(i), "star_tracker.sigma_arcsec");
-  non_negative(star_tracker.margin_s, "star_tracker.margin_s");
+  require(star_tracker.margin_s >= 0.0 && star_tracker.margin_s <= 600.0, "star_tracker.margin_s", "0..600 s",
+          star_tracker.margin_s);
 
-  positive(gps.rate_hz, "gps.rate_hz");
+  in_range(gps.rate_hz, 0.0, 100.0, "gps.rate_hz", " Hz");
   non_negative(gps.position_sigma_m, "gps.position_sigma_m");
   non_negative(gps.velocity_sigma_m_per_s, "gps.velocity_sigma_m_per_s");
-  non_negative(gps.margin_s, "gps.margin_s");
+  require(gps.margin_s >= 0.0 && gps.margin_s <= 600.0, "gps.margin_s", "0..600 s", gps.margin_s);
+}
+
+// The samples a pass holds stay below kMaxSamplesPerPass (a sim run keeps a
+// pass in memory): rate x count x (pass duration + both margins).
+constexpr double kMaxSamplesPerPass = 2e6;
+
+void validate_samples_per_pass(const ImagingConfig& imaging, const StarTrackerConfig& star_tracker,
+                               const GpsConfig& gps) {
+  const double pass_s = (imaging.images_per_pass - 1) * imaging.interval_s + imaging.extra_gap_s;
+  const double tracker = star_tracker.rate_hz * star_tracker.count * (pass_s + 2.0 * star_tracker.margin_s);
+  const double fixes = gps.rate_hz * (pass_s + 2.0 * gps.margin_s);
+  std::ostringstream limit;
+  limit << "at most " << kMaxSamplesPerPass << " samples per pass (rate x count x pass length)";
+  require(tracker <= kMaxSamplesPerPass, "star_tracker.rate_hz", limit.str(), tracker);
+  require(fixes <= kMaxSamplesPerPass, "gps.rate_hz", limit.str(), fixes);
 }
 
 void validate_referencing(const ReferencingConfig& referencing, const std::set<std::string>& area_names,
@@ -156,7 +180,8 @@ void validate_referencing(const ReferencingConfig& referencing, const std::set<s
 }  // namespace
 
 void ScenarioConfig::validate() const {
-  require(runs >= 0, "runs", "an integer >= 0", runs);
+  // A standard deviation needs two variants; the command line's --runs has the same range.
+  require(runs >= 2 && runs <= 100000, "runs", "2..100000", runs);
   validate_epoch(eop);
   validate_orbit(orbit);
   const std::set<std::string> area_names = validate_areas(areas);
@@ -164,8 +189,12 @@ void ScenarioConfig::validate() const {
   validate_imaging(imaging);
   validate_camera(camera);
   validate_sensors(misalignment, star_tracker, gps);
+  validate_samples_per_pass(imaging, star_tracker, gps);
   const int n_markers = markers.grid_size * markers.grid_size;
   marker_list(catalogue.markers, n_markers, "catalogue.markers");
+  if (catalogue.enabled && catalogue.markers.empty()) {
+    fail("catalogue.markers", "the catalogue is enabled but lists no marker (set enabled = false for unknown markers)");
+  }
   non_negative(catalogue.sigma_per_axis_m, "catalogue.sigma_3d_rms_m");
   validate_referencing(referencing, area_names, n_markers);
 }

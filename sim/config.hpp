@@ -64,7 +64,7 @@ struct MisalignmentConfig {
 };
 
 struct StarTrackerConfig {
-  int count{1};                           // 1..255 trackers, same timestamps
+  int count{1};                           // 1..16 trackers, same timestamps
   double rate_hz{4.0};
   Vec3 sigma_rad{Vec3(5, 5, 12) * kRadPerArcsec};  // about E axes 1, 2, 3
   double margin_s{5.0};                   // samples from first exposure - margin to last + margin

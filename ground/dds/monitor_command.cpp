@@ -1,5 +1,7 @@
 #include "calib/ground/dds/monitor_command.hpp"
 
+#include "calib/sim/cli_checks.hpp"
+
 namespace calib::ground {
 
 MonitorCommand::MonitorCommand(CLI::App& app) {
@@ -9,7 +11,7 @@ MonitorCommand::MonitorCommand(CLI::App& app) {
   sub_->add_option("--out-dir", opt_.out_dir, "Directory for the CSV logs, summary.json and the plot")
       ->capture_default_str();
   sub_->add_option("--timeout", opt_.timeout_s, "End when nothing arrived for this many seconds")
-      ->check(CLI::Range(0.1, 86400.0))
+      ->check(sim::finite_in(0.1, 86400.0))
       ->capture_default_str();
   sub_->add_flag("--no-plot", no_plot_, "Do not run gnuplot");
   sub_->add_flag("--quiet", opt_.quiet, "No line per estimate");

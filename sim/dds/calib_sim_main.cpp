@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "calib/common/build_info.hpp"
+#include "calib/sim/cli_checks.hpp"
 #include "calib/dds/environment.hpp"
 #include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
@@ -155,23 +156,24 @@ int main(int argc, char** argv) {
   app.add_option("--scenario", o.sil.scenario_path, "Scenario TOML file (the paper's Table 3 by default)")
       ->check(CLI::ExistingFile)
       ->capture_default_str();
-  app.add_option("--seed", o.seed, "Random seed (default: the scenario's)");
-  app.add_option("--variant", o.sil.variant, "Monte Carlo variant index k")->capture_default_str();
+  app.add_option("--seed", o.seed, "Random seed (default: the scenario's)")->check(sim::unsigned_decimal());
+  app.add_option("--variant", o.sil.variant, "Monte Carlo variant index k")->check(sim::unsigned_decimal())->capture_default_str();
   app.add_option("--n-st", o.n_st, "Number of star trackers (default: the scenario's)")->check(CLI::Range(1, calib::kMaxTrackers));
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 230))->capture_default_str();
   app.add_option("--realtime-factor", o.realtime_factor,
                  "Pace the ticks at F x real time (gaps capped at 2 s); 0 = as fast as lock-step allows")
-      ->check(CLI::Range(0.0, 1e6));
+      ->check(sim::finite_in(0.0, 1e6));
   app.add_option("--ack-timeout-s", o.ack_timeout_s, "Bound of the wait for each tick's ack")
-      ->check(CLI::Range(0.01, 3600.0));
+      ->check(sim::finite_in(0.01, 3600.0));
   app.add_option("--discovery-timeout-s", o.discovery_timeout_s, "Bound of the wait for calib-task (and monitors)")
-      ->check(CLI::Range(0.1, 3600.0));
+      ->check(sim::finite_in(0.1, 3600.0));
   app.add_option("--wait-monitors", o.wait_monitors,
                  "Also wait until calib-task's estimate writer has matched this many readers")
       ->check(CLI::Range(0, 64));
   app.add_option("--linger-s", o.linger_s, "Keep the transient-local truth available this long after the run")
-      ->check(CLI::Range(0.0, 3600.0));
-  app.add_option("--progress-every", o.progress_every, "Print a progress line every N ticks (0: never)");
+      ->check(sim::finite_in(0.0, 3600.0));
+  app.add_option("--progress-every", o.progress_every, "Print a progress line every N ticks (0: never)")
+      ->check(CLI::Range(0, 1000000));
   app.add_flag("--quiet", o.quiet, "No progress lines");
   try {
     app.parse(argc, argv);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
 
@@ -121,7 +122,7 @@ TEST(Scenario, WrongTypeIsNamedWithItsLine) {
 TEST(Scenario, OutOfRangeValueIsNamedWithItsLine) {
   const std::string e = error_of(edited("interval_s", "interval_s = -7.0"));
   EXPECT_TRUE(contains(e, "imaging.interval_s")) << e;
-  EXPECT_TRUE(contains(e, "> 0")) << e;
+  EXPECT_TRUE(contains(e, "0 < value <= 600 s")) << e;
   EXPECT_TRUE(contains(e, "bad.toml:" + std::to_string(line_of(edited("interval_s", "interval_s = -7.0"), "interval_s")) + ":")) << e;
   const std::string e2 = error_of(edited("sigma_arcsec", "sigma_arcsec = [5.0, 5.0]"));
   EXPECT_TRUE(contains(e2, "star_tracker.sigma_arcsec")) << e2;
@@ -130,6 +131,41 @@ TEST(Scenario, OutOfRangeValueIsNamedWithItsLine) {
   EXPECT_TRUE(contains(e3, "referencing.area")) << e3;
   const std::string e4 = error_of(edited("for_calibration", "for_calibration = [1, 17]"));
   EXPECT_TRUE(contains(e4, "markers.for_calibration")) << e4;
+}
+
+// Every rate, count and step has an upper limit, checked at load: values that
+// used to end in std::bad_alloc, or in a table of zeros, are named with their line.
+TEST(Scenario, RatesCountsAndStepsHaveUpperLimits) {
+  struct Case {
+    const char* line_start;
+    const char* with;
+    const char* key;
+  };
+  const Case cases[] = {
+      {"rate_hz = 4.0", "rate_hz = 1e9", "star_tracker.rate_hz"},
+      {"rate_hz = 2.0", "rate_hz = 1e9", "gps.rate_hz"},
+      {"integration_step_s", "integration_step_s = 1e-9", "orbit.integration_step_s"},
+      {"interval_s", "interval_s = 1e9", "imaging.interval_s"},
+      {"runs", "runs = 1000000000", "runs"},
+      {"runs", "runs = 0", "runs"},
+      {"runs", "runs = 1", "runs"},
+      {"markers = [1, 16]", "markers = []", "catalogue.markers"},
+  };
+  for (const Case& c : cases) {
+    const std::string text = edited(c.line_start, c.with);
+    const std::string e = error_of(text);
+    EXPECT_TRUE(contains(e, std::string("bad.toml:") + std::to_string(line_of(text, c.with)) + ": " + c.key + ":"))
+        << c.with << " -> " << e;
+  }
+}
+
+// 100 Hz x 16 trackers is within each limit, but not within the samples a pass may hold.
+TEST(Scenario, SamplesPerPassAreBounded) {
+  std::string text = edited("rate_hz = 4.0", "rate_hz = 100.0");
+  text = std::regex_replace(text, std::regex("\ncount = 1"), "\ncount = 16");
+  text = std::regex_replace(text, std::regex("\ninterval_s = 7.0"), "\ninterval_s = 600.0");
+  const std::string e = error_of(text);
+  EXPECT_TRUE(contains(e, "star_tracker.rate_hz: expected at most 2e+06 samples per pass")) << e;
 }
 
 TEST(Scenario, BadAreaIsNamedByIndex) {

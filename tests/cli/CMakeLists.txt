@@ -1,0 +1,6 @@
+# The command lines of the three programs (label cli): bad values refused
+# with exit code 2 and the option named.
+add_test(NAME cli.bad_values_are_refused
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_values.sh
+          $<TARGET_FILE:calib-task> $<TARGET_FILE:calib-sim> $<TARGET_FILE:calib-ground>)
+set_tests_properties(cli.bad_values_are_refused PROPERTIES TIMEOUT 120 LABELS cli)

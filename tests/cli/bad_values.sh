@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Every time, size and id option of the three programs refuses NaN, infinities,
+# negative ids and seeds and out-of-range values with exit code 2 and the
+# option named, before anything runs (CLI11's Range alone lets NaN through,
+# and "-1" into an unsigned option wraps to 2^64 - 1).
+#   bad_values.sh CALIB_TASK CALIB_SIM CALIB_GROUND
+set -uo pipefail
+TASK=$1 SIM=$2 GROUND=$3
+OUT=$(mktemp -d)
+trap 'rm -rf "$OUT"' EXIT
+fail=0
+# expect_refused WHAT_STDERR_NAMES COMMAND...
+expect_refused() {
+  local names=$1; shift
+  timeout 20 "$@" >"$OUT/out" 2>"$OUT/err"
+  local rc=$?
+  if [ "$rc" -ne 2 ] || ! grep -qF -- "$names" "$OUT/err"; then
+    echo "FAIL: $* -> exit $rc (want 2, stderr naming '$names'):"; head -n 3 "$OUT/err"; fail=1
+  else
+    echo "ok: refused: ${*:2}"
+  fi
+}
+for v in nan inf -inf 1e400; do
+  expect_refused --discovery-timeout-s "$SIM" --discovery-timeout-s "$v"
+  expect_refused --ack-timeout-s "$SIM" --ack-timeout-s "$v"
+  expect_refused --linger-s "$SIM" --linger-s "$v"
+  expect_refused --realtime-factor "$SIM" --realtime-factor "$v"
+  expect_refused --timeout "$GROUND" monitor --timeout "$v"
+  for o in --idle-timeout-s --stall-s --sample-wait-s --health-period-s --linger-s; do
+    expect_refused "$o" "$TASK" "$o" "$v"
+  done
+done
+expect_refused --seed "$SIM" --seed -1
+expect_refused --variant "$SIM" --variant -1
+expect_refused --progress-every "$SIM" --progress-every -5
+expect_refused --seed "$GROUND" convergence --seed -1
+expect_refused --variant "$GROUND" convergence --variant -1
+expect_refused --seed "$GROUND" paper --table 3 --seed -1
+expect_refused --seed "$GROUND" montecarlo --scenario /dev/null --seed -1
+expect_refused --runs "$GROUND" paper --table 3 --runs 1
+expect_refused --runs "$GROUND" paper --table 3 --runs 0
+expect_refused --domain "$TASK" --domain -1
+expect_refused --domain "$SIM" --domain 231
+expect_refused --domain "$GROUND" monitor --domain 231
+exit $fail
