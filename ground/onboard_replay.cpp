@@ -28,6 +28,7 @@ ReplayResult replay_task(const sim::VariantData& v, const TaskConfig& config, bo
   sim::PlaybackCursor cursor;
   const TaskSink sink{*task};
   for (const double tick : sim::rig_tick_times(v, config.max_wait_s)) {
+    task->begin_tick(tick);
     sim::deliver_until(v, tick, cursor, sink);
     task->step(tick);
     if (keep_history && task->has_new_estimate()) out.history.push_back(task->estimate());

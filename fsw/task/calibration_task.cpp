@@ -55,6 +55,7 @@ Status CalibrationTask::init(const TaskConfig& config) {
   n_catalogue_ = 0;
   have_cji_ = false;
   have_tick_ = false;
+  have_next_tick_ = false;
   new_estimate_ = false;
 
   estimate_ = CalibrationEstimate{};
@@ -116,7 +117,12 @@ TaskRejectReason CalibrationTask::reject(InputCounters& c, TaskRejectReason r) {
 }
 
 bool CalibrationTask::too_far_ahead(double t) const {
-  return have_tick_ && t - health_.last_tick_s > config_.max_lead_s;
+  return have_next_tick_ && t - next_tick_s_ > config_.max_lead_s;
+}
+
+void CalibrationTask::begin_tick(double tick_s) {
+  next_tick_s_ = tick_s;
+  have_next_tick_ = std::isfinite(tick_s);
 }
 
 TaskRejectReason CalibrationTask::check(const StarTrackerSample& s) const {
@@ -264,6 +270,7 @@ void CalibrationTask::refresh_levels() {
 
 Status CalibrationTask::step(double tick_time_s) {
   new_estimate_ = false;
+  have_next_tick_ = false;  // the announcement covered this tick's inputs only
   if (!initialised_) {
     ++health_.ticks_rejected;
     return Status::kNotInitialised;

@@ -43,12 +43,12 @@ struct TaskConfig {
   // A centroid not resolved by the first tick at or after t_exposure + max_wait_s
   // is rejected (kTimedOut); also the history kept behind the tick.
   double max_wait_s{10.0};
-  // An input stamped more than max_lead_s after the last tick is rejected
-  // (kTooFarAhead): one wild time stamp would otherwise make every later sample
-  // of that sensor "out of order". Not applied before the first tick. Inputs of
-  // tick T arrive before step(T), when the last tick may be an orbit earlier (the
-  // next imaging pass), so the bound is a day, not seconds.
-  double max_lead_s{86400.0};
+  // An input stamped more than max_lead_s after the tick it arrives for
+  // (begin_tick) is rejected (kTooFarAhead): one wild time stamp would otherwise
+  // make every later sample of that sensor "out of order". Every sample of tick
+  // T is stamped at or before T (sim/playback.hpp), so the bound only has to
+  // cover clock offsets between the sensors and the task.
+  double max_lead_s{1.0};
 
   [[nodiscard]] Status validate() const;
 };
@@ -140,6 +140,13 @@ class CalibrationTask {
     return TaskRejectReason::kNone;
   }
 
+  // Announces the tick the inputs that follow arrive for: the next step(tick_s).
+  // From here until that step, an input stamped more than max_lead_s after
+  // tick_s is refused (kTooFarAhead) and does not advance its stream, so it
+  // cannot block the samples after it. Without an announcement (a caller that
+  // never calls this) there is no lead check. A non-finite tick_s announces nothing.
+  void begin_tick(double tick_s);
+
   // Advances the task to the sim-clock time tick_time_s (non-decreasing). Refused
   // (and counted in ticks_rejected) before init, for a non-finite or a backwards tick.
   Status step(double tick_time_s);
@@ -196,6 +203,8 @@ class CalibrationTask {
   bool have_cji_{false};
 
   bool have_tick_{false};
+  double next_tick_s_{0.0};  // begin_tick's announcement, valid while have_next_tick_
+  bool have_next_tick_{false};
   bool new_estimate_{false};
   CalibrationEstimate estimate_{};
   TaskHealth health_{};
@@ -203,7 +212,7 @@ class CalibrationTask {
 
 // Hands every sample to task.on_input(): the sink of sim::deliver_until for the
 // in-process replay (ground::replay_task) and the benchmarks, and what
-// calib-task feeds its staged samples through.
+// calib-task feeds its staged samples through (each tick after begin_tick).
 struct TaskSink {
   CalibrationTask& task;
   template <InputSample S>

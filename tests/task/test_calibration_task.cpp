@@ -70,6 +70,7 @@ class TaskTest : public ::testing::Test {
     std::size_t next = 0;
     for (int i = 0;; ++i) {
       const double T = sc.t_c + opts.t_begin + i * 0.1;
+      task->begin_tick(T);
       while (next < ev.size() && ev[next].t <= T) test::feed(*task, ev[next++]);
       inject(*task, T);
       task->step(T);
@@ -241,7 +242,8 @@ TEST_F(TaskTest, InputRejectionsAreCountedAndLeaveTheEstimateUnchanged) {
     s.tracker_id = 255;
     EXPECT_EQ(task.on_input(s), R::kBadTrackerId);
     EXPECT_EQ(task.on_input(st(T - 5.0)), R::kOutOfOrder);
-    EXPECT_EQ(task.on_input(st(T + 86401.0)), R::kTooFarAhead);  // max_lead_s one day
+    EXPECT_EQ(task.on_input(st(T + 1.001)), R::kTooFarAhead);  // max_lead_s 1 s after the announced tick
+    EXPECT_EQ(task.on_input(st(T + 80000.0)), R::kTooFarAhead);  // was accepted (one day) and blocked the stream
     s = st(T);
     s.t_s = NAN;
     EXPECT_EQ(task.on_input(s), R::kNonFinite);
@@ -283,8 +285,8 @@ TEST_F(TaskTest, InputRejectionsAreCountedAndLeaveTheEstimateUnchanged) {
   EXPECT_EQ(count(h.star_tracker, R::kNonUnitQuaternion), 1u);
   EXPECT_EQ(count(h.star_tracker, R::kBadTrackerId), 2u);
   EXPECT_EQ(count(h.star_tracker, R::kOutOfOrder), 1u);
-  EXPECT_EQ(count(h.star_tracker, R::kTooFarAhead), 1u);
-  EXPECT_EQ(h.star_tracker.rejected_total, 7u);
+  EXPECT_EQ(count(h.star_tracker, R::kTooFarAhead), 2u);
+  EXPECT_EQ(h.star_tracker.rejected_total, 8u);
   EXPECT_EQ(count(h.gps, R::kNonFinite), 2u);
   EXPECT_EQ(count(h.gps, R::kOutOfOrder), 1u);
   EXPECT_EQ(count(h.gps, R::kTooFarAhead), 1u);
