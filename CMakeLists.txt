@@ -29,6 +29,20 @@ if(CALIB_WERROR)
   list(APPEND CALIB_WARNINGS -Werror)
 endif()
 
+# Sanitizer builds (docs/testing.md): CALIB_SANITIZE compiles everything with
+# AddressSanitizer and UndefinedBehaviorSanitizer (the CI runs the whole suite
+# so); CALIB_FUZZ (clang) adds libFuzzer's coverage instrumentation and makes
+# the tests/fuzz harnesses fuzzers.
+option(CALIB_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+option(CALIB_FUZZ "Build tests/fuzz as libFuzzer fuzzers (clang; implies CALIB_SANITIZE)" OFF)
+if(CALIB_SANITIZE OR CALIB_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(CALIB_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 # Include roots with a project prefix, one per library: calib_public_headers(T P [DIR])
 # links every header of DIR (default: the calling folder) into BUILD/include/T/calib/P/, and
 # makes that T's only public include directory. A target therefore sees
