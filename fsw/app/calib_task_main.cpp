@@ -1,9 +1,10 @@
 // calib-task: the flight calibration task as a DDS process (fsw/app/task_node.hpp).
 //
-//   calib-task [--domain N] [--idle-timeout-s S] [--stall-s S] [--sample-wait-s S]
-//              [--health-period-s S] [--linger-s S] [--serve] [--quiet]
+//   calib-task [--domain N] [--security DIR] [--idle-timeout-s S] [--stall-s S]
+//              [--sample-wait-s S] [--health-period-s S] [--linger-s S] [--serve] [--quiet]
 //
-// Exit codes: 0 end of run or SIGINT/SIGTERM, 1 DDS or setup error, 2 bad
+// Exit codes: 0 end of run or SIGINT/SIGTERM, 1 DDS or setup error (also a
+// participant refused by DDS Security), 2 bad
 // arguments, 3 idle timeout (no tick for --idle-timeout-s).
 //
 // Its configuration (camera model f*, C*_EK, Earth orientation, tracker count,
@@ -19,6 +20,7 @@
 #include "calib/app/task_node.hpp"
 #include "calib/common/build_info.hpp"
 #include "calib/dds/environment.hpp"
+#include "calib/dds/security.hpp"
 #include "calib/dds/signals.hpp"
 
 namespace {
@@ -30,6 +32,8 @@ void usage(std::FILE* f) {
   std::fputs(
       "usage: calib-task [options]\n"
       "  --domain N           DDS domain id (default 0)\n"
+      "  --security DIR       DDS Security with the role 'task' of the PKI in DIR (docs/security.md);\n"
+      "                       default $CALIB_DDS_SECURITY; unset or empty: plain (no security)\n"
       "  --idle-timeout-s S   exit (code 3) when no tick came for S seconds; 0 = never (default 60)\n"
       "  --stall-s S          report the link as stalled after S s without a tick mid-run (default 2)\n"
       "  --sample-wait-s S    bound of the wait for a tick's samples (default 5)\n"
@@ -88,6 +92,11 @@ bool parse_argument(int argc, char** argv, int& i, calib::app::TaskNodeOptions& 
     opt.verbose = false;
     return true;
   }
+  if (std::strcmp(a, "--security") == 0) {
+    ++i;
+    opt.security.dir = v;
+    return v != nullptr;
+  }
   if (std::strcmp(a, "--domain") == 0) {
     long n = 0;
     ++i;
@@ -143,6 +152,7 @@ int exit_code(calib::app::ExitReason why) {
 
 int main(int argc, char** argv) {
   calib::app::TaskNodeOptions opt;
+  opt.security.dir = calib::dds::security_dir_from_env();
   const int parsed = parse_options(argc, argv, opt);
   if (parsed >= 0) return parsed;
 
@@ -153,8 +163,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (opt.verbose) {
-    std::printf("calib-task: domain %d, CYCLONEDDS_URI=%s%s\n", static_cast<int>(opt.domain), uri,
-                calib::dds::cyclone_config_from_user() ? " (user)" : " (repository config)");
+    std::printf("calib-task: domain %d, CYCLONEDDS_URI=%s%s, security %s\n", static_cast<int>(opt.domain), uri,
+                calib::dds::cyclone_config_from_user() ? " (user)" : " (repository config)",
+                opt.security.enabled() ? opt.security.dir : "off");
     std::fflush(stdout);
   }
   if (!g_node.init(opt)) return 1;

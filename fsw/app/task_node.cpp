@@ -41,7 +41,7 @@ void TaskNode::set_state(LinkState s) {
 
 bool TaskNode::init(const TaskNodeOptions& opt) {
   opt_ = opt;
-  dds_return_t rc = node_.create(opt.domain);
+  dds_return_t rc = node_.create(opt.domain, opt.security);
   if (!node_.participant().ok()) {
     std::fprintf(stderr, "calib-task: cannot create a participant on domain %d: %s\n", static_cast<int>(opt.domain),
                  dds_strretcode(rc));

@@ -42,6 +42,7 @@ struct TaskNodeOptions {
   double linger_s{0.0};          // after the end of a run, keep serving (transient-local data) this long
   bool serve{false};             // after the end of a run, wait for the next one instead of exiting
   bool verbose{true};
+  dds::SecurityIdentity security{nullptr, dds::SecurityRole::kTask};  // --security DIR (docs/security.md)
 };
 
 enum class ExitReason : std::uint8_t { kEndOfRun, kSignal, kIdleTimeout, kError };

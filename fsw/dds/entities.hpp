@@ -48,6 +48,8 @@ class Participant : public Entity {
  public:
   Participant() = default;
   explicit Participant(dds_domainid_t domain) : Entity(dds_create_participant(domain, nullptr, nullptr)) {}
+  // With participant QoS (e.g. the DDS Security properties of security.hpp); Cyclone copies it.
+  Participant(dds_domainid_t domain, const dds_qos_t* qos) : Entity(dds_create_participant(domain, qos, nullptr)) {}
 };
 
 class Topic : public Entity {

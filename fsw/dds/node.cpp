@@ -17,9 +17,9 @@ dds_return_t first_error(std::initializer_list<const Entity*> entities) {
   return DDS_RETCODE_OK;
 }
 
-dds_return_t NodeCore::create(dds_domainid_t domain) {
-  participant_ = Participant(domain);
-  if (!participant_.ok()) return participant_.error();
+dds_return_t NodeCore::create(dds_domainid_t domain, const SecurityIdentity& security) {
+  const dds_return_t rc = create_participant(domain, security, participant_);
+  if (rc != DDS_RETCODE_OK) return rc;
   guard_ = GuardCondition(participant_);
   waitset_ = WaitSet(participant_);
   return first_error({&guard_, &waitset_});

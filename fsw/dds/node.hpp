@@ -14,6 +14,7 @@
 
 #include <dds/dds.h>
 #include "calib/dds/entities.hpp"
+#include "calib/dds/security.hpp"
 
 namespace calib::dds {
 
@@ -86,8 +87,10 @@ dds_return_t create_ports(const Participant& p, Ports&... ports) {
 class NodeCore {
  public:
   // DDS_RETCODE_OK, or the error of the first entity that could not be created
-  // (participant().ok() tells whether it was the participant).
-  dds_return_t create(dds_domainid_t domain);
+  // (participant().ok() tells whether it was the participant). The participant
+  // is plain, or has `security`'s identity (security.hpp; a refusal is
+  // explained on stderr there).
+  dds_return_t create(dds_domainid_t domain, const SecurityIdentity& security = {});
   // Attaches the conditions (tags 0, 1, ... in order), then the guard.
   dds_return_t attach(std::initializer_list<const Entity*> conditions) const;
 

@@ -120,7 +120,7 @@ class Monitor {
 
  private:
   bool create() {
-    dds_return_t rc = node_.create(opt_.domain);
+    dds_return_t rc = node_.create(opt_.domain, dds::SecurityIdentity{opt_.security_dir.c_str(), dds::SecurityRole::kMonitor});
     if (!node_.participant().ok()) {
       std::cerr << "calib-ground monitor: cannot create a participant on domain " << opt_.domain << ": "
                 << dds_strretcode(rc) << "\n";
@@ -510,8 +510,9 @@ class Monitor {
 int run_monitor(const MonitorOptions& opt) {
   const char* uri = dds::ensure_cyclone_config();
   dds::SignalWatcher::block();
-  std::printf("calib-ground monitor: domain %d, CYCLONEDDS_URI=%s%s, out dir %s\n", opt.domain, uri,
-              dds::cyclone_config_from_user() ? " (user)" : " (repository config)", opt.out_dir.c_str());
+  std::printf("calib-ground monitor: domain %d, CYCLONEDDS_URI=%s%s, security %s, out dir %s\n", opt.domain, uri,
+              dds::cyclone_config_from_user() ? " (user)" : " (repository config)",
+              opt.security_dir.empty() ? "off" : opt.security_dir.c_str(), opt.out_dir.c_str());
   std::fflush(stdout);
   try {
     auto m = std::make_unique<Monitor>(opt);

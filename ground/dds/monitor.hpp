@@ -13,6 +13,7 @@ namespace calib::ground {
 
 struct MonitorOptions {
   int domain{0};
+  std::string security_dir;      // DDS Security PKI (role `monitor`); empty: plain (docs/security.md)
   std::string out_dir{"sil_out"};
   double timeout_s{30.0};        // end when no sample arrived for this long
   double truth_wait_s{1.0};      // at the end, wait this long for a missing truth sample

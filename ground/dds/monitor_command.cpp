@@ -1,11 +1,17 @@
 #include "calib/ground/dds/monitor_command.hpp"
 
+#include "calib/dds/security.hpp"
+
 namespace calib::ground {
 
 MonitorCommand::MonitorCommand(CLI::App& app) {
   sub_ = app.add_subcommand("monitor", "Subscribe to calib-task's estimate and health and the sim's truth over DDS; "
                                        "log CSV, print a summary and a convergence plot");
   sub_->add_option("--domain", opt_.domain, "DDS domain id")->check(CLI::Range(0, 230));
+  sub_->add_option("--security", opt_.security_dir,
+                   "DDS Security: the PKI directory whose role 'monitor' this process takes (docs/security.md); "
+                   "empty: plain (no security)")
+      ->envname(dds::kSecurityEnv);
   sub_->add_option("--out-dir", opt_.out_dir, "Directory for the CSV logs, summary.json and the plot")
       ->capture_default_str();
   sub_->add_option("--timeout", opt_.timeout_s, "End when nothing arrived for this many seconds")

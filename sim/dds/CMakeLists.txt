@@ -4,7 +4,7 @@
 find_package(CycloneDDS REQUIRED)
 find_package(CLI11 REQUIRED)
 
-add_library(calib_sil STATIC sil_run.cpp lockstep_player.cpp)
+add_library(calib_sil STATIC sil_run.cpp lockstep_player.cpp operator_process.cpp)
 calib_public_headers(calib_sil sim/dds)
 target_link_libraries(calib_sil PUBLIC calib_sim calib_dds)
 target_compile_options(calib_sil PRIVATE ${CALIB_WARNINGS})

@@ -1,8 +1,13 @@
 // calib-sim: plays one variant of a scenario over DDS to calib-task, in
 // lock-step (docs/dds.md): the samples of tick k, then SimTick k with the
 // cumulative sample counts, then wait for TickAck k before tick k+1.
+// With --security DIR (default $CALIB_DDS_SECURITY) its participant has role
+// `sim`, and it starts itself once more per run as `calib-sim
+// --operator-stdin`, the participant with role `operator` that alone may
+// write config and catalogue (sim/dds/operator_process.hpp; docs/security.md).
 //
-// Exit codes: 0 done (every tick acknowledged OK), 1 setup error, 2 bad
+// Exit codes: 0 done (every tick acknowledged OK), 1 setup error (also a
+// participant refused by DDS Security), 2 bad
 // arguments, 3 task not ready in time, 4 ack timeout, 5 done but some ticks
 // were not acknowledged OK, 130 interrupted (SIGINT/SIGTERM).
 #include <CLI/CLI.hpp>
@@ -13,13 +18,16 @@
 #include <exception>
 #include <string>
 #include <thread>
+#include <unistd.h>
 
 #include "calib/common/build_info.hpp"
 #include "calib/dds/environment.hpp"
 #include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
+#include "calib/dds/security.hpp"
 #include "calib/dds/signals.hpp"
 #include "calib/sim/dds/lockstep_player.hpp"
+#include "calib/sim/dds/operator_process.hpp"
 #include "calib/sim/dds/sil_run.hpp"
 
 using namespace calib;
@@ -31,6 +39,7 @@ struct Options {
   std::uint64_t seed{0};
   int n_st{0};
   int domain{0};
+  std::string security_dir;
   double realtime_factor{0.0};
   double ack_timeout_s{10.0};
   double discovery_timeout_s{30.0};
@@ -38,7 +47,15 @@ struct Options {
   double linger_s{0.0};
   int progress_every{200};
   bool quiet{false};
+  bool operator_stdin{false};
 };
+
+// This executable, for the operator process of a secure run.
+std::string self_exe() {
+  char buf[4096];
+  const ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
+  return n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : std::string();
+}
 
 void say(const Options& o, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
 void say(const Options& o, const char* fmt, ...) {
@@ -59,6 +76,9 @@ int wait_for_task(const Options& o, sil::LockStepPlayer& player, const dds::Sign
   switch (player.wait_ready(o.discovery_timeout_s, o.wait_monitors, &signals)) {
     case sil::LockStepPlayer::Wait::kOk: break;
     case sil::LockStepPlayer::Wait::kInterrupted: return 130;
+    case sil::LockStepPlayer::Wait::kSetupFailed:
+      std::fprintf(stderr, "calib-sim: the operator process could not publish the run set-up (its reason above)\n");
+      return 1;
     case sil::LockStepPlayer::Wait::kTimeout:
       std::fprintf(stderr, "calib-sim: calib-task not ready within %.1f s (%s; %d monitor(s) wanted)\n",
                    o.discovery_timeout_s, player.readiness().c_str(), o.wait_monitors);
@@ -80,6 +100,7 @@ int play_tick(const Options& o, const sil::SilRun& run, std::size_t k, sil::Lock
   switch (player.wait_ack(seq, o.ack_timeout_s, &signals)) {
     case sil::LockStepPlayer::Wait::kOk: break;
     case sil::LockStepPlayer::Wait::kInterrupted: return 130;
+    case sil::LockStepPlayer::Wait::kSetupFailed: return 1;
     case sil::LockStepPlayer::Wait::kTimeout:
       std::fprintf(stderr, "calib-sim: no ack for tick %u (t = %.3f s) within %.1f s\n", seq, run.ticks[k],
                    o.ack_timeout_s);
@@ -122,7 +143,7 @@ int play_ticks(const Options& o, const sil::SilRun& run, sil::LockStepPlayer& pl
 }
 
 int play(const Options& o, const sil::SilRun& run) {
-  sil::LockStepPlayer player(o.domain);
+  sil::LockStepPlayer player(o.domain, o.security_dir, self_exe());
   dds::SignalWatcher signals;
   signals.start(player.guard());
   const std::uint32_t run_id = player.start_run(run);
@@ -159,6 +180,10 @@ int main(int argc, char** argv) {
   app.add_option("--variant", o.sil.variant, "Monte Carlo variant index k")->capture_default_str();
   app.add_option("--n-st", o.n_st, "Number of star trackers (default: the scenario's)")->check(CLI::Range(1, calib::kMaxTrackers));
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 230))->capture_default_str();
+  app.add_option("--security", o.security_dir,
+                 "DDS Security: the PKI directory whose roles 'sim' and 'operator' this process takes "
+                 "(docs/security.md); empty: plain (no security)")
+      ->envname(dds::kSecurityEnv);
   app.add_option("--realtime-factor", o.realtime_factor,
                  "Pace the ticks at F x real time (gaps capped at 2 s); 0 = as fast as lock-step allows")
       ->check(CLI::Range(0.0, 1e6));
@@ -173,6 +198,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 3600.0));
   app.add_option("--progress-every", o.progress_every, "Print a progress line every N ticks (0: never)");
   app.add_flag("--quiet", o.quiet, "No progress lines");
+  app.add_flag("--operator-stdin", o.operator_stdin,
+               "Internal (secure runs): publish the run set-up read from stdin as role 'operator', until stdin closes");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -180,12 +207,14 @@ int main(int argc, char** argv) {
   }
   const char* uri = dds::ensure_cyclone_config();
   dds::SignalWatcher::block();  // before Cyclone's threads exist; the player's watcher takes them
+  if (o.operator_stdin) return sil::run_operator_stdin(o.domain, o.security_dir);
   try {
     if (app.count("--seed") > 0) o.sil.seed = o.seed;
     if (app.count("--n-st") > 0) o.sil.n_st = o.n_st;
     if (!o.quiet) {
-      std::printf("calib-sim: domain %d, CYCLONEDDS_URI=%s%s\n", o.domain, uri,
-                  dds::cyclone_config_from_user() ? " (user)" : " (repository config)");
+      std::printf("calib-sim: domain %d, CYCLONEDDS_URI=%s%s, security %s\n", o.domain, uri,
+                  dds::cyclone_config_from_user() ? " (user)" : " (repository config)",
+                  o.security_dir.empty() ? "off" : o.security_dir.c_str());
       std::fflush(stdout);
     }
     const sil::SilRun run = sil::make_sil_run(o.sil);

@@ -10,6 +10,8 @@
 #include "calib/dds/inputs.hpp"
 #include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
+#include "calib/dds/security.hpp"
+#include "calib/sim/dds/operator_process.hpp"
 
 namespace calib::sil {
 
@@ -37,8 +39,8 @@ struct LockStepPlayer::Impl {
   dds::NodeCore node;
   PerInput<Output> outputs;
   dds::WriterPort<calib_msg_SimTick> w_tick;
-  dds::WriterPort<calib_msg_CalibrationConfig> w_cfg;
-  dds::WriterPort<calib_msg_MarkerCatalogue> w_cat;
+  dds::WriterPort<calib_msg_CalibrationConfig> w_cfg;  // plain runs only
+  dds::WriterPort<calib_msg_MarkerCatalogue> w_cat;    // plain runs only
   dds::WriterPort<calib_msg_Truth> w_truth;
   dds::ReaderPort<calib_msg_TickAck, 16> r_ack;
   dds::ReaderPort<calib_msg_TaskHealth, 8> r_health;
@@ -52,18 +54,38 @@ struct LockStepPlayer::Impl {
   std::uint8_t last_ack_status{0};
   std::uint32_t estimate_readers{0};
 
-  explicit Impl(int domain) {
-    const dds_return_t rc = node.create(static_cast<dds_domainid_t>(domain));
+  int domain;
+  std::string security_dir;
+  std::string operator_exe;
+  OperatorProcess operator_process;  // secure runs only
+
+  Impl(int domain_id, const std::string& security, const std::string& op_exe)
+      : domain(domain_id), security_dir(security), operator_exe(op_exe) {
+    const dds::SecurityIdentity id{security_dir.c_str(), dds::SecurityRole::kSim};
+    const dds_return_t rc = node.create(static_cast<dds_domainid_t>(domain), id);
     if (!node.participant().ok()) {
       throw std::runtime_error("cannot create a participant on domain " + std::to_string(domain) + ": " +
                                dds_strretcode(rc));
     }
     check(rc, "DDS entity creation failed");
     const dds::Participant& p = node.participant();
-    check(dds::create_ports(p, w_tick, w_cfg, w_cat, w_truth, r_ack, r_health), "DDS entity creation failed");
+    check(dds::create_ports(p, w_tick, w_truth, r_ack, r_health), "DDS entity creation failed");
+    if (!secure()) check(dds::create_ports(p, w_cfg, w_cat), "DDS entity creation failed");
     check(std::apply([&](auto&... out) { return dds::create_ports(p, out.port...); }, outputs),
           "DDS entity creation failed");
     check(node.attach({&r_ack.data, &r_health.data}), "waitset attach failed");
+  }
+
+  [[nodiscard]] bool secure() const { return !security_dir.empty(); }
+
+  // Config and catalogue: ours to write in a plain run, the operator's in a secure one.
+  void publish_setup(const calib_msg_CalibrationConfig& cfg, const calib_msg_MarkerCatalogue& cat) {
+    if (secure()) {
+      if (operator_exe.empty()) throw std::runtime_error("secure run without an operator executable");
+      operator_process.start(operator_exe, domain, security_dir, cfg, cat);
+    } else if (w_cat.write(cat) != DDS_RETCODE_OK || w_cfg.write(cfg) != DDS_RETCODE_OK) {
+      throw std::runtime_error("cannot publish the run set-up");
+    }
   }
 
   template <class Sample>
@@ -98,7 +120,8 @@ struct LockStepPlayer::Impl {
   }
 };
 
-LockStepPlayer::LockStepPlayer(int domain) : d_(std::make_unique<Impl>(domain)) {}
+LockStepPlayer::LockStepPlayer(int domain, const std::string& security_dir, const std::string& operator_exe)
+    : d_(std::make_unique<Impl>(domain, security_dir, operator_exe)) {}
 LockStepPlayer::~LockStepPlayer() = default;
 
 const dds::Participant& LockStepPlayer::participant() const { return d_->node.participant(); }
@@ -136,10 +159,8 @@ std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   truth.focal_length_model = run.v.truth.focal_length_model_m;
   truth.ticks = static_cast<std::uint32_t>(run.ticks.size());
   std::snprintf(truth.scenario, sizeof truth.scenario, "%s", run.cfg.name.c_str());
-  if (d.w_truth.write(truth) != DDS_RETCODE_OK || d.w_cat.write(*cat) != DDS_RETCODE_OK ||
-      d.w_cfg.write(*cfg) != DDS_RETCODE_OK) {
-    throw std::runtime_error("cannot publish the run set-up");
-  }
+  if (d.w_truth.write(truth) != DDS_RETCODE_OK) throw std::runtime_error("cannot publish the run set-up");
+  d.publish_setup(*cfg, *cat);
   return d.run_id;
 }
 
@@ -151,6 +172,7 @@ LockStepPlayer::Wait LockStepPlayer::wait_ready(double timeout_s, int monitors, 
     const bool monitors_ok = monitors <= 0 || d.estimate_readers >= static_cast<std::uint32_t>(monitors);
     if (d.ready && d.writers_matched() && monitors_ok) return Wait::kOk;
     if (d.interrupted(signals)) return Wait::kInterrupted;
+    if (d.secure() && d.operator_process.failed()) return Wait::kSetupFailed;
     if (dds::wall_now() > deadline) return Wait::kTimeout;
     (void)d.node.waitset().wait(DDS_MSECS(50));
   }
@@ -201,7 +223,7 @@ LockStepPlayer::Wait LockStepPlayer::wait_ack(std::uint32_t seq, double timeout_
 
 void LockStepPlayer::flush(dds_duration_t timeout) const {
   (void)d_->w_truth.writer.wait_for_acks(timeout);
-  (void)d_->w_cfg.writer.wait_for_acks(timeout);
+  if (!d_->secure()) (void)d_->w_cfg.writer.wait_for_acks(timeout);
   (void)d_->w_tick.writer.wait_for_acks(timeout);
 }
 

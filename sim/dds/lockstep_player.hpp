@@ -3,7 +3,7 @@
 // calib-sim is a command line around it; the node's no-heap test and the
 // latency benchmark drive calib-task with it.
 //
-//   LockStepPlayer p(domain);
+//   LockStepPlayer p(domain, security_dir);
 //   p.start_run(run);                      // config, catalogue, truth (transient-local)
 //   p.wait_ready(timeout, monitors);       // TickAck(seq 0, READY) + writers matched
 //   for k: p.publish_samples(k); p.publish_tick(k); p.wait_ack(k + 1, timeout);
@@ -21,10 +21,17 @@ namespace calib::sil {
 
 class LockStepPlayer {
  public:
-  enum class Wait : std::uint8_t { kOk, kTimeout, kInterrupted };
+  // kSetupFailed: the operator process (secure runs) ended with an error.
+  enum class Wait : std::uint8_t { kOk, kTimeout, kInterrupted, kSetupFailed };
 
-  // Throws std::runtime_error if an entity cannot be created.
-  explicit LockStepPlayer(int domain);
+  // Plain (security_dir empty): one participant writes everything. Secure:
+  // this participant has role `sim` of the PKI in security_dir (sensors,
+  // ticks, truth; reads acks and health) and each run's config and catalogue
+  // are written by an OperatorProcess (operator_process.hpp), the executable
+  // operator_exe (calib-sim) with role `operator`. Throws std::runtime_error
+  // if an entity cannot be created (a participant refused by DDS Security is
+  // explained on stderr first).
+  explicit LockStepPlayer(int domain, const std::string& security_dir = {}, const std::string& operator_exe = {});
   ~LockStepPlayer();
   LockStepPlayer(const LockStepPlayer&) = delete;
   LockStepPlayer& operator=(const LockStepPlayer&) = delete;
@@ -33,7 +40,8 @@ class LockStepPlayer {
   [[nodiscard]] dds_entity_t guard() const;  // attach-able; set by a SignalWatcher to interrupt waits
 
   // Starts a run of `run` (which must outlive the run) with a fresh run id:
-  // publishes config, catalogue and truth. Returns the run id.
+  // publishes config, catalogue (secure: through the operator process) and
+  // truth. Returns the run id.
   std::uint32_t start_run(const SilRun& run);
   [[nodiscard]] std::uint32_t run_id() const;
 
