@@ -9,7 +9,10 @@
 # Environment: CYCLONEDDS_URI (default: the repository's loopback config),
 # CALIB_DDS_DOMAIN (default 42), CALIB_DDS_TAG (default: unique per run),
 # SIL_OUT (default: BUILD_DIR/sil_demo), SIL_TIMEOUT_S (default 300),
-# SIL_REALTIME_FACTOR (pace the sim at F x real time; default: as fast as lock-step).
+# SIL_REALTIME_FACTOR (pace the sim at F x real time; default: as fast as lock-step),
+# SIL_SECURITY=1 (DDS Security, docs/security.md: makes a throw-away test PKI in
+# BUILD_DIR/sil_demo_pki with tools/security/make_test_pki.sh and runs all three
+# processes secure, each with its role; still loopback only).
 set -uo pipefail
 
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -39,6 +42,15 @@ TIMEOUT_S=${SIL_TIMEOUT_S:-300}
 SCENARIO=$REPO/sim/scenarios/table3.toml
 mkdir -p "$OUT"
 
+# One switch for the three processes: each takes --security DIR (its role is its own).
+SEC=()
+if [ "${SIL_SECURITY:-0}" = 1 ]; then
+  PKI=$BUILD/sil_demo_pki
+  bash "$REPO/tools/security/make_test_pki.sh" "$PKI" >/dev/null || { echo "sil_demo: cannot make the test PKI" >&2; exit 1; }
+  SEC=(--security "$PKI")
+  echo "SIL demo: DDS Security on (test PKI $PKI)"
+fi
+
 echo "SIL demo: paper Table 3 scenario, variant 0, domain $DOMAIN, CYCLONEDDS_URI=$CYCLONEDDS_URI"
 echo "          logs and plots in $OUT"
 
@@ -50,12 +62,12 @@ cleanup() {
 }
 trap cleanup EXIT INT TERM
 
-"$TASK" --domain "$DOMAIN" --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
+"$TASK" --domain "$DOMAIN" "${SEC[@]}" --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
 TASK_PID=$!; PIDS+=("$TASK_PID")
-"$GROUND" monitor --domain "$DOMAIN" --out-dir "$OUT" --timeout 60 >"$OUT/monitor.log" 2>&1 &
+"$GROUND" monitor --domain "$DOMAIN" "${SEC[@]}" --out-dir "$OUT" --timeout 60 >"$OUT/monitor.log" 2>&1 &
 MON_PID=$!; PIDS+=("$MON_PID")
 # The sim waits (bounded) until the task is ready and the monitor is matched.
-"$SIM" --domain "$DOMAIN" --scenario "$SCENARIO" --variant 0 --wait-monitors 1 --discovery-timeout-s 60 \
+"$SIM" --domain "$DOMAIN" "${SEC[@]}" --scenario "$SCENARIO" --variant 0 --wait-monitors 1 --discovery-timeout-s 60 \
   ${SIL_REALTIME_FACTOR:+--realtime-factor "$SIL_REALTIME_FACTOR"} >"$OUT/sim.log" 2>&1 &
 SIM_PID=$!; PIDS+=("$SIM_PID")
 

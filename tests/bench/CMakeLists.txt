@@ -5,13 +5,15 @@ target_link_libraries(bench_core PRIVATE calib_core calib_sim benchmark::benchma
 target_include_directories(bench_core PRIVATE ${CMAKE_SOURCE_DIR}/tests/core)
 
 # Latency over loopback DDS: calib-task spawned, the sim side in-process, and
-# Cyclone's ddsperf ping/pong as the reference (docs/dds.md).
+# Cyclone's ddsperf ping/pong as the reference (docs/dds.md); with
+# CALIB_DDS_SECURITY=PKI_DIR the secure profile (docs/security.md, "Cost").
 find_program(CALIB_DDSPERF ddsperf)
 add_executable(bench_dds_latency bench_dds_latency.cpp)
 target_link_libraries(bench_dds_latency PRIVATE calib_sil calib_ground calib_dds benchmark::benchmark)
 target_include_directories(bench_dds_latency PRIVATE ${CMAKE_SOURCE_DIR}/tests/e2e)
-target_compile_definitions(bench_dds_latency PRIVATE CALIB_TASK_EXE="$<TARGET_FILE:calib-task>")
+target_compile_definitions(bench_dds_latency PRIVATE CALIB_TASK_EXE="$<TARGET_FILE:calib-task>"
+  CALIB_SIM_EXE="$<TARGET_FILE:calib-sim>")
 if(CALIB_DDSPERF)
   target_compile_definitions(bench_dds_latency PRIVATE CALIB_DDSPERF_EXE="${CALIB_DDSPERF}")
 endif()
-add_dependencies(bench_dds_latency calib-task)
+add_dependencies(bench_dds_latency calib-task calib-sim)

@@ -10,12 +10,21 @@
 //     then the SimTick) to the arrival of the estimate that tick produced.
 //     The other ticks are played untimed in between.
 // BM_TickRoundTrip       the same rig, every tick: samples + SimTick -> TickAck.
+// BM_ImageTickRoundTrip  the same, image ticks only (the task publishes the
+//     estimate, then health, then the ack): BM_CentroidToEstimate's ticks,
+//     timed to the ack.
 // BM_InProcessImageTick  the same image ticks without DDS: CalibrationTask
 //     on_* + step() in this process (the compute share of the latency above).
 // BM_DdsperfRoundTrip    Cyclone's own `ddsperf ping` / `ddsperf pong` between
 //     two processes on the same machine, with the same config (the reference).
 //
 // Counters p50_us / p90_us / p99_us / max_us are over every timed iteration.
+//
+// DDS Security (docs/security.md, "Cost"): with CALIB_DDS_SECURITY=PKI_DIR
+// the player takes role `sim`, calib-task (which inherits the variable) role
+// `task`, and each run's set-up goes through calib-sim's operator process.
+// BM_CentroidToEstimate is then skipped: its estimate reader would share the
+// player's participant, and role `sim` may not read the estimate.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -34,6 +43,7 @@
 
 #include "calib/dds/entities.hpp"
 #include "calib/dds/environment.hpp"
+#include "calib/dds/security.hpp"
 #include "calib/ground/onboard_replay.hpp"
 #include "calib/sim/sensor_noise.hpp"
 #include "calib/sim/dds/lockstep_player.hpp"
@@ -74,10 +84,15 @@ const sil::SilRun& table3() {
   return run;
 }
 
-// calib-task serving runs, and the sim side + an estimate reader in this process.
+std::string security_dir() {
+  const char* d = dds::security_dir_from_env();
+  return d != nullptr ? d : "";
+}
+
+// calib-task serving runs, and the sim side + (plain only) an estimate reader in this process.
 struct Rig {
   test::Process task;
-  sil::LockStepPlayer player{kDomain};
+  sil::LockStepPlayer player{kDomain, security_dir(), CALIB_SIM_EXE};
   dds::Topic t_est;
   dds::Reader<calib_msg_CalibrationEstimate> r_est;
   dds::ReadCondition c_est;
@@ -89,18 +104,20 @@ struct Rig {
   Rig()
       : task({CALIB_TASK_EXE, "--domain", std::to_string(kDomain), "--serve", "--quiet", "--idle-timeout-s", "120"},
              "/tmp/bench_dds_latency_task.log") {
-    t_est = dds::Topic::of<calib_msg_CalibrationEstimate>(player.participant());
-    r_est = dds::Reader<calib_msg_CalibrationEstimate>(player.participant(), t_est);
-    c_est = dds::ReadCondition(r_est);
-    ws = dds::WaitSet(player.participant());
-    ok = task.started() && r_est.ok() && c_est.ok() && ws.ok() && ws.attach(c_est, 0) == DDS_RETCODE_OK &&
-         start();
+    ok = task.started() && (!security_dir().empty() || estimate_reader()) && start();
   }
   ~Rig() {
     task.signal(SIGTERM);
     (void)task.wait_for(5.0);
   }
 
+  bool estimate_reader() {
+    t_est = dds::Topic::of<calib_msg_CalibrationEstimate>(player.participant());
+    r_est = dds::Reader<calib_msg_CalibrationEstimate>(player.participant(), t_est);
+    c_est = dds::ReadCondition(r_est);
+    ws = dds::WaitSet(player.participant());
+    return r_est.ok() && c_est.ok() && ws.ok() && ws.attach(c_est, 0) == DDS_RETCODE_OK;
+  }
   bool start() {
     player.start_run(table3());
     k = 0;
@@ -140,6 +157,10 @@ std::vector<bool> image_ticks(const sil::SilRun& run) {
 
 void BM_CentroidToEstimate(benchmark::State& state) {
   set_env();
+  if (!security_dir().empty()) {
+    state.SkipWithError("secure profile: role sim may not read the estimate (see BM_ImageTickRoundTrip)");
+    return;
+  }
   Rig rig;
   if (!rig.ok) {
     state.SkipWithError("rig set-up failed (see /tmp/bench_dds_latency_task.log)");
@@ -204,6 +225,36 @@ void BM_TickRoundTrip(benchmark::State& state) {
   percentiles(state, us);
 }
 BENCHMARK(BM_TickRoundTrip)->UseManualTime()->Unit(benchmark::kMicrosecond)->Iterations(5000);
+
+void BM_ImageTickRoundTrip(benchmark::State& state) {
+  set_env();
+  Rig rig;
+  if (!rig.ok) {
+    state.SkipWithError("rig set-up failed");
+    return;
+  }
+  const std::vector<bool> image = image_ticks(table3());
+  std::vector<double> us;
+  for (auto _ : state) {
+    // Untimed: play up to the next image tick.
+    while (rig.next_run_if_done() && !image[rig.k]) {
+      if (!rig.play_tick()) {
+        state.SkipWithError("tick failed");
+        return;
+      }
+    }
+    const auto t0 = Clock::now();
+    if (!rig.play_tick()) {
+      state.SkipWithError("image tick failed");
+      return;
+    }
+    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.SetIterationTime(dt);
+    us.push_back(dt * 1e6);
+  }
+  percentiles(state, us);
+}
+BENCHMARK(BM_ImageTickRoundTrip)->UseManualTime()->Unit(benchmark::kMicrosecond)->Iterations(360);
 
 void BM_InProcessImageTick(benchmark::State& state) {
   const sil::SilRun& run = table3();

@@ -18,8 +18,6 @@
 #   OUT_DIR/attack/other_ca/       task/cert.pem signed by another CA (same subject)
 #   OUT_DIR/attack/expired/        task/cert.pem signed by the identity CA, valid 2020-01-01..2020-01-02 only
 #   OUT_DIR/attack/tampered/       task/permissions.p7s signed, then edited (task may publish calib_config)
-#
-# MUTATE_GOVERNANCE_*: see tools/mutants.toml (none set: the profile of docs/security.md).
 set -euo pipefail
 
 if [ $# -ne 1 ]; then
@@ -170,7 +168,7 @@ cat >"$OUT/governance.xml" <<XML
       <domains>
         <id_range><min>$DOMAIN_MIN</min><max>$DOMAIN_MAX</max></id_range>
       </domains>
-      <allow_unauthenticated_participants>${MUTATE_GOVERNANCE_UNAUTHENTICATED:-false}</allow_unauthenticated_participants>
+      <allow_unauthenticated_participants>false</allow_unauthenticated_participants>
       <enable_join_access_control>true</enable_join_access_control>
       <discovery_protection_kind>SIGN</discovery_protection_kind>
       <liveliness_protection_kind>SIGN</liveliness_protection_kind>
@@ -181,7 +179,7 @@ cat >"$OUT/governance.xml" <<XML
           <enable_discovery_protection>true</enable_discovery_protection>
           <enable_liveliness_protection>true</enable_liveliness_protection>
           <enable_read_access_control>true</enable_read_access_control>
-          <enable_write_access_control>${MUTATE_GOVERNANCE_WRITE_ACCESS:-true}</enable_write_access_control>
+          <enable_write_access_control>true</enable_write_access_control>
           <metadata_protection_kind>SIGN</metadata_protection_kind>
           <data_protection_kind>SIGN</data_protection_kind>
         </topic_rule>
