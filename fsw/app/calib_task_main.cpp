@@ -163,9 +163,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (opt.verbose) {
-    std::printf("calib-task: domain %d, CYCLONEDDS_URI=%s%s, security %s\n", static_cast<int>(opt.domain), uri,
+    std::printf("calib-task: domain %d, CYCLONEDDS_URI=%s%s%s%s\n", static_cast<int>(opt.domain), uri,
                 calib::dds::cyclone_config_from_user() ? " (user)" : " (repository config)",
-                opt.security.enabled() ? opt.security.dir : "off");
+                opt.security.enabled() ? ", security " : "", opt.security.enabled() ? opt.security.dir : "");
     std::fflush(stdout);
   }
   if (!g_node.init(opt)) return 1;

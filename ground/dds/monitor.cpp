@@ -510,9 +510,9 @@ class Monitor {
 int run_monitor(const MonitorOptions& opt) {
   const char* uri = dds::ensure_cyclone_config();
   dds::SignalWatcher::block();
-  std::printf("calib-ground monitor: domain %d, CYCLONEDDS_URI=%s%s, security %s, out dir %s\n", opt.domain, uri,
+  std::printf("calib-ground monitor: domain %d, CYCLONEDDS_URI=%s%s%s, out dir %s\n", opt.domain, uri,
               dds::cyclone_config_from_user() ? " (user)" : " (repository config)",
-              opt.security_dir.empty() ? "off" : opt.security_dir.c_str(), opt.out_dir.c_str());
+              opt.security_dir.empty() ? "" : (", security " + opt.security_dir).c_str(), opt.out_dir.c_str());
   std::fflush(stdout);
   try {
     auto m = std::make_unique<Monitor>(opt);

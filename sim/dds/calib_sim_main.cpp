@@ -181,8 +181,8 @@ int main(int argc, char** argv) {
   app.add_option("--n-st", o.n_st, "Number of star trackers (default: the scenario's)")->check(CLI::Range(1, calib::kMaxTrackers));
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 230))->capture_default_str();
   app.add_option("--security", o.security_dir,
-                 "DDS Security: the PKI directory whose roles 'sim' and 'operator' this process takes "
-                 "(docs/security.md); empty: plain (no security)")
+                 "DDS Security: the PKI directory whose role 'sim' this process takes, and 'operator' its "
+                 "operator process (docs/security.md); empty: plain (no security)")
       ->envname(dds::kSecurityEnv);
   app.add_option("--realtime-factor", o.realtime_factor,
                  "Pace the ticks at F x real time (gaps capped at 2 s); 0 = as fast as lock-step allows")
@@ -212,9 +212,9 @@ int main(int argc, char** argv) {
     if (app.count("--seed") > 0) o.sil.seed = o.seed;
     if (app.count("--n-st") > 0) o.sil.n_st = o.n_st;
     if (!o.quiet) {
-      std::printf("calib-sim: domain %d, CYCLONEDDS_URI=%s%s, security %s\n", o.domain, uri,
+      std::printf("calib-sim: domain %d, CYCLONEDDS_URI=%s%s%s\n", o.domain, uri,
                   dds::cyclone_config_from_user() ? " (user)" : " (repository config)",
-                  o.security_dir.empty() ? "off" : o.security_dir.c_str());
+                  o.security_dir.empty() ? "" : (", security " + o.security_dir).c_str());
       std::fflush(stdout);
     }
     const sil::SilRun run = sil::make_sil_run(o.sil);

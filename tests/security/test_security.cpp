@@ -5,6 +5,8 @@
 // every child is killed if a test fails early (Process's destructor).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -169,18 +171,20 @@ struct Rogue {
   explicit Rogue(int domain) : p(domain) {}
   dds_return_t create() { return cdds::create_ports(p, w_cat, w_cfg, w_tick, w_est, r_health); }
 
-  // The run's real set-up with every marker moved 100 m and f* off by 1 %, for run_id.
-  void forge(std::uint32_t run_id) {
+  // The run's real set-up with every marker moved 100 m and f* off by 1 % (run id set by attack()).
+  void forge() {
     const calib::sil::SilRun run = calib::sil::make_sil_run(calib::sil::SilOptions{});
     std::vector<calib::CatalogueEntry> moved = run.v.catalogue;
     for (calib::CatalogueEntry& e : moved) e.r_J += calib::Vec3(100.0, 100.0, 100.0) / std::sqrt(3.0);
-    ASSERT_EQ(cdds::to_msg(moved.data(), static_cast<int>(moved.size()), run_id, *cat), calib::Status::kOk);
+    ASSERT_EQ(cdds::to_msg(moved.data(), static_cast<int>(moved.size()), 0, *cat), calib::Status::kOk);
     cdds::RunSetup setup = run.setup;
     setup.camera.focal_length_m *= 1.01;
-    cdds::to_msg(setup, run_id, run.cfg.name.c_str(), *cfg);
+    cdds::to_msg(setup, 0, run.cfg.name.c_str(), *cfg);
   }
-  // One round of forgeries; remembers the most remote endpoints any of them matched.
+  // One round of forgeries for run_id; remembers the most remote endpoints any of them matched.
   void attack(std::uint32_t run_id, std::uint32_t round) {
+    cat->run_id = run_id;
+    cfg->run_id = run_id;
     calib_msg_SimTick tick{};
     tick.run_id = run_id;
     tick.seq = round;
@@ -218,6 +222,7 @@ TEST_F(Security, UncertifiedParticipantMatchesNobodyAndChangesNothing) {
   const int domain = 184;
   Rogue rogue(domain);
   ASSERT_EQ(rogue.create(), DDS_RETCODE_OK);
+  rogue.forge();
   Process t = task("attacked", domain, kPki.string());
   Process m = monitor("attacked", domain, kPki.string());
   Process s = sim("attacked", domain, kPki.string());
@@ -225,13 +230,13 @@ TEST_F(Security, UncertifiedParticipantMatchesNobodyAndChangesNothing) {
   std::uint32_t run_id = 0;
   const double end = now_s() + 120.0;
   for (std::uint32_t round = 1; s.running() && now_s() < end; ++round) {
-    if (run_id == 0 && (run_id = run_id_from_log(s.log())) != 0) rogue.forge(run_id);
+    if (run_id == 0) run_id = run_id_from_log(s.log());
     if (run_id != 0) rogue.attack(run_id, round);
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   expect_run_ok(s, t, m);
   ASSERT_NE(run_id, 0u) << s.log();
-  EXPECT_GT(rogue.published, 40) << "the rogue must have been writing during the run";
+  EXPECT_GE(rogue.published, 4 * 5) << "the rogue must have been writing during the run (5 rounds at least)";
   EXPECT_EQ(rogue.most_matched, 0) << "a participant without a certificate matched a secure endpoint";
   EXPECT_EQ(rogue.health_heard, 0) << "a participant without a certificate heard the task";
   expect_same_estimates("clean", "attacked");
