@@ -18,3 +18,10 @@ set_tests_properties(rig.programs_refuse_an_unreadable_config PROPERTIES TIMEOUT
 add_test(NAME rig.two_host_plain
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/two_host.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/two_host_plain)
 set_tests_properties(rig.two_host_plain PROPERTIES TIMEOUT 300 LABELS rig SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+
+# The same rig with DDS Security on every process (the PKI of the security tests).
+add_test(NAME rig.two_host_secure
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/two_host.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/two_host_secure
+          ${CMAKE_BINARY_DIR}/tests/security/pki)
+set_tests_properties(rig.two_host_secure PROPERTIES TIMEOUT 300 LABELS rig SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
+  FIXTURES_REQUIRED security_pki)

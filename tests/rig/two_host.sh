@@ -5,7 +5,11 @@
 # config/cyclonedds-rig.xml. The estimates must equal, bit for bit, those of
 # the same run over loopback (tools/sil_demo.sh).
 #
-#   two_host.sh BUILD_DIR OUT_DIR
+#   two_host.sh BUILD_DIR OUT_DIR [PKI_DIR]
+#
+# With PKI_DIR (tools/security/make_test_pki.sh) every process of the rig runs
+# with DDS Security (CALIB_DDS_SECURITY, docs/security.md); the reference stays
+# the plain loopback run: security must not change a number.
 #
 # Exit 0 pass, 1 fail, 77 skipped (namespaces cannot be made: not root, no
 # CAP_NET_ADMIN). The namespaces are deleted at the end, also on failure; no
@@ -14,6 +18,7 @@
 set -uo pipefail
 BUILD=$(cd "$1" && pwd)
 OUT=$2
+PKI=${3:-}
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 TASK=$BUILD/fsw/app/calib-task
 SIM=$BUILD/sim/dds/calib-sim
@@ -56,13 +61,13 @@ for ns in "$NS_A" "$NS_B"; do ip -n "$ns" link set lo up; done
 ip -n "$NS_A" link set "$VETH_A" up
 ip -n "$NS_B" link set "$VETH_B" up
 set +e
-echo "rig: $NS_A ($VETH_A $ADDR_A: sim, monitor) <-> $NS_B ($VETH_B $ADDR_B: task)"
+echo "rig: $NS_A ($VETH_A $ADDR_A: sim, monitor) <-> $NS_B ($VETH_B $ADDR_B: task)${PKI:+, DDS Security ($PKI)}"
 
 # host NS VETH SELF PEER: the environment of a rig process in namespace NS.
 on_host() {
   local ns=$1 veth=$2 self=$3 peer=$4; shift 4
   ip netns exec "$ns" env CYCLONEDDS_URI="$RIG_CONFIG" CALIB_RIG_INTERFACE="$veth" CALIB_RIG_SELF="$self" \
-    CALIB_RIG_PEER="$peer" CALIB_DDS_TAG="two-host-$$" "$@"
+    CALIB_RIG_PEER="$peer" CALIB_DDS_TAG="two-host-$$" CALIB_DDS_SECURITY="$PKI" "$@"
 }
 on_host "$NS_B" "$VETH_B" "$ADDR_B" "$ADDR_A" "$TASK" --domain $DOMAIN --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
 TASK_PID=$!; PIDS+=("$TASK_PID")
