@@ -72,15 +72,50 @@ void TaskNode::drain(Port& port, Fn&& fn) {
 }
 
 void TaskNode::poll_config() {
-  drain(r_cfg_, [&](const calib_msg_CalibrationConfig& m) {
+  drain(r_cfg_, [&](const calib_msg_CalibrationConfig& m, const dds_sample_info_t& info) {
+    if (refuse_control("calib_config", m.run_id, dds::same_content(m, cfg_latest_), info.publication_handle,
+                       cfg_writer_)) {
+      return;
+    }
     cfg_latest_ = m;
+    cfg_latest_writer_ = info.publication_handle;
     have_cfg_ = true;
   });
-  drain(r_cat_, [&](const calib_msg_MarkerCatalogue& m) {
+  drain(r_cat_, [&](const calib_msg_MarkerCatalogue& m, const dds_sample_info_t& info) {
+    if (refuse_control("calib_catalogue", m.run_id, dds::same_content(m, cat_latest_), info.publication_handle,
+                       cat_writer_)) {
+      return;
+    }
     cat_latest_ = m;
+    cat_latest_writer_ = info.publication_handle;
     have_cat_ = true;
   });
   try_configure();
+}
+
+bool TaskNode::refuse_control(const char* topic, std::uint32_t run, bool same, dds_instance_handle_t writer,
+                              dds_instance_handle_t pinned) {
+  if (!configured_) return false;  // no run to protect: the latest one is kept for try_configure
+  if (same && writer == pinned) return true;  // a repeat of the run's own message: nothing to do
+  const LinkRejectReason r = same ? LinkRejectReason::kForeignWriter : LinkRejectReason::kControlRefused;
+  count(r);
+  if (!refusal_logged_) {
+    refusal_logged_ = true;
+    log("%s of run 0x%08x refused (%s) while run 0x%08x is configured; further refusals only counted", topic, run,
+        dds::to_string(r), link_.run_id);
+  }
+  return true;
+}
+
+bool TaskNode::refuse_writer(dds_instance_handle_t pinned, dds_instance_handle_t writer, const char* topic) {
+  if (pinned == 0 || writer == pinned) return false;
+  count(LinkRejectReason::kForeignWriter);
+  if (!refusal_logged_) {
+    refusal_logged_ = true;
+    log("a second writer of %s for run 0x%08x refused (foreign_writer); further refusals only counted", topic,
+        link_.run_id);
+  }
+  return true;
 }
 
 void TaskNode::try_configure() {
@@ -88,24 +123,36 @@ void TaskNode::try_configure() {
   const std::uint32_t run = cfg_latest_.run_id;
   if (cat_latest_.run_id != run) return;  // wait for the matching pair
   if (run == 0 || run == rejected_cfg_run_ || run == finished_run_) return;
-  if (configured_ && run == link_.run_id) return;
+  if (configured_) return;  // the run's config is fixed until it ends (refuse_control)
 
   dds::RunSetup setup;
-  Status s = dds::from_msg(cfg_latest_, setup);
-  const int n = s == Status::kOk ? dds::from_msg(cat_latest_, catalogue_, kMaxCatalogueEntries) : -1;
-  if (s == Status::kOk && (n < 0 || static_cast<std::uint32_t>(n) != setup.catalogue_count)) s = Status::kBadParameter;
-  if (s == Status::kOk) s = task_.init(dds::task_config(setup));
-  if (s == Status::kOk) s = task_.load_catalogue(catalogue_, n);
+  const char* why = "";
+  Status s = dds::from_msg(cfg_latest_, setup, &why);
+  const int n = s == Status::kOk ? dds::from_msg(cat_latest_, catalogue_, kMaxCatalogueEntries, &why) : -1;
+  if (s == Status::kOk && n < 0) s = Status::kBadParameter;
+  if (s == Status::kOk && static_cast<std::uint32_t>(n) != setup.catalogue_count) {
+    s = Status::kBadParameter;
+    why = "catalogue count is not the config's catalogue_count";
+  }
+  if (s == Status::kOk && (s = task_.init(dds::task_config(setup))) != Status::kOk) why = "CalibrationTask::init";
+  if (s == Status::kOk && (s = task_.load_catalogue(catalogue_, n)) != Status::kOk) why = "load_catalogue";
   if (s != Status::kOk) {
     count(LinkRejectReason::kConfigRejected);
     rejected_cfg_run_ = run;
-    configured_ = false;
-    log("configuration of run 0x%08x rejected: %s", run, to_string(s));
+    log("configuration of run 0x%08x rejected: %s (%s)", run, to_string(s), why);
     publish_health();
     return;
   }
-  // A new run: everything of the previous one is dropped.
+  start_run(run, setup.n_trackers, n, setup.camera.focal_length_m);
+}
+
+void TaskNode::start_run(std::uint32_t run, int n_trackers, int n_catalogue, double focal_length_m) {
+  // A new run: everything of the previous one is dropped; its writers are pinned anew.
   configured_ = true;
+  cfg_writer_ = cfg_latest_writer_;
+  cat_writer_ = cat_latest_writer_;
+  tick_writer_ = 0;
+  refusal_logged_ = false;
   ready_sent_ = false;
   link_.run_id = run;
   link_.end_of_run = false;
@@ -114,20 +161,20 @@ void TaskNode::try_configure() {
   link_.ticks_incomplete = 0;
   for_each_input([&]<class S>(std::type_identity<S>) { input<S>().stage.clear(); });
   n_ticks_ = 0;
-  last_queued_tick_ = 0;
+  last_queued_ = calib_msg_SimTick{};
   lossy_ = false;
   have_tick_ = false;
   last_activity_ = wall_now();
   char name[sizeof cfg_latest_.scenario];
   std::snprintf(name, sizeof name, "%s", cfg_latest_.scenario);
   log("run 0x%08x configured: scenario '%s', %d tracker(s), %d catalogue entries, f* = %.9g m", run, name,
-      setup.n_trackers, n, setup.camera.focal_length_m);
+      n_trackers, n_catalogue, focal_length_m);
   link_.state = LinkState::kCount;  // force the state report
   set_state(LinkState::kWaitingSim);
 }
 
 template <class Msg, int N>
-void TaskNode::accept_sample(Stage<Msg, N>& stage, const Msg& m) {
+void TaskNode::accept_sample(Stage<Msg, N>& stage, const Msg& m, dds_instance_handle_t writer, const char* topic) {
   if (!configured_) {
     count(LinkRejectReason::kNotConfigured);
     return;
@@ -136,14 +183,22 @@ void TaskNode::accept_sample(Stage<Msg, N>& stage, const Msg& m) {
     count(LinkRejectReason::kForeignRun);
     return;
   }
+  if (refuse_writer(stage.writer, writer, topic)) return;
   if (m.seq <= stage.received) {
     count(LinkRejectReason::kStaleSample);
+    return;
+  }
+  // The sim publishes at most N samples of a topic per tick (sil::check_capacities):
+  // further ahead is no loss but a forgery, and adopting it would make every later sample stale.
+  if (std::uint64_t{m.seq} > std::uint64_t{stage.received} + static_cast<std::uint64_t>(N)) {
+    count(LinkRejectReason::kSequenceJump);
     return;
   }
   if (m.seq != stage.received + 1) {
     count(LinkRejectReason::kSequenceGap);
     lossy_ = true;
   }
+  stage.writer = writer;
   stage.received = m.seq;
   if (stage.n == N) {
     count(LinkRejectReason::kStagingOverflow);
@@ -156,15 +211,27 @@ void TaskNode::accept_sample(Stage<Msg, N>& stage, const Msg& m) {
 void TaskNode::drain_inputs() {
   for_each_input([&]<class S>(std::type_identity<S>) {
     Input<S>& in = input<S>();
-    drain(in.port, [&](const dds::MsgOf<S>& m) { accept_sample(in.stage, m); });
+    drain(in.port, [&](const dds::MsgOf<S>& m, const dds_sample_info_t& info) {
+      accept_sample(in.stage, m, info.publication_handle, dds::topic_name(dds::TopicOf<dds::MsgOf<S>>::id));
+    });
   });
 }
 
 void TaskNode::drain_ticks() {
-  drain(r_tick_, [&](const calib_msg_SimTick& t) { queue_tick(t); });
+  drain(r_tick_, [&](const calib_msg_SimTick& t, const dds_sample_info_t& info) {
+    queue_tick(t, info.publication_handle);
+  });
 }
 
-void TaskNode::queue_tick(const calib_msg_SimTick& t) {
+bool TaskNode::counts_plausible(const calib_msg_SimTick& t) const {
+  return all_inputs([&]<class S>(std::type_identity<S>) {
+    const std::uint32_t now = t.*dds::InputWire<S>::announced;
+    const std::uint32_t before = last_queued_.*dds::InputWire<S>::announced;
+    return now >= before && now - before <= static_cast<std::uint32_t>(dds::InputWire<S>::staging);
+  });
+}
+
+void TaskNode::queue_tick(const calib_msg_SimTick& t, dds_instance_handle_t writer) {
   if (!configured_) {
     count(LinkRejectReason::kNotConfigured);
     return;
@@ -173,13 +240,16 @@ void TaskNode::queue_tick(const calib_msg_SimTick& t) {
     count(LinkRejectReason::kForeignRun);
     return;
   }
-  if (t.seq <= last_queued_tick_) {  // a repeat or older tick: dropped
+  if (refuse_writer(tick_writer_, writer, "calib_sim_tick")) return;
+  if (t.seq <= last_queued_.seq) {  // a repeat or older tick: dropped
     count(LinkRejectReason::kTickOutOfOrder);
     return;
   }
-  if (t.seq != last_queued_tick_ + 1) {  // ticks lost: counted, this one is processed
-    count(LinkRejectReason::kTickOutOfOrder);
-    lossy_ = true;
+  // Lock-step: the sim sends tick k + 1 only after the ack of tick k, so a
+  // skipped seq, counts going back or growing past the staging are not the sim's.
+  if (t.seq != last_queued_.seq + 1 || !counts_plausible(t)) {
+    count(LinkRejectReason::kSequenceJump);
+    return;
   }
   if (n_ticks_ == dds::kStageTicks) {
     count(LinkRejectReason::kTickQueueFull);
@@ -187,7 +257,8 @@ void TaskNode::queue_tick(const calib_msg_SimTick& t) {
   }
   if (n_ticks_ == 0) tick_pending_since_ = wall_now();
   ticks_[n_ticks_++] = t;
-  last_queued_tick_ = t.seq;
+  tick_writer_ = writer;
+  last_queued_ = t;
 }
 
 bool TaskNode::tick_complete(const calib_msg_SimTick& t) const {

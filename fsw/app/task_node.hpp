@@ -3,7 +3,13 @@
 //
 // One waitset loop (no other threads but Cyclone's and the signal watcher):
 //   - CalibrationConfig + MarkerCatalogue of a run (transient-local) -> init
-//     the task and load the catalogue; a new run_id re-initialises it;
+//     the task and load the catalogue; while the run is configured its config
+//     and catalogue are fixed (another run_id or content is refused, counted
+//     control_refused) until it ends (--serve: the next run_id is accepted);
+//   - per input topic the first writer whose sample of the run was accepted
+//     is pinned; samples of other writers are refused (foreign_writer), as
+//     are sequence numbers beyond what the sim can have published
+//     (sequence_jump), see docs/dds.md "Rogue writers";
 //   - once every input reader has matched a writer: TickAck(seq 0, READY);
 //   - sensor samples are taken into preallocated staging arrays (in seq order);
 //   - a SimTick is processed only when the samples it announces (cumulative
@@ -62,10 +68,12 @@ class TaskNode {
   struct Stage {
     Msg items[N]{};
     int n{0};
-    std::uint32_t received{0};  // highest seq received in order
+    std::uint32_t received{0};        // highest seq received in order
+    dds_instance_handle_t writer{0};  // the run's writer of the topic (0: none yet)
     void clear() {
       n = 0;
       received = 0;
+      writer = 0;
     }
   };
   // One input on the wire: its reader and its staging (calib/dds/inputs.hpp).
@@ -90,12 +98,23 @@ class TaskNode {
   void drain(Port& port, Fn&& fn);
   void set_state(dds::LinkState s);
   void poll_config();
+  // True when a config or catalogue must not be stored: a run is configured
+  // and the message would change it (counted control_refused) or repeats it
+  // from another writer (foreign_writer).
+  bool refuse_control(const char* topic, std::uint32_t run, bool same, dds_instance_handle_t writer,
+                      dds_instance_handle_t pinned);
+  // True (counted foreign_writer) when a topic's writer is pinned for the run and this is another one.
+  bool refuse_writer(dds_instance_handle_t pinned, dds_instance_handle_t writer, const char* topic);
   void try_configure();
+  void start_run(std::uint32_t run, int n_trackers, int n_catalogue, double focal_length_m);
   template <class Msg, int N>
-  void accept_sample(Stage<Msg, N>& stage, const Msg& m);
+  void accept_sample(Stage<Msg, N>& stage, const Msg& m, dds_instance_handle_t writer, const char* topic);
   void drain_inputs();
   void drain_ticks();
-  void queue_tick(const calib_msg_SimTick& t);
+  // The tick's cumulative counts against the last queued tick's: none goes
+  // back, none grows by more than its staging (the sim plays only runs that fit).
+  bool counts_plausible(const calib_msg_SimTick& t) const;
+  void queue_tick(const calib_msg_SimTick& t, dds_instance_handle_t writer);
   bool tick_complete(const calib_msg_SimTick& t) const;
   // Steps the queued ticks whose samples are complete (or waited for long
   // enough). An exit reason when the run ended and the node should exit.
@@ -130,10 +149,19 @@ class TaskNode {
   double tick_pending_since_{0.0};
   bool lossy_{false};  // a sample was lost or dropped since the last tick
 
+  // The latest config and catalogue (while a run is configured: the run's) and their writers.
   calib_msg_CalibrationConfig cfg_latest_{};
+  dds_instance_handle_t cfg_latest_writer_{0};
   bool have_cfg_{false};
   calib_msg_MarkerCatalogue cat_latest_{};
+  dds_instance_handle_t cat_latest_writer_{0};
   bool have_cat_{false};
+  // Writers pinned for the configured run (docs/dds.md "Rogue writers"); the
+  // sensor topics' are in their Stage.
+  dds_instance_handle_t cfg_writer_{0};
+  dds_instance_handle_t cat_writer_{0};
+  dds_instance_handle_t tick_writer_{0};
+  bool refusal_logged_{false};  // a rogue's refusals are logged once per run, then only counted
   std::uint32_t rejected_cfg_run_{0};
   std::uint32_t finished_run_{0};  // serving: a finished run is not configured again
   CatalogueEntry catalogue_[kMaxCatalogueEntries]{};
@@ -142,7 +170,7 @@ class TaskNode {
   bool configured_{false};
   bool ready_sent_{false};
   dds::LinkHealth link_{};
-  std::uint32_t last_queued_tick_{0};
+  calib_msg_SimTick last_queued_{};  // seq and counts of the last tick queued in this run
 
   calib_msg_CalibrationEstimate est_msg_{};
   calib_msg_TaskHealth health_msg_{};

@@ -1,5 +1,6 @@
 #include "calib/dds/convert.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstring>
 
@@ -113,18 +114,60 @@ bool all_finite(const double* v, int n) {
     if (!std::isfinite(v[i])) return false;
   return true;
 }
+
+bool same_bits(const double* a, const double* b, std::size_t n) { return std::memcmp(a, b, n * sizeof(double)) == 0; }
+
+// The scalar doubles of a configuration, in IDL order.
+std::array<double, 12> scalars(const calib_msg_CalibrationConfig& m) {
+  return {m.focal_length, m.half_width_x, m.half_width_y, m.epoch_jd_utc,    m.tai_minus_utc, m.ut1_minus_utc,
+          m.xp,           m.yp,           m.gps_sigma,    m.catalogue_sigma, m.image_sigma,   m.focal_rel_sigma};
+}
+
+// The field of m outside its physical range (kConfigLimits), or nullptr.
+const char* out_of_range(const calib_msg_CalibrationConfig& m) {
+  const ConfigLimits& l = kConfigLimits;
+  const struct {
+    const char* field;
+    double v;
+    Range r;
+  } checks[] = {{"focal_length", m.focal_length, l.focal_length_m},
+                {"half_width_x", m.half_width_x, l.half_width_m},
+                {"half_width_y", m.half_width_y, l.half_width_m},
+                {"epoch_jd_utc", m.epoch_jd_utc, l.epoch_jd_utc},
+                {"tai_minus_utc", m.tai_minus_utc, l.tai_minus_utc_s},
+                {"ut1_minus_utc", m.ut1_minus_utc, l.ut1_minus_utc_s},
+                {"xp", m.xp, l.polar_motion_rad},
+                {"yp", m.yp, l.polar_motion_rad},
+                {"star_tracker_sigma[0]", m.star_tracker_sigma[0], l.star_tracker_sigma_rad},
+                {"star_tracker_sigma[1]", m.star_tracker_sigma[1], l.star_tracker_sigma_rad},
+                {"star_tracker_sigma[2]", m.star_tracker_sigma[2], l.star_tracker_sigma_rad},
+                {"gps_sigma", m.gps_sigma, l.gps_sigma_m},
+                {"catalogue_sigma", m.catalogue_sigma, l.catalogue_sigma_m},
+                {"image_sigma", m.image_sigma, l.image_sigma_m},
+                {"focal_rel_sigma", m.focal_rel_sigma, l.focal_rel_sigma}};
+  for (const auto& c : checks) {
+    if (!c.r.contains(c.v)) return c.field;
+  }
+  // A field of view of at most 90 degrees across each axis.
+  if (m.half_width_x > m.focal_length || m.half_width_y > m.focal_length) return "half_width over focal_length";
+  if (m.n_trackers < 1 || m.n_trackers > static_cast<std::uint32_t>(kMaxTrackers)) return "n_trackers";
+  if (m.catalogue_count > static_cast<std::uint32_t>(calib_msg_MAX_CATALOGUE)) return "catalogue_count";
+  return nullptr;
+}
 }  // namespace
 
-Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out) {
-  const double scalars[] = {m.focal_length, m.half_width_x, m.half_width_y, m.epoch_jd_utc,  m.tai_minus_utc,
-                            m.ut1_minus_utc, m.xp,          m.yp,           m.gps_sigma,     m.catalogue_sigma,
-                            m.image_sigma,  m.focal_rel_sigma};
-  if (!all_finite(scalars, static_cast<int>(sizeof scalars / sizeof scalars[0])) || !all_finite(m.C_EK_model, 9) ||
+Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char** refused) {
+  const std::array<double, 12> v = scalars(m);
+  if (!all_finite(v.data(), static_cast<int>(v.size())) || !all_finite(m.C_EK_model, 9) ||
       !all_finite(m.star_tracker_sigma, 3)) {
+    if (refused != nullptr) *refused = "non-finite value";
     return Status::kNonFinite;
   }
-  if (m.n_trackers < 1 || m.n_trackers > static_cast<std::uint32_t>(kMaxTrackers)) return Status::kBadParameter;
-  if (m.catalogue_count > static_cast<std::uint32_t>(calib_msg_MAX_CATALOGUE)) return Status::kBadParameter;
+  const char* field = out_of_range(m);
+  if (field != nullptr) {
+    if (refused != nullptr) *refused = field;
+    return Status::kBadParameter;
+  }
   RunSetup s;
   s.camera.focal_length_m = m.focal_length;
   s.camera.half_width_x_m = m.half_width_x;
@@ -144,6 +187,14 @@ Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out) {
   s.catalogue_count = m.catalogue_count;
   out = s;
   return Status::kOk;
+}
+
+bool same_content(const calib_msg_CalibrationConfig& a, const calib_msg_CalibrationConfig& b) {
+  const std::array<double, 12> va = scalars(a), vb = scalars(b);
+  return a.run_id == b.run_id && a.n_trackers == b.n_trackers && a.catalogue_count == b.catalogue_count &&
+         same_bits(va.data(), vb.data(), va.size()) && same_bits(a.C_EK_model, b.C_EK_model, 9) &&
+         same_bits(a.star_tracker_sigma, b.star_tracker_sigma, 3) &&
+         std::strncmp(a.scenario, b.scenario, sizeof a.scenario) == 0;
 }
 
 TaskConfig task_config(const RunSetup& s) {
@@ -166,15 +217,38 @@ Status to_msg(const CatalogueEntry* entries, int n, std::uint32_t run_id, calib_
   return Status::kOk;
 }
 
-int from_msg(const calib_msg_MarkerCatalogue& m, CatalogueEntry* out, int capacity) {
-  if (m.count > static_cast<std::uint32_t>(calib_msg_MAX_CATALOGUE)) return -1;
-  const int n = static_cast<int>(m.count);
-  if (n > capacity || (out == nullptr && n > 0)) return -1;
+int from_msg(const calib_msg_MarkerCatalogue& m, CatalogueEntry* out, int capacity, const char** refused) {
+  const char* why = nullptr;
+  if (m.count > static_cast<std::uint32_t>(calib_msg_MAX_CATALOGUE) || static_cast<int>(m.count) > capacity ||
+      (out == nullptr && m.count > 0)) {
+    why = "count";
+  }
+  const int n = why == nullptr ? static_cast<int>(m.count) : 0;
+  for (int i = 0; i < n && why == nullptr; ++i) {
+    const Vec3 r = vec3_from(m.entries[i].r_J);
+    if (!r.allFinite()) why = "non-finite r_J";
+    else if (!kConfigLimits.marker_radius_m.contains(r.norm())) why = "r_J not on the Earth's surface";
+  }
+  if (why != nullptr) {
+    if (refused != nullptr) *refused = why;
+    return -1;
+  }
   for (int i = 0; i < n; ++i) {
     out[i].marker_id = m.entries[i].marker_id;
     out[i].r_J = vec3_from(m.entries[i].r_J);
   }
   return n;
+}
+
+bool same_content(const calib_msg_MarkerCatalogue& a, const calib_msg_MarkerCatalogue& b) {
+  if (a.run_id != b.run_id || a.count != b.count) return false;
+  const std::uint32_t n = a.count < calib_msg_MAX_CATALOGUE ? a.count : calib_msg_MAX_CATALOGUE;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if (a.entries[i].marker_id != b.entries[i].marker_id || !same_bits(a.entries[i].r_J, b.entries[i].r_J, 3)) {
+      return false;
+    }
+  }
+  return true;
 }
 
 void to_msg(const CalibrationEstimate& e, std::uint32_t run_id, std::uint32_t tick_seq,

@@ -43,19 +43,56 @@ struct RunSetup {
   std::uint32_t catalogue_count{0};      // entries of the run's MarkerCatalogue
 };
 
+// Closed interval [lo, hi]; NaN is outside.
+struct Range {
+  double lo;
+  double hi;
+  [[nodiscard]] constexpr bool contains(double v) const { return v >= lo && v <= hi; }
+};
+
+// The physical range of every configuration field (docs/dds.md "Rogue
+// writers"): a config from the wire outside them is refused before it reaches
+// the task, so a rogue (or a broken sim) cannot tune the onboard filter into
+// nonsense. Wide enough for any Earth-observation camera of this kind; the
+// task's own checks (CalibrationTask::init: C*_EK a rotation within 1e-9,
+// positive prior, ...) come on top.
+struct ConfigLimits {
+  Range focal_length_m{0.01, 50.0};
+  Range half_width_m{1e-4, 1.0};                      // and at most focal_length (field of view <= 90 deg)
+  Range epoch_jd_utc{2440587.5, 2488069.5};           // 1970-01-01 .. 2100-01-01
+  Range tai_minus_utc_s{0.0, 100.0};                  // 10 s in 1972, 37 s since 2017
+  Range ut1_minus_utc_s{-1.0, 1.0};                   // kept within 0.9 s by leap seconds
+  Range polar_motion_rad{-2.0 * kRadPerArcsec, 2.0 * kRadPerArcsec};  // xp, yp: below 1 arcsec in the record
+  Range star_tracker_sigma_rad{0.0, 1e-3};            // per axis, about 206 arcsec
+  Range gps_sigma_m{0.0, 100.0};
+  Range catalogue_sigma_m{0.0, 100.0};
+  Range image_sigma_m{0.0, 1e-4};                     // 100 um on the focal plane, ~10 pixels
+  Range focal_rel_sigma{0.0, 0.05};
+  Range marker_radius_m{6.35e6, 6.39e6};              // |r_J| of a catalogue marker: on the Earth's surface
+};
+inline constexpr ConfigLimits kConfigLimits{};
+
 // scenario may be null; it is truncated to the message's bound.
 void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib_msg_CalibrationConfig& m);
-// kNonFinite / kBadParameter for values that cannot be a configuration; the
-// full check is CalibrationTask::init.
-Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out);
+// kNonFinite / kBadParameter for values that cannot be a configuration (a
+// field outside kConfigLimits, n_trackers outside [1, kMaxTrackers],
+// catalogue_count over the bound); then *refused (if not null) names the
+// field. The rest of the check is CalibrationTask::init.
+Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char** refused = nullptr);
 TaskConfig task_config(const RunSetup& s);
+// Every field equal (doubles bit for bit): a repeat, not a change of the run.
+bool same_content(const calib_msg_CalibrationConfig& a, const calib_msg_CalibrationConfig& b);
 
 // ---- catalogue
 // kBadParameter if n < 0 or n > calib_msg_MAX_CATALOGUE.
 Status to_msg(const CatalogueEntry* entries, int n, std::uint32_t run_id, calib_msg_MarkerCatalogue& m);
-// Number of entries written to out (<= capacity), or -1 if the message's count
-// exceeds the message bound or the capacity.
-int from_msg(const calib_msg_MarkerCatalogue& m, CatalogueEntry* out, int capacity);
+// Number of entries written to out (<= capacity), or -1 (then *refused, if
+// not null, says why) if the message's count exceeds the message bound or the
+// capacity, or a position is not on the Earth's surface
+// (kConfigLimits.marker_radius_m).
+int from_msg(const calib_msg_MarkerCatalogue& m, CatalogueEntry* out, int capacity, const char** refused = nullptr);
+// Same run, same entries (positions bit for bit).
+bool same_content(const calib_msg_MarkerCatalogue& a, const calib_msg_MarkerCatalogue& b);
 
 // ---- estimate
 void to_msg(const CalibrationEstimate& e, std::uint32_t run_id, std::uint32_t tick_seq,

@@ -123,6 +123,8 @@ class TakeBuffer {
   }
   [[nodiscard]] int count() const { return count_; }
   [[nodiscard]] bool valid(int i) const { return infos_[i].valid_data; }
+  // The sample's info; publication_handle tells which writer wrote it.
+  [[nodiscard]] const dds_sample_info_t& info(int i) const { return infos_[i]; }
   [[nodiscard]] const Msg& operator[](int i) const { return samples_[i]; }
   static constexpr int capacity() { return N; }
 

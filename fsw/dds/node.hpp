@@ -11,6 +11,7 @@
 // reverse order, and the participant must go last (entities.hpp).
 #include <cstdint>
 #include <initializer_list>
+#include <type_traits>
 
 #include <dds/dds.h>
 #include "calib/dds/entities.hpp"
@@ -43,8 +44,9 @@ struct ReaderPort {
   }
 
   // Takes what is available, at most kMaxTakeRounds buffers full, and calls
-  // fn(const Msg&) on each valid sample in order. DDS_RETCODE_OK, or the error
-  // of a failed take (which ends the drain).
+  // fn(const Msg&) - or fn(const Msg&, const dds_sample_info_t&), to know the
+  // writer - on each valid sample in order. DDS_RETCODE_OK, or the error of a
+  // failed take (which ends the drain).
   template <class Fn>
   dds_return_t drain(Fn&& fn) {
     for (int round = 0; round < kMaxTakeRounds; ++round) {
@@ -52,7 +54,12 @@ struct ReaderPort {
       if (n < 0) return n;
       if (n == 0) break;
       for (int i = 0; i < n; ++i) {
-        if (buffer.valid(i)) fn(buffer[i]);
+        if (!buffer.valid(i)) continue;
+        if constexpr (std::is_invocable_v<Fn&, const Msg&, const dds_sample_info_t&>) {
+          fn(buffer[i], buffer.info(i));
+        } else {
+          fn(buffer[i]);
+        }
       }
     }
     return DDS_RETCODE_OK;

@@ -47,13 +47,17 @@ enum class LinkRejectReason : std::uint8_t {
   kNotConfigured,      // sensor sample or tick before the run's configuration
   kForeignRun,         // run_id is not the configured run's
   kStaleSample,        // seq already received (duplicate or older)
-  kSequenceGap,        // seq skipped ahead: samples were lost (the tick is then incomplete)
+  kSequenceGap,        // seq skipped ahead (within the staging capacity): samples lost, tick incomplete
   kStagingOverflow,    // more samples between two ticks than the staging capacity
-  kTickOutOfOrder,     // tick seq not the next one (older ones dropped, newer ones counted)
+  kTickOutOfOrder,     // tick seq already queued (a repeat or an older tick): dropped
   kTickQueueFull,      // more pending ticks than kStageTicks
   kConfigRejected,     // CalibrationConfig or catalogue refused by CalibrationTask::init/load_catalogue
   kTakeError,          // dds_take returned an error
   kWriteError,         // dds_write of an output failed
+  // Rogue writers (docs/dds.md "Rogue writers"); appended, so the indices above stay.
+  kForeignWriter,      // a sample of the run from a writer other than the one pinned for its topic
+  kControlRefused,     // config or catalogue that would change the configured run (other run_id or content)
+  kSequenceJump,       // seq beyond what the sim can have published (refused, not adopted)
   kCount
 };
 
@@ -72,6 +76,9 @@ constexpr const char* to_string(LinkRejectReason r) {
     case LinkRejectReason::kConfigRejected: return "config_rejected";
     case LinkRejectReason::kTakeError: return "take_error";
     case LinkRejectReason::kWriteError: return "write_error";
+    case LinkRejectReason::kForeignWriter: return "foreign_writer";
+    case LinkRejectReason::kControlRefused: return "control_refused";
+    case LinkRejectReason::kSequenceJump: return "sequence_jump";
     case LinkRejectReason::kCount: break;
   }
   return "unknown";

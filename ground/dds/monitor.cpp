@@ -6,6 +6,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
@@ -67,6 +68,77 @@ const char* link_state_name(std::uint8_t s) {
                                                                 : "unknown";
 }
 
+// Who writes one of the task's output topics (docs/dds.md "Rogue writers").
+// The first writer is the task's. A sample from another writer while that one
+// is still matched is a conflict - a second calib-task or a rogue on the
+// domain: its samples are not used and the result is ambiguous (exit 3). A new
+// writer after the task's went away (no longer matched: a clean exit, or a
+// crash once its lease expired) is a new incarnation of the task and takes over.
+class WriterWatch {
+ public:
+  enum class Source : std::uint8_t { kTask, kNewIncarnation, kConflict };
+
+  explicit WriterWatch(const char* topic) : topic_(topic) {}
+
+  Source classify(dds_entity_t reader, dds_instance_handle_t writer, std::uint32_t run) {
+    if (task_ == 0 || writer == task_) {
+      task_ = writer;
+      return Source::kTask;
+    }
+    if (conflicting_.count(writer) > 0) return Source::kConflict;
+    if (!still_matched(reader, task_)) {
+      task_ = writer;
+      ++incarnations_;
+      std::printf("monitor: calib-task restarted: a new writer of %s (run %s) after the previous one went away\n",
+                  topic_, run_hex(run).c_str());
+      std::fflush(stdout);
+      return Source::kNewIncarnation;
+    }
+    conflicting_.insert(writer);
+    runs_.insert(run);
+    std::fprintf(stderr,
+                 "calib-ground monitor: warning: a second writer of %s (run %s) while the first one is alive: a "
+                 "second calib-task or a rogue on the domain; its samples are not used, the result is ambiguous "
+                 "(exit 3)\n",
+                 topic_, run_hex(run).c_str());
+    return Source::kConflict;
+  }
+
+  [[nodiscard]] bool conflict() const { return !conflicting_.empty(); }
+
+  nlohmann::json to_json() const {
+    nlohmann::json r = nlohmann::json::array();
+    for (const std::uint32_t id : runs_) r.push_back(run_hex(id));
+    return {{"second_writers", conflicting_.size()}, {"second_writer_runs", r}, {"incarnations", incarnations_ + 1}};
+  }
+  // One line of the printed summary, when there is something to say.
+  void summarise() const {
+    if (!conflict() && incarnations_ == 0) return;
+    std::printf("writers of %s: %zu second writer(s) alive beside the task's, %d incarnation(s) of the task\n", topic_,
+                conflicting_.size(), incarnations_ + 1);
+  }
+
+ private:
+  static bool still_matched(dds_entity_t reader, dds_instance_handle_t w) {
+    std::vector<dds_instance_handle_t> hs(16);
+    dds_return_t n = dds_get_matched_publications(reader, hs.data(), hs.size());
+    if (n > static_cast<dds_return_t>(hs.size())) {
+      hs.resize(static_cast<std::size_t>(n));
+      n = dds_get_matched_publications(reader, hs.data(), hs.size());
+    }
+    for (dds_return_t i = 0; i < n && i < static_cast<dds_return_t>(hs.size()); ++i) {
+      if (hs[static_cast<std::size_t>(i)] == w) return true;
+    }
+    return n < 0;  // cannot tell: do not take it for gone
+  }
+
+  const char* topic_;
+  dds_instance_handle_t task_{0};
+  std::set<dds_instance_handle_t> conflicting_;
+  std::set<std::uint32_t> runs_;
+  int incarnations_{0};
+};
+
 struct EstimateRow {
   std::uint32_t run_id;
   std::uint32_t tick_seq;
@@ -114,7 +186,9 @@ class Monitor {
     est_csv_->flush();
     health_csv_->flush();
     truth_csv_->flush();
+    if (foreign_csv_) foreign_csv_->flush();
     summarise(ended);
+    if (ambiguous()) return 3;
     return ended == "timeout" ? 2 : 0;
   }
 
@@ -126,8 +200,8 @@ class Monitor {
                 << dds_strretcode(rc) << "\n";
       return false;
     }
-    if (rc == DDS_RETCODE_OK) rc = dds::create_ports(node_.participant(), r_est_, r_health_, r_truth_);
-    if (rc == DDS_RETCODE_OK) rc = node_.attach({&r_est_.data, &r_health_.data, &r_truth_.data});
+    if (rc == DDS_RETCODE_OK) rc = dds::create_ports(node_.participant(), r_est_, r_health_, r_truth_, r_ack_);
+    if (rc == DDS_RETCODE_OK) rc = node_.attach({&r_est_.data, &r_health_.data, &r_truth_.data, &r_ack_.data});
     if (rc != DDS_RETCODE_OK) {
       std::cerr << "calib-ground monitor: DDS entity creation failed: " << dds_strretcode(rc) << "\n";
       return false;
@@ -171,6 +245,7 @@ class Monitor {
 
   void adopt_run(std::uint32_t id) {
     if (id == 0 || id == run_) return;
+    runs_seen_.push_back(id);
     if (run_ != 0) std::cout << "monitor: new run " << run_hex(id) << " (previous " << run_hex(run_) << ")\n";
     run_ = id;
     estimates_.clear();
@@ -179,8 +254,37 @@ class Monitor {
 
   void take_all() {
     (void)r_truth_.drain([&](const calib_msg_Truth& m) { on_truth(m); });
-    (void)r_est_.drain([&](const calib_msg_CalibrationEstimate& m) { on_estimate(m); });
-    (void)r_health_.drain([&](const calib_msg_TaskHealth& m) { on_health(m); });
+    (void)r_est_.drain([&](const calib_msg_CalibrationEstimate& m, const dds_sample_info_t& info) {
+      if (from_task(est_writers_, r_est_.reader.get(), info, "calib_estimate", m.run_id, m.seq)) on_estimate(m);
+    });
+    (void)r_health_.drain([&](const calib_msg_TaskHealth& m, const dds_sample_info_t& info) {
+      if (from_task(health_writers_, r_health_.reader.get(), info, "calib_health", m.run_id, m.seq)) on_health(m);
+    });
+    // Acks only tell who else steps the sim's ticks.
+    (void)r_ack_.drain([&](const calib_msg_TickAck& m, const dds_sample_info_t& info) {
+      (void)from_task(ack_writers_, r_ack_.reader.get(), info, "calib_tick_ack", m.run_id, m.seq);
+    });
+  }
+
+  // True if the sample is the task's (WriterWatch); a second writer's sample
+  // goes to foreign.csv instead (created at the first one).
+  bool from_task(WriterWatch& w, dds_entity_t reader, const dds_sample_info_t& info, const char* topic,
+                 std::uint32_t run, std::uint32_t seq) {
+    last_sample_ = wall_now();
+    const WriterWatch::Source src = w.classify(reader, info.publication_handle, run);
+    if (src == WriterWatch::Source::kNewIncarnation && &w == &health_writers_) have_health_ = false;
+    if (src != WriterWatch::Source::kConflict) return true;
+    if (!foreign_csv_) {
+      foreign_csv_ = std::make_unique<File>(out_ / "foreign.csv");
+      std::fprintf(foreign_csv_->get(), "topic,writer,run_id,seq\n");
+    }
+    std::fprintf(foreign_csv_->get(), "%s,%llu,%s,%u\n", topic,
+                 static_cast<unsigned long long>(info.publication_handle), run_hex(run).c_str(), seq);
+    return false;
+  }
+
+  [[nodiscard]] bool ambiguous() const {
+    return est_writers_.conflict() || health_writers_.conflict() || ack_writers_.conflict();
   }
 
   void on_truth(const calib_msg_Truth& m) {
@@ -203,7 +307,6 @@ class Monitor {
   }
 
   void on_estimate(const calib_msg_CalibrationEstimate& m) {
-    last_sample_ = wall_now();
     adopt_run(m.run_id);
     const CalibrationEstimate e = dds::from_msg(m);
     const Vec3 th = e.theta_hat * kArcsecPerRad;
@@ -238,7 +341,6 @@ class Monitor {
   }
 
   void on_health(const calib_msg_TaskHealth& m) {
-    last_sample_ = wall_now();
     adopt_run(m.run_id);
     ++health_samples_;
     if (!warned_counts_ && (m.task_reason_count != static_cast<std::uint32_t>(kTaskRejectReasonCount) ||
@@ -302,6 +404,7 @@ class Monitor {
     j["estimates_received"] = estimates_.size();
     j["health_samples"] = health_samples_;
     std::printf("\n=== calib-ground monitor: run %s ended by %s ===\n", run_hex(run_).c_str(), ended.c_str());
+    summarise_writers(j);
     const auto tr = truth_.find(run_);
     const calib_msg_Truth* truth = tr != truth_.end() ? &tr->second : nullptr;
     summarise_run(j, truth);
@@ -317,6 +420,29 @@ class Monitor {
     std::printf("logs: %s/{estimates,health,truth}.csv, summary.json\n", out_.c_str());
     write_plot(j, points);
     write_json(j);
+  }
+
+  // The writers of the task's topics: printed only when there was more than one.
+  void summarise_writers(nlohmann::json& j) const {
+    est_writers_.summarise();
+    health_writers_.summarise();
+    ack_writers_.summarise();
+    if (ambiguous()) {
+      std::printf("AMBIGUOUS: more than one writer of the task's outputs was alive; the result below is the first "
+                  "writer's (exit 3)\n");
+    }
+    j["ambiguous"] = ambiguous();
+    j["writers"] = {{"calib_estimate", est_writers_.to_json()},
+                    {"calib_health", health_writers_.to_json()},
+                    {"calib_tick_ack", ack_writers_.to_json()}};
+    nlohmann::json runs = nlohmann::json::array();
+    std::string list;
+    for (const std::uint32_t id : runs_seen_) {
+      runs.push_back(run_hex(id));
+      list += (list.empty() ? "" : ", ") + run_hex(id);
+    }
+    j["run_ids"] = runs;
+    if (runs_seen_.size() > 1) std::printf("run ids seen: %s; the summary is of the last\n", list.c_str());
   }
 
   static void summarise_run(nlohmann::json& j, const calib_msg_Truth* truth) {
@@ -488,13 +614,17 @@ class Monitor {
 
   MonitorOptions opt_;
   std::filesystem::path out_;
-  std::unique_ptr<File> est_csv_, health_csv_, truth_csv_;
+  std::unique_ptr<File> est_csv_, health_csv_, truth_csv_, foreign_csv_;
   dds::SignalWatcher signals_;
   dds::NodeCore node_;  // before the ports: its participant is deleted last
   dds::ReaderPort<calib_msg_CalibrationEstimate, 64> r_est_;
   dds::ReaderPort<calib_msg_TaskHealth, 64> r_health_;
   dds::ReaderPort<calib_msg_Truth, 4> r_truth_;
-
+  dds::ReaderPort<calib_msg_TickAck, 64> r_ack_;
+  WriterWatch est_writers_{"calib_estimate"};
+  WriterWatch health_writers_{"calib_health"};
+  WriterWatch ack_writers_{"calib_tick_ack"};
+  std::vector<std::uint32_t> runs_seen_;  // run ids of the task's samples, in order
   std::uint32_t run_{0};
   std::vector<EstimateRow> estimates_;
   std::map<std::uint32_t, calib_msg_Truth> truth_;

@@ -21,7 +21,12 @@ struct MonitorOptions {
 };
 
 // Exit status: 0 the run ended (or SIGINT/SIGTERM), 1 error, 2 timed out
-// before the end of a run (outputs are written either way).
+// before the end of a run, 3 ambiguous: a second writer of calib_estimate,
+// calib_health or calib_tick_ack was alive beside the task's (a second
+// calib-task or a rogue on the domain; the summary is of the first writer's
+// samples, the other's are in foreign.csv). 3 wins over 2 and 0. Outputs are
+// written either way. A new writer after the task's went away is a restart
+// (a new incarnation), not a conflict (docs/dds.md "Rogue writers").
 int run_monitor(const MonitorOptions& opt);
 
 }  // namespace calib::ground

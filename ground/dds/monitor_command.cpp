@@ -4,7 +4,10 @@ namespace calib::ground {
 
 MonitorCommand::MonitorCommand(CLI::App& app) {
   sub_ = app.add_subcommand("monitor", "Subscribe to calib-task's estimate and health and the sim's truth over DDS; "
-                                       "log CSV, print a summary and a convergence plot");
+                                       "log CSV, print a summary and a convergence plot. Exit status: 0 end of run "
+                                       "(or a signal), 1 error, 2 timeout before the end of a run, 3 ambiguous "
+                                       "result: a second writer of estimate, health or tick ack beside the task's "
+                                       "(a second calib-task or a rogue; docs/dds.md \"Rogue writers\")");
   sub_->add_option("--domain", opt_.domain, "DDS domain id")->check(CLI::Range(0, 230));
   sub_->add_option("--out-dir", opt_.out_dir, "Directory for the CSV logs, summary.json and the plot")
       ->capture_default_str();

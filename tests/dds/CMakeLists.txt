@@ -34,3 +34,16 @@ gtest_discover_tests(test_dds_tables
     TIMEOUT 60
     LABELS dds
     ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+
+# Every link rejection reason with its exact count, a whole run with a rogue
+# participant, and the monitor's writer checks (docs/dds.md "Rogue writers").
+add_executable(test_rogue test_rogue.cpp)
+target_link_libraries(test_rogue PRIVATE calib_task_node calib_sil calib_ground calib_ground_dds GTest::gtest_main)
+target_compile_options(test_rogue PRIVATE ${CALIB_WARNINGS})
+gtest_discover_tests(test_rogue
+  DISCOVERY_TIMEOUT 60
+  TEST_PREFIX "dds."
+  PROPERTIES
+    TIMEOUT 60
+    LABELS dds
+    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")

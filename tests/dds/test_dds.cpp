@@ -134,7 +134,7 @@ TEST(Convert, BadConfigAndCatalogueAreRejected) {
   EXPECT_EQ(from_msg(m, out), Status::kNonFinite);
 
   static calib_msg_MarkerCatalogue cat{};
-  CatalogueEntry e[2] = {{101, Vec3(1, 2, 3)}, {116, Vec3(4, 5, 6)}};
+  CatalogueEntry e[2] = {{101, Vec3(6371e3, 2, 3)}, {116, Vec3(4, 6371e3, 6)}};
   EXPECT_EQ(to_msg(e, 2, 5, cat), Status::kOk);
   CatalogueEntry back[2];
   EXPECT_EQ(from_msg(cat, back, 2), 2);

@@ -5,16 +5,21 @@
 //    entities;
 //  - CalibrationConfig <-> RunSetup: every field with a distinct value, so that
 //    a dropped, swapped or mis-typed field is caught; and what task_config()
-//    makes of it;
+//    makes of it; the physical range of every field (docs/dds.md "Rogue
+//    writers", written out below) at both ends; same_content on every field;
 //  - TaskHealth: every counter and level with a distinct value on the wire;
 //  - CalibrationEstimate: every field.
 #include <gtest/gtest.h>
 
 #include <bit>
+#include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <functional>
 #include <limits>
 #include <string>
 #include <unistd.h>
+#include <vector>
 
 #include "calib/core/rotations.hpp"
 #include "calib/dds/convert.hpp"
@@ -275,6 +280,142 @@ TEST(ConfigTable, EveryNonFiniteFieldIsRefused) {
   EXPECT_EQ(from_msg(m, out), Status::kBadParameter);
   m.catalogue_count = calib_msg_MAX_CATALOGUE;
   EXPECT_EQ(from_msg(m, out), Status::kOk);
+}
+
+// The documented limits (docs/dds.md "Rogue writers"), written out here.
+using M = calib_msg_CalibrationConfig;
+struct LimitRow {
+  const char* field;
+  std::function<double&(M&)> at;
+  double lo, hi;
+};
+std::vector<LimitRow> documented_limits() {
+  const double polar = 2.0 * kRadPerArcsec;
+  return {
+      {"focal_length", [](M& m) -> double& { return m.focal_length; }, 0.01, 50.0},
+      {"half_width_x", [](M& m) -> double& { return m.half_width_x; }, 1e-4, 1.0},
+      {"half_width_y", [](M& m) -> double& { return m.half_width_y; }, 1e-4, 1.0},
+      {"epoch_jd_utc", [](M& m) -> double& { return m.epoch_jd_utc; }, 2440587.5, 2488069.5},
+      {"tai_minus_utc", [](M& m) -> double& { return m.tai_minus_utc; }, 0.0, 100.0},
+      {"ut1_minus_utc", [](M& m) -> double& { return m.ut1_minus_utc; }, -1.0, 1.0},
+      {"xp", [](M& m) -> double& { return m.xp; }, -polar, polar},
+      {"yp", [](M& m) -> double& { return m.yp; }, -polar, polar},
+      {"star_tracker_sigma[0]", [](M& m) -> double& { return m.star_tracker_sigma[0]; }, 0.0, 1e-3},
+      {"star_tracker_sigma[1]", [](M& m) -> double& { return m.star_tracker_sigma[1]; }, 0.0, 1e-3},
+      {"star_tracker_sigma[2]", [](M& m) -> double& { return m.star_tracker_sigma[2]; }, 0.0, 1e-3},
+      {"gps_sigma", [](M& m) -> double& { return m.gps_sigma; }, 0.0, 100.0},
+      {"catalogue_sigma", [](M& m) -> double& { return m.catalogue_sigma; }, 0.0, 100.0},
+      {"image_sigma", [](M& m) -> double& { return m.image_sigma; }, 0.0, 1e-4},
+      {"focal_rel_sigma", [](M& m) -> double& { return m.focal_rel_sigma; }, 0.0, 0.05},
+  };
+}
+
+TEST(ConfigTable, EveryFieldHasItsDocumentedPhysicalRange) {
+  calib_msg_CalibrationConfig good{};
+  to_msg(distinct_setup(), 1, nullptr, good);
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const LimitRow& row : documented_limits()) {
+    const auto with = [&](double v) {
+      calib_msg_CalibrationConfig m = good;
+      m.half_width_x = m.half_width_y = 0.005;  // within every focal length of the range
+      row.at(m) = v;
+      return m;
+    };
+    for (const double v : {row.lo, row.hi}) {
+      RunSetup out;
+      const char* why = "";
+      EXPECT_EQ(from_msg(with(v), out, &why), Status::kOk) << row.field << " = " << v << ": " << why;
+    }
+    for (const double v : {std::nextafter(row.lo, -inf), std::nextafter(row.hi, inf)}) {
+      RunSetup out;
+      const char* why = "";
+      EXPECT_EQ(from_msg(with(v), out, &why), Status::kBadParameter) << row.field << " = " << v;
+      EXPECT_STREQ(why, row.field) << v;
+    }
+  }
+  // A field of view of at most 90 degrees: half width up to the focal length.
+  calib_msg_CalibrationConfig m = good;
+  m.focal_length = 0.5;
+  m.half_width_x = 0.5;
+  RunSetup out;
+  EXPECT_EQ(from_msg(m, out), Status::kOk);
+  const char* why = "";
+  m.half_width_y = std::nextafter(0.5, 1.0);
+  EXPECT_EQ(from_msg(m, out, &why), Status::kBadParameter);
+  EXPECT_STREQ(why, "half_width over focal_length");
+  // The attack of issue 14: a 1 m reading error.
+  m = good;
+  m.image_sigma = 1.0;
+  EXPECT_EQ(from_msg(m, out, &why), Status::kBadParameter);
+  EXPECT_STREQ(why, "image_sigma");
+  for (const std::uint32_t n : {0u, static_cast<std::uint32_t>(kMaxTrackers) + 1u}) {
+    m = good;
+    m.n_trackers = n;
+    EXPECT_EQ(from_msg(m, out, &why), Status::kBadParameter);
+    EXPECT_STREQ(why, "n_trackers");
+  }
+}
+
+TEST(ConfigTable, CatalogueMarkersMustBeOnTheEarthsSurface) {
+  static calib_msg_MarkerCatalogue cat{};
+  const Vec3 dir = Vec3(0.3, -0.5, 0.7).normalized();
+  CatalogueEntry e[2] = {{101, 6371e3 * dir}, {116, 6371e3 * dir + Vec3(10.0, 0.0, 0.0)}};
+  CatalogueEntry back[2];
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const double r : {6.35e6, 6.39e6}) {
+    e[1].r_J = Vec3(0.0, 0.0, r);
+    ASSERT_EQ(to_msg(e, 2, 5, cat), Status::kOk);
+    EXPECT_EQ(from_msg(cat, back, 2), 2) << r;
+  }
+  for (const double r : {std::nextafter(6.35e6, -inf), std::nextafter(6.39e6, inf)}) {
+    e[1].r_J = Vec3(0.0, 0.0, r);
+    ASSERT_EQ(to_msg(e, 2, 5, cat), Status::kOk);
+    const char* why = "";
+    EXPECT_EQ(from_msg(cat, back, 2, &why), -1) << r;
+    EXPECT_STREQ(why, "r_J not on the Earth's surface");
+  }
+}
+
+// same_content tells a repeat of the run's config from any change, field by field.
+TEST(ConfigTable, SameContentSeesEveryField) {
+  calib_msg_CalibrationConfig a{};
+  to_msg(distinct_setup(), 9, "distinct", a);
+  EXPECT_TRUE(same_content(a, a));
+  const auto differs = [&](const char* what, const std::function<void(M&)>& change) {
+    calib_msg_CalibrationConfig b = a;
+    change(b);
+    EXPECT_FALSE(same_content(a, b)) << what;
+    EXPECT_FALSE(same_content(b, a)) << what;
+  };
+  for (const LimitRow& row : documented_limits()) {
+    differs(row.field, [&](M& m) { row.at(m) = std::nextafter(row.at(m), 1e9); });
+  }
+  for (int i = 0; i < 9; ++i) {
+    differs("C_EK_model", [&](M& m) { m.C_EK_model[i] = std::nextafter(m.C_EK_model[i], 2.0); });
+  }
+  differs("run_id", [](M& m) { ++m.run_id; });
+  differs("n_trackers", [](M& m) { ++m.n_trackers; });
+  differs("catalogue_count", [](M& m) { ++m.catalogue_count; });
+  differs("scenario", [](M& m) { m.scenario[0] = 'D'; });
+
+  static calib_msg_MarkerCatalogue c{}, d{};
+  const CatalogueEntry e[2] = {{101, Vec3(6371e3, 1.0, 2.0)}, {116, Vec3(3.0, 6371e3, 4.0)}};
+  ASSERT_EQ(to_msg(e, 2, 9, c), Status::kOk);
+  d = c;
+  EXPECT_TRUE(same_content(c, d));
+  d.entries[1].marker_id = 117;
+  EXPECT_FALSE(same_content(c, d));
+  for (int k = 0; k < 3; ++k) {
+    d = c;
+    d.entries[1].r_J[k] = std::nextafter(d.entries[1].r_J[k], 1e9);
+    EXPECT_FALSE(same_content(c, d)) << k;
+  }
+  d = c;
+  d.run_id = 10;
+  EXPECT_FALSE(same_content(c, d));
+  d = c;
+  d.count = 1;
+  EXPECT_FALSE(same_content(c, d));
 }
 
 TEST(ConfigTable, TaskConfigTakesEveryTravellingField) {
