@@ -227,7 +227,8 @@ bool TaskNode::counts_plausible(const calib_msg_SimTick& t) const {
   return all_inputs([&]<class S>(std::type_identity<S>) {
     const std::uint32_t now = t.*dds::InputWire<S>::announced;
     const std::uint32_t before = last_queued_.*dds::InputWire<S>::announced;
-    return now >= before && now - before <= static_cast<std::uint32_t>(dds::InputWire<S>::staging);
+    // Unsigned: a count that goes back wraps to a growth far beyond the staging.
+    return now - before <= static_cast<std::uint32_t>(dds::InputWire<S>::staging);
   });
 }
 
