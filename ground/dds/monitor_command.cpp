@@ -7,7 +7,10 @@ namespace calib::ground {
 
 MonitorCommand::MonitorCommand(CLI::App& app) {
   sub_ = app.add_subcommand("monitor", "Subscribe to calib-task's estimate and health and the sim's truth over DDS; "
-                                       "log CSV, print a summary and a convergence plot");
+                                       "log CSV, print a summary and a convergence plot. Exit status: 0 end of run "
+                                       "(or a signal), 1 error, 2 timeout before the end of a run, 3 ambiguous "
+                                       "result: a second writer of estimate, health or tick ack beside the task's "
+                                       "(a second calib-task or a rogue; docs/dds.md \"Rogue writers\")");
   sub_->add_option("--domain", opt_.domain, "DDS domain id")->check(CLI::Range(0, 230));
   sub_->add_option("--security", opt_.security_dir,
                    "DDS Security: the PKI directory whose role 'monitor' this process takes (docs/security.md); "
