@@ -280,7 +280,9 @@ void feed_prefix(Stage& stage, std::uint32_t up_to, Feed&& feed) {
 }  // namespace
 
 void TaskNode::feed_tick(const calib_msg_SimTick& t) {
-  // The order of sim/playback.hpp deliver_until: the inputs in list order.
+  // The order of sim/playback.hpp deliver_until: the inputs in list order,
+  // announced as the tick's (a sample stamped far after it is refused).
+  task_.begin_tick(t.t);
   const TaskSink sink{task_};
   for_each_input([&]<class S>(std::type_identity<S>) {
     feed_prefix(input<S>().stage, t.*dds::InputWire<S>::announced,

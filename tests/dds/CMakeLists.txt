@@ -13,15 +13,17 @@ gtest_discover_tests(test_dds
     ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
 
 # Replaces the global allocation functions (and interposes malloc), so it is
-# its own executable.
-add_executable(test_task_node_no_heap test_task_node_no_heap.cpp)
-target_link_libraries(test_task_node_no_heap PRIVATE calib_task_node calib_sil calib_ground GTest::gtest_main)
-target_compile_options(test_task_node_no_heap PRIVATE ${CALIB_WARNINGS})
-add_test(NAME dds.task_node_no_heap_in_loop COMMAND test_task_node_no_heap)
-set_tests_properties(dds.task_node_no_heap_in_loop PROPERTIES
-  TIMEOUT 120
-  LABELS dds
-  ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+# its own executable; not in a sanitizer build, whose runtime owns them.
+if(NOT CALIB_SANITIZE AND NOT CALIB_FUZZ)
+  add_executable(test_task_node_no_heap test_task_node_no_heap.cpp)
+  target_link_libraries(test_task_node_no_heap PRIVATE calib_task_node calib_sil calib_ground GTest::gtest_main)
+  target_compile_options(test_task_node_no_heap PRIVATE ${CALIB_WARNINGS})
+  add_test(NAME dds.task_node_no_heap_in_loop COMMAND test_task_node_no_heap)
+  set_tests_properties(dds.task_node_no_heap_in_loop PROPERTIES
+    TIMEOUT 120
+    LABELS dds
+    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+endif()
 
 # The QoS, config, health and estimate tables checked whole (label dds).
 add_executable(test_dds_tables test_tables.cpp)

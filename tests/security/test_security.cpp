@@ -300,7 +300,8 @@ int check_monitor() {
   RoleChecks c(cdds::SecurityRole::kMonitor);
   c.expect(c.writer<calib_msg_MarkerCentroid>() != DDS_RETCODE_OK, "a monitor must not write centroids");
   c.expect(c.only_the_writer_refused<calib_msg_CalibrationEstimate>(), "a monitor reads the estimate, never writes it");
-  c.expect(c.reader<calib_msg_TickAck>() != DDS_RETCODE_OK, "a monitor does not read acks");
+  c.expect(c.reader<calib_msg_CalibrationConfig>() != DDS_RETCODE_OK, "a monitor does not read the run set-up");
+  c.expect(c.reader<calib_msg_TickAck>() == DDS_RETCODE_OK, "a monitor reads acks (to tell the task's writer apart)");
   c.expect(c.reader<calib_msg_CalibrationEstimate>() == DDS_RETCODE_OK, "a monitor reads the estimate");
   c.expect(c.reader<calib_msg_Truth>() == DDS_RETCODE_OK, "a monitor reads the truth");
   return c.ok ? 0 : 1;

@@ -150,7 +150,7 @@ ROLE_SUB_task="$SENSORS calib_sim_tick calib_config calib_catalogue"
 ROLE_PUB_operator="calib_config calib_catalogue"
 ROLE_SUB_operator=""
 ROLE_PUB_monitor=""
-ROLE_SUB_monitor="calib_estimate calib_health calib_truth"
+ROLE_SUB_monitor="calib_estimate calib_health calib_tick_ack calib_truth"
 
 make_ca identity_ca "calib identity CA" keyCertSign,cRLSign
 make_ca permissions_ca "calib permissions CA" keyCertSign,cRLSign,digitalSignature
