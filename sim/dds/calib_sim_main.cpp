@@ -9,7 +9,8 @@
 // Exit codes: 0 done (every tick acknowledged OK), 1 setup error (also a
 // participant refused by DDS Security), 2 bad
 // arguments, 3 task not ready in time, 4 ack timeout, 5 done but some ticks
-// were not acknowledged OK, 130 interrupted (SIGINT/SIGTERM).
+// were not acknowledged OK, 6 done but acks came from a second writer (another
+// calib-task or a rogue: ambiguous), 130 interrupted (SIGINT/SIGTERM).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -140,6 +141,13 @@ int play_ticks(const Options& o, const sil::SilRun& run, sil::LockStepPlayer& pl
   const double wall = dds::wall_now() - t0;
   say(o, "done: %zu ticks in %.3f s wall (%.1f us per tick), %zu not OK", run.ticks.size(), wall,
       1e6 * wall / static_cast<double>(std::max<std::size_t>(1, run.ticks.size())), not_ok);
+  if (player.foreign_acks() > 0) {
+    std::fprintf(stderr,
+                 "calib-sim: %zu acks of this run came from a second writer (another calib-task or a rogue on the "
+                 "domain) and were ignored: the run is ambiguous\n",
+                 player.foreign_acks());
+    return 6;
+  }
   return not_ok == 0 ? 0 : 5;
 }
 
@@ -173,6 +181,12 @@ int play(const Options& o, const sil::SilRun& run) {
 int main(int argc, char** argv) {
   CLI::App app{"calib-sim: plays a scenario variant over DDS to calib-task, in lock-step"};
   app.set_version_flag("--version", std::string("calib-sim ") + calib::version() + " (" + calib::git_describe() + ")");
+  app.footer(
+      "Exit codes: 0 done, every tick acknowledged OK; 1 set-up error (also a participant refused by DDS Security);\n"
+      "2 bad arguments; 3 calib-task not ready in time; 4 ack timeout; 5 done, some tick not acknowledged OK;\n"
+      "6 done, but acks came from a second writer (another calib-task or a rogue: ambiguous); 130 interrupted.\n"
+      "Environment: CYCLONEDDS_URI (default: the repository's loopback config), CALIB_DDS_TAG (discovery tag),\n"
+      "CALIB_DDS_SECURITY (default of --security).");
   Options o;
   app.add_option("--scenario", o.sil.scenario_path, "Scenario TOML file (the paper's Table 3 by default)")
       ->check(CLI::ExistingFile)

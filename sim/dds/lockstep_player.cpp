@@ -52,6 +52,10 @@ struct LockStepPlayer::Impl {
   bool have_ack{false};
   std::uint32_t last_ack_seq{0};
   std::uint8_t last_ack_status{0};
+  // The writer of the run's READY ack is the task's; acks of the run from any
+  // other writer (a second calib-task, a rogue) are counted and ignored.
+  dds_instance_handle_t task_writer{0};
+  std::size_t foreign_acks{0};
   std::uint32_t estimate_readers{0};
 
   int domain;
@@ -94,8 +98,13 @@ struct LockStepPlayer::Impl {
   }
 
   void take_replies() {
-    (void)r_ack.drain([&](const calib_msg_TickAck& a) {
+    (void)r_ack.drain([&](const calib_msg_TickAck& a, const dds_sample_info_t& info) {
       if (a.run_id != run_id) return;
+      if (task_writer == 0 && a.seq == 0 && a.status == calib_msg_ACK_READY) task_writer = info.publication_handle;
+      if (info.publication_handle != task_writer) {
+        ++foreign_acks;
+        return;
+      }
       if (a.seq == 0 && a.status == calib_msg_ACK_READY) ready = true;
       if (a.seq > 0 && (!have_ack || a.seq > last_ack_seq)) {
         last_ack_seq = a.seq;
@@ -129,6 +138,7 @@ dds_entity_t LockStepPlayer::guard() const { return d_->node.guard().get(); }
 std::uint32_t LockStepPlayer::run_id() const { return d_->run_id; }
 std::size_t LockStepPlayer::tick_count() const { return d_->run != nullptr ? d_->run->ticks.size() : 0; }
 std::uint8_t LockStepPlayer::last_ack_status() const { return d_->last_ack_status; }
+std::size_t LockStepPlayer::foreign_acks() const { return d_->foreign_acks; }
 
 std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   Impl& d = *d_;
@@ -139,6 +149,8 @@ std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   d.ready = false;
   d.have_ack = false;
   d.last_ack_seq = 0;
+  d.task_writer = 0;
+  d.foreign_acks = 0;
   d.estimate_readers = 0;
 
   auto cfg = std::make_unique<calib_msg_CalibrationConfig>();

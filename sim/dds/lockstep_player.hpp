@@ -60,6 +60,9 @@ class LockStepPlayer {
   // Until TickAck(seq) of this run arrived.
   Wait wait_ack(std::uint32_t seq, double timeout_s, const dds::SignalWatcher* signals = nullptr);
   [[nodiscard]] std::uint8_t last_ack_status() const;
+  // Acks of this run from a writer other than the one of its READY ack (a
+  // second calib-task or a rogue on the domain): ignored, counted here.
+  [[nodiscard]] std::size_t foreign_acks() const;
 
   // Keeps the transient-local writers' data acknowledged (bounded).
   void flush(dds_duration_t timeout) const;

@@ -295,4 +295,28 @@ TEST_F(SilE2E, SimExitsWhenNoTaskAppears) {
   EXPECT_EQ(*rs, 3) << s.log();
 }
 
+// Two calib-task processes on one domain: both configure and acknowledge every
+// tick. The sim keeps the writer of the first READY ack as the task's and
+// ignores the other's acks, then says the run is ambiguous (exit 6); the
+// monitor sees a second writer of estimate, health and ack (exit 3).
+TEST_F(SilE2E, TwoTasksOnOneDomainMakeTheRunAmbiguous) {
+  const int domain = 156;
+  Process t1 = task(domain, {"--idle-timeout-s", "60"});
+  Process t2({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--idle-timeout-s", "60"}, log("task2"));
+  Process m = monitor(domain, "monitor", 60.0);
+  Process s = sim(domain, {"--wait-monitors", "1", "--discovery-timeout-s", "30"});
+  ASSERT_TRUE(t1.started() && t2.started() && m.started() && s.started());
+  const auto rs = s.wait_for(90.0);
+  ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
+  EXPECT_EQ(*rs, 6) << s.log();
+  EXPECT_NE(s.log().find("acks of this run came from a second writer"), std::string::npos) << s.log();
+  const auto rm = m.wait_for(20.0);
+  ASSERT_TRUE(rm.has_value()) << m.log();
+  EXPECT_EQ(*rm, 3) << m.log();
+  const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
+  EXPECT_EQ(summary["ambiguous"], true) << summary.dump(2);
+  ASSERT_TRUE(t1.wait_for(15.0).has_value());
+  ASSERT_TRUE(t2.wait_for(15.0).has_value());
+}
+
 }  // namespace
