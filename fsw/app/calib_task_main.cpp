@@ -42,7 +42,10 @@ void usage(std::FILE* f) {
       "  --serve              do not exit at the end of a run; wait for the next one\n"
       "  --quiet              no progress lines\n"
       "  --version            print the version and git state, then exit\n"
-      "Uses $CYCLONEDDS_URI, or the repository's loopback config if unset.\n",
+      "Environment: CYCLONEDDS_URI (default: the repository's loopback config; refused if it cannot be read),\n"
+      "  CALIB_DDS_TAG (discovery tag), CALIB_DDS_SECURITY (default of --security).\n"
+      "Exit codes: 0 end of run or SIGINT/SIGTERM; 1 DDS or set-up error (an unreadable config, a participant\n"
+      "  refused by DDS Security); 2 bad arguments; 3 idle timeout.\n",
       f);
 }
 
