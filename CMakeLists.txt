@@ -38,6 +38,11 @@ option(CALIB_FUZZ "Build tests/fuzz as libFuzzer fuzzers (clang; implies CALIB_S
 if(CALIB_SANITIZE OR CALIB_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 12 with ASan reports -Wmaybe-uninitialized inside libstdc++'s
+    # std::function / <regex> (false positives, not in the normal build).
+    list(APPEND CALIB_WARNINGS -Wno-maybe-uninitialized)
+  endif()
 endif()
 if(CALIB_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link)
