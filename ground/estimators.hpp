@@ -136,12 +136,22 @@ consteval const char* estimator_name(const std::array<Estimator, N>& table, std:
   throw "not a registered estimator";
 }
 
+// GCC cannot compare a function's address in a constant expression when it
+// instruments addresses (-fsanitize=address): the sanitizer build checks the
+// names only; the normal build checks both.
+#ifdef __SANITIZE_ADDRESS__
+inline constexpr bool kCheckEstimatorPointers = false;
+#else
+inline constexpr bool kCheckEstimatorPointers = true;
+#endif
+
 // Every name once, none the name of a reference row, every estimator a function.
 template <class Estimator, std::size_t N>
 constexpr bool is_consistent(const std::array<Estimator, N>& table) {
   for (std::size_t i = 0; i < N; ++i) {
     const std::string_view name = table[i].name;
-    if (name.empty() || name == kBoundRow || name == kTrueAlignmentRow || table[i].estimate == nullptr) return false;
+    if (name.empty() || name == kBoundRow || name == kTrueAlignmentRow) return false;
+    if (kCheckEstimatorPointers && table[i].estimate == nullptr) return false;
     for (std::size_t j = 0; j < i; ++j) {
       if (name == table[j].name) return false;
     }

@@ -301,8 +301,10 @@ TEST_F(SilE2E, SimExitsWhenNoTaskAppears) {
 // monitor sees a second writer of estimate, health and ack (exit 3).
 TEST_F(SilE2E, TwoTasksOnOneDomainMakeTheRunAmbiguous) {
   const int domain = 156;
-  Process t1 = task(domain, {"--idle-timeout-s", "60"});
-  Process t2({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--idle-timeout-s", "60"}, log("task2"));
+  // The task whose READY came second may have been configured after the first
+  // tick; it then refuses every later tick (sequence_jump) and ends by its idle timeout.
+  Process t1 = task(domain, {"--idle-timeout-s", "5"});
+  Process t2({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--idle-timeout-s", "5"}, log("task2"));
   Process m = monitor(domain, "monitor", 60.0);
   Process s = sim(domain, {"--wait-monitors", "1", "--discovery-timeout-s", "30"});
   ASSERT_TRUE(t1.started() && t2.started() && m.started() && s.started());
@@ -315,8 +317,10 @@ TEST_F(SilE2E, TwoTasksOnOneDomainMakeTheRunAmbiguous) {
   EXPECT_EQ(*rm, 3) << m.log();
   const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
   EXPECT_EQ(summary["ambiguous"], true) << summary.dump(2);
-  ASSERT_TRUE(t1.wait_for(15.0).has_value());
-  ASSERT_TRUE(t2.wait_for(15.0).has_value());
+  const auto r1 = t1.wait_for(20.0);
+  const auto r2 = t2.wait_for(20.0);
+  ASSERT_TRUE(r1.has_value() && r2.has_value()) << t1.log() << t2.log();
+  EXPECT_TRUE(*r1 == 0 || *r2 == 0) << "neither task finished the run\n" << t1.log() << t2.log();
 }
 
 }  // namespace
