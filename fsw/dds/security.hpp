@@ -1,8 +1,11 @@
 #pragma once
 // The DDS Security profile of the rig (docs/security.md): a participant gets
 // its role's identity, permissions and the shared governance as participant
-// QoS properties (dds.sec.*), not through the Cyclone config file, so that one
-// process can hold two roles (calib-sim: `sim` and `operator`).
+// QoS properties (dds.sec.*), not through the Cyclone config file, so that
+// every process shares the one loopback config and names its own role. (One
+// process cannot hold two roles: Cyclone 0.10's access control keeps one
+// permissions document per process, so calib-sim's `operator` participant runs
+// in a child process, sim/dds/operator_process.hpp.)
 //
 // A PKI directory has the layout of tools/security/make_test_pki.sh:
 //   DIR/identity_ca.pem  DIR/permissions_ca.pem  DIR/governance.p7s
@@ -24,7 +27,7 @@ enum class SecurityRole : std::uint8_t {
   kSim,       // writes sensors, ticks, truth; reads acks and health
   kTask,      // writes estimate, health, acks; reads sensors, ticks, config, catalogue
   kOperator,  // the only writer of the run set-up: config and catalogue
-  kMonitor,   // reads estimate, health, truth; writes nothing
+  kMonitor,   // reads estimate, health, acks, truth; writes nothing
 };
 // "sim", "task", "operator", "monitor": also the role's directory in the PKI.
 const char* role_name(SecurityRole role);
