@@ -240,7 +240,7 @@ int main(int argc, char** argv) {
     const sil::SilRun run = sil::make_sil_run(o.sil);
     const std::string cap = sil::check_capacities(run);
     if (!cap.empty()) {
-      std::fprintf(stderr, "calib-sim: scenario exceeds calib-task's capacities: %s\n", cap.c_str());
+      std::fprintf(stderr, "calib-sim: the scenario does not fit calib-task: %s\n", cap.c_str());
       return 1;
     }
     return play(o, run);

@@ -59,6 +59,10 @@ std::string check_capacities(const SilRun& run) {
              std::to_string(cap) + "; ";
     }
   });
+  if (run.v.catalogue.empty()) {
+    err += "catalogue: no known marker (catalogue.enabled = false, or none imaged): calib-task calibrates on "
+           "catalogued markers only (unknown markers: calib-ground paper --table 1); ";
+  }
   if (run.v.catalogue.size() > static_cast<std::size_t>(kMaxCatalogueEntries)) {
     err += "catalogue: " + std::to_string(run.v.catalogue.size()) + " entries, calib-task holds " +
            std::to_string(kMaxCatalogueEntries) + "; ";

@@ -47,8 +47,9 @@ std::vector<double> sil_tick_times(const sim::VariantData& v);
 using TickLoad = std::array<std::size_t, kInputCount>;
 TickLoad max_tick_load(const sim::VariantData& v, const std::vector<double>& ticks);
 
-// Empty if the run fits calib-task's staging capacities (calib/dds/inputs.hpp),
-// otherwise a message saying what does not.
+// Empty if calib-task can play the run: its staging capacities
+// (calib/dds/inputs.hpp), its catalogue and tracker bounds, and at least one
+// catalogued marker; otherwise a message saying what does not fit.
 std::string check_capacities(const SilRun& run);
 
 }  // namespace calib::sil

@@ -42,4 +42,12 @@ expect_refused --runs "$GROUND" paper --table 3 --runs 0
 expect_refused --domain "$TASK" --domain -1
 expect_refused --domain "$SIM" --domain 231
 expect_refused --domain "$GROUND" monitor --domain 231
+# A scenario calib-task cannot play is a set-up error (exit 1), named: no catalogue.
+timeout 60 "$SIM" --scenario "$(dirname "$0")/../../sim/scenarios/table1.toml" --discovery-timeout-s 1 >"$OUT/out" 2>"$OUT/err"
+rc=$?
+if [ "$rc" -ne 1 ] || ! grep -qF "no known marker" "$OUT/err"; then
+  echo "FAIL: calib-sim on a scenario without a catalogue: exit $rc (want 1, 'no known marker'):"; cat "$OUT/err"; fail=1
+else
+  echo "ok: refused: a SIL scenario without a catalogue"
+fi
 exit $fail
