@@ -46,21 +46,25 @@ cleanup() {
 }
 trap cleanup EXIT INT TERM
 
-if ! err=$(ip netns add "$NS_A" 2>&1); then
-  echo "SKIP: cannot create a network namespace (root / CAP_NET_ADMIN needed): $err"
-  exit 77
-fi
-set -e
-ip netns add "$NS_B"
-ip link add "$VETH_A" type veth peer name "$VETH_B"
-ip link set "$VETH_A" netns "$NS_A"
-ip link set "$VETH_B" netns "$NS_B"
-ip -n "$NS_A" addr add "$ADDR_A/30" dev "$VETH_A"
-ip -n "$NS_B" addr add "$ADDR_B/30" dev "$VETH_B"
-for ns in "$NS_A" "$NS_B"; do ip -n "$ns" link set lo up; done
-ip -n "$NS_A" link set "$VETH_A" up
-ip -n "$NS_B" link set "$VETH_B" up
-set +e
+# The rig's "hosts". Where a step cannot be done here (not root, no
+# CAP_NET_ADMIN, no veth support) the test is skipped, saying which step.
+setup_step() {
+  local err
+  if ! err=$("$@" 2>&1); then
+    echo "SKIP: cannot build the two-host rig here: '$*' failed: $err"
+    exit 77
+  fi
+}
+setup_step ip netns add "$NS_A"
+setup_step ip netns add "$NS_B"
+setup_step ip link add "$VETH_A" type veth peer name "$VETH_B"
+setup_step ip link set "$VETH_A" netns "$NS_A"
+setup_step ip link set "$VETH_B" netns "$NS_B"
+setup_step ip -n "$NS_A" addr add "$ADDR_A/30" dev "$VETH_A"
+setup_step ip -n "$NS_B" addr add "$ADDR_B/30" dev "$VETH_B"
+for ns in "$NS_A" "$NS_B"; do setup_step ip -n "$ns" link set lo up; done
+setup_step ip -n "$NS_A" link set "$VETH_A" up
+setup_step ip -n "$NS_B" link set "$VETH_B" up
 echo "rig: $NS_A ($VETH_A $ADDR_A: sim, monitor) <-> $NS_B ($VETH_B $ADDR_B: task)${PKI:+, DDS Security ($PKI)}"
 
 # host NS VETH SELF PEER: the environment of a rig process in namespace NS.
