@@ -30,7 +30,7 @@ calib::app::TaskNode g_node;
 
 void usage(std::FILE* f) {
   std::fputs(
-      "usage: calib-task [options]\n"
+      "usage: calib-task [options]       (each value as '--name value' or '--name=value')\n"
       "  --domain N           DDS domain id (default 0)\n"
       "  --security DIR       DDS Security with the role 'task' of the PKI in DIR (docs/security.md);\n"
       "                       default $CALIB_DDS_SECURITY; unset or empty: plain (no security)\n"
@@ -83,34 +83,55 @@ constexpr DoubleOption kDoubleOptions[] = {
     {"--linger-s", 0.0, 1e6, &calib::app::TaskNodeOptions::linger_s},
 };
 
-// Parses argv[i] (and its value argv[i + 1], then advancing i). False on a bad argument.
-bool parse_argument(int argc, char** argv, int& i, calib::app::TaskNodeOptions& opt) {
+// One command-line argument: "--name value" (the value is the next argument)
+// or "--name=value".
+struct Argument {
+  char name[32]{};
+  const char* value{nullptr};  // the value, or nullptr if there is none
+  bool inline_value{false};    // "--name=value"
+};
+
+Argument split_argument(int argc, char** argv, int i) {
+  Argument arg;
   const char* a = argv[i];
-  const char* v = i + 1 < argc ? argv[i + 1] : nullptr;
-  if (std::strcmp(a, "--serve") == 0) {
-    opt.serve = true;
+  const char* eq = std::strncmp(a, "--", 2) == 0 ? std::strchr(a, '=') : nullptr;
+  const std::size_t n = eq != nullptr ? static_cast<std::size_t>(eq - a) : std::strlen(a);
+  if (n >= sizeof arg.name) return arg;  // no option is that long: name stays empty, refused
+  std::memcpy(arg.name, a, n);
+  arg.inline_value = eq != nullptr;
+  arg.value = eq != nullptr ? eq + 1 : (i + 1 < argc ? argv[i + 1] : nullptr);
+  return arg;
+}
+
+// Parses argv[i] (and its value: after '=', or argv[i + 1], then advancing i).
+// False on a bad argument.
+bool parse_argument(int argc, char** argv, int& i, calib::app::TaskNodeOptions& opt) {
+  const Argument arg = split_argument(argc, argv, i);
+  const char* a = arg.name;
+  const char* v = arg.value;
+  const bool serve = std::strcmp(a, "--serve") == 0;
+  if (serve || std::strcmp(a, "--quiet") == 0) {
+    if (arg.inline_value) return false;  // a flag takes no value
+    if (serve) {
+      opt.serve = true;
+    } else {
+      opt.verbose = false;
+    }
     return true;
   }
-  if (std::strcmp(a, "--quiet") == 0) {
-    opt.verbose = false;
-    return true;
-  }
+  if (!arg.inline_value) ++i;
   if (std::strcmp(a, "--security") == 0) {
-    ++i;
     opt.security.dir = v;
     return v != nullptr;
   }
   if (std::strcmp(a, "--domain") == 0) {
     long n = 0;
-    ++i;
     if (!parse_int(v, 0, 230, n)) return false;
     opt.domain = static_cast<dds_domainid_t>(n);
     return true;
   }
   for (const DoubleOption& o : kDoubleOptions) {
-    if (std::strcmp(a, o.name) != 0) continue;
-    ++i;
-    return parse_double(v, o.lo, o.hi, opt.*o.field);
+    if (std::strcmp(a, o.name) == 0) return parse_double(v, o.lo, o.hi, opt.*o.field);
   }
   return false;
 }
@@ -128,7 +149,7 @@ int parse_options(int argc, char** argv, calib::app::TaskNodeOptions& opt) {
     }
     const int at = i;
     if (!parse_argument(argc, argv, i, opt)) {
-      const char* v = at + 1 < argc ? argv[at + 1] : nullptr;
+      const char* v = at + 1 < argc && std::strchr(argv[at], '=') == nullptr ? argv[at + 1] : nullptr;
       std::fprintf(stderr, "calib-task: bad argument '%s%s%s'\n", argv[at], v != nullptr ? " " : "",
                    v != nullptr ? v : "");
       usage(stderr);

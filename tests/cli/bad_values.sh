@@ -30,6 +30,9 @@ for v in nan inf -inf 1e400; do
     expect_refused "$o" "$TASK" "$o" "$v"
   done
 done
+expect_refused --idle-timeout-s=nan "$TASK" --idle-timeout-s=nan
+expect_refused --serve=1 "$TASK" --serve=1
+expect_refused --seed "$SIM" --seed=-1
 expect_refused --seed "$SIM" --seed -1
 expect_refused --variant "$SIM" --variant -1
 expect_refused --progress-every "$SIM" --progress-every -5
@@ -42,6 +45,11 @@ expect_refused --runs "$GROUND" paper --table 3 --runs 0
 expect_refused --domain "$TASK" --domain -1
 expect_refused --domain "$SIM" --domain 231
 expect_refused --domain "$GROUND" monitor --domain 231
+# The same options as --name=value are taken: idle timeout, exit 3.
+timeout 20 "$TASK" --domain=7 --idle-timeout-s=0.3 --quiet >"$OUT/out" 2>"$OUT/err"
+rc=$?
+if [ "$rc" -ne 3 ]; then echo "FAIL: calib-task --domain=7 --idle-timeout-s=0.3: exit $rc (want 3)"; cat "$OUT/err"; fail=1
+else echo "ok: --name=value taken"; fi
 # A scenario calib-task cannot play is a set-up error (exit 1), named: no catalogue.
 timeout 60 "$SIM" --scenario "$(dirname "$0")/../../sim/scenarios/table1.toml" --discovery-timeout-s 1 >"$OUT/out" 2>"$OUT/err"
 rc=$?
