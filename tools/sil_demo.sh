@@ -9,6 +9,7 @@
 # Environment: CYCLONEDDS_URI (default: the repository's loopback config),
 # CALIB_DDS_DOMAIN (default 42), CALIB_DDS_TAG (default: unique per run),
 # SIL_OUT (default: BUILD_DIR/sil_demo), SIL_TIMEOUT_S (default 300),
+# SIL_SCENARIO (default: sim/scenarios/table3.toml),
 # SIL_REALTIME_FACTOR (pace the sim at F x real time; default: as fast as lock-step),
 # SIL_SECURITY=1 (DDS Security, docs/security.md: makes a throw-away test PKI in
 # BUILD_DIR/sil_demo_pki with tools/security/make_test_pki.sh and runs all three
@@ -39,7 +40,7 @@ export CALIB_DDS_TAG=${CALIB_DDS_TAG:-sil-demo-$$}
 DOMAIN=${CALIB_DDS_DOMAIN:-42}
 OUT=${SIL_OUT:-$BUILD/sil_demo}
 TIMEOUT_S=${SIL_TIMEOUT_S:-300}
-SCENARIO=$REPO/sim/scenarios/table3.toml
+SCENARIO=${SIL_SCENARIO:-$REPO/sim/scenarios/table3.toml}
 mkdir -p "$OUT"
 
 # One switch for the three processes: each takes --security DIR (its role is its own).
@@ -51,7 +52,7 @@ if [ "${SIL_SECURITY:-0}" = 1 ]; then
   echo "SIL demo: DDS Security on (test PKI $PKI)"
 fi
 
-echo "SIL demo: paper Table 3 scenario, variant 0, domain $DOMAIN, CYCLONEDDS_URI=$CYCLONEDDS_URI"
+echo "SIL demo: scenario $(basename "$SCENARIO"), variant 0, domain $DOMAIN, CYCLONEDDS_URI=$CYCLONEDDS_URI"
 echo "          logs and plots in $OUT"
 
 PIDS=()
