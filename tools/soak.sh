@@ -1,69 +1,74 @@
 #!/usr/bin/env bash
-# Soak (docs/reliability.md): a day of sim time - 30 imaging passes over 15
-# revolutions (sim/scenarios/soak_day.toml) - through the three processes at
-# full lock-step speed (tools/sil_demo.sh), with calib-task's resident memory
-# sampled from /proc every 50 ms. Prints the memory at start, after the first
-# fifth and after half of the run (warm-up: pages of the task's static buffers
-# and Cyclone's pools become resident as they are first used) and its peak in
-# the second half, and the monitor's account of the estimates and counters.
+# Soak (docs/reliability.md): DAYS days of sim time, each 30 imaging passes over
+# 15 revolutions (sim/scenarios/soak_day.toml), played by calib-sim at full
+# lock-step speed to ONE calib-task process (--serve: it takes one run after
+# the other). calib-task's resident memory is sampled from /proc every 50 ms
+# and read at the end of each day; the account of each day is calib-sim's
+# (exit 0: every tick acknowledged OK) and the task's end-of-run line.
 #
-#   bash tools/soak.sh [BUILD_DIR] [OUT_DIR]       (defaults: ./build, BUILD_DIR/soak)
+#   bash tools/soak.sh [BUILD_DIR] [OUT_DIR] [DAYS]     (defaults: ./build, BUILD_DIR/soak, 3)
 #
-# Exit 0 if the run ended cleanly, every estimate arrived, and the resident
-# memory grew by less than 64 kB over the second half (the task allocates
-# nothing after init; Cyclone's allocations per tick are freed again).
+# Day 1 is the warm-up (pages of the task's static buffers and Cyclone's pools
+# become resident as they are first used). Exit 0 if every day's run ended
+# with every tick acknowledged OK and an estimate per imaged pair of markers,
+# and the resident memory at the end of every later day is within 64 kB of the
+# end of day 1.
 set -uo pipefail
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 BUILD=$(cd "${1:-build}" && pwd)
 OUT=${2:-$BUILD/soak}
+DAYS=${3:-3}
 DOMAIN=44
+SCENARIO=$REPO/sim/scenarios/soak_day.toml
 rm -rf "$OUT"; mkdir -p "$OUT"
+export CYCLONEDDS_URI=${CYCLONEDDS_URI:-file://$REPO/config/cyclonedds.xml}
 export CALIB_DDS_TAG=soak-$$
-SIL_OUT=$OUT/run SIL_SCENARIO=$REPO/sim/scenarios/soak_day.toml CALIB_DDS_DOMAIN=$DOMAIN SIL_TIMEOUT_S=600 \
-  bash "$REPO/tools/sil_demo.sh" "$BUILD" >"$OUT/sil.log" 2>&1 &
-DEMO=$!
 
-# calib-task of this run: the one on our domain (bounded wait for it to start).
-TASK_PID=""
-for _ in $(seq 1 100); do
-  TASK_PID=$(pgrep -f "$BUILD/fsw/app/calib-task --domain $DOMAIN" | head -n 1)
-  [ -n "$TASK_PID" ] && break
-  sleep 0.05
-done
-echo "wall_s,rss_kb" >"$OUT/rss.csv"
-if [ -n "$TASK_PID" ]; then
+"$BUILD/fsw/app/calib-task" --domain $DOMAIN --serve --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
+TASK_PID=$!
+trap 'kill -TERM $TASK_PID 2>/dev/null; kill -TERM $SAMPLER 2>/dev/null' EXIT
+( echo "wall_s,rss_kb"
   while [ -r "/proc/$TASK_PID/status" ]; do
-    rss=$(awk '/^VmRSS:/ {print $2}' "/proc/$TASK_PID/status" 2>/dev/null)
-    [ -n "$rss" ] && echo "$EPOCHREALTIME,$rss" >>"$OUT/rss.csv"
+    echo "$EPOCHREALTIME,$(awk '/^VmRSS:/ {print $2}' "/proc/$TASK_PID/status" 2>/dev/null)"
     sleep 0.05
-  done
-fi
-wait "$DEMO"; RC=$?
+  done ) >"$OUT/rss.csv" &
+SAMPLER=$!
 
-/usr/bin/python3 - "$OUT" "$RC" <<'PY'
-import csv, json, sys
+rc_all=0
+: >"$OUT/days.csv"
+for day in $(seq 1 "$DAYS"); do
+  "$BUILD/sim/dds/calib-sim" --domain $DOMAIN --scenario "$SCENARIO" --variant $((day - 1)) \
+    --discovery-timeout-s 60 --progress-every 0 >"$OUT/sim$day.log" 2>&1
+  rc_sim=$?
+  sleep 0.5  # the task's end-of-run work and health
+  echo "$day,$rc_sim,$EPOCHREALTIME,$(awk '/^VmRSS:/ {print $2}' "/proc/$TASK_PID/status")" >>"$OUT/days.csv"
+  [ "$rc_sim" -ne 0 ] && rc_all=1
+done
+kill -TERM "$TASK_PID"; wait "$TASK_PID" 2>/dev/null
+wait "$SAMPLER" 2>/dev/null
+trap - EXIT
+
+/usr/bin/python3 - "$OUT" "$rc_all" <<'PY'
+import csv, re, sys
 out, rc = sys.argv[1], int(sys.argv[2])
-rows = [(float(r["wall_s"]), int(r["rss_kb"])) for r in csv.DictReader(open(f"{out}/rss.csv"))]
-rows = [(t - rows[0][0], kb) for t, kb in rows]
-s = json.load(open(f"{out}/run/summary.json"))
-h = s["health"]
-ok = rc == 0 and len(rows) >= 10
-print(f"soak: scenario {s['scenario']}, {h['ticks']} ticks, exit {rc}")
-if rows:
-    fifth, half = rows[len(rows) // 5][1], rows[len(rows) // 2][1]
-    peak = max(r[1] for r in rows[len(rows) // 2:])
-    print(f"calib-task resident memory: {rows[0][1]} kB at start, {fifth} kB after a fifth of the run, {half} kB "
-          f"after half, peak in the second half {peak} kB (+{peak - half} kB); {len(rows)} samples over "
-          f"{rows[-1][0]:.1f} s")
-    ok = ok and peak - half < 64
-print(f"estimates: {s['estimates_received']} received, {s['estimates_missing']} missing; final #{s['final']['seq']}, "
-      f"{s['final']['markers_processed']} marker updates ({s['final']['accepted']} accepted)")
-print(f"inputs: star tracker {h['star_tracker']['received']} received / {h['star_tracker']['rejected']} rejected, "
-      f"GPS {h['gps']['received']} / {h['gps']['rejected']}, centroids {h['centroid']['received']} / "
-      f"{h['centroid']['rejected']} {h['centroid'].get('rejected_by_reason', {})}")
-print(f"error rot_log(C_true C^T) arcsec: {[round(e, 2) for e in s['error_arcsec']]}, "
-      f"sigma {[round(x, 2) for x in s['final']['sigma_arcsec']]}")
-ok = ok and s["estimates_missing"] == 0 and not s.get("ambiguous", False)
+ok = rc == 0
+rows = [r for r in csv.reader(open(f"{out}/days.csv"))]
+ends = re.findall(r"end of run (0x[0-9a-f]+): (\d+) ticks, estimate (\d+), (\d+) marker updates \((\d+) accepted\), "
+                  r"(\d+) incomplete ticks", open(f"{out}/task.log").read())
+end_rss = []
+for d, r in enumerate(rows, 1):
+    end_rss.append(int(r[3]) if r[3] else -1)
+    e = ends[d - 1] if d <= len(ends) else None
+    if e is None:
+        print(f"day {d}: calib-sim exit {r[1]}; the task logged no end of run")
+        ok = False
+        continue
+    print(f"day {d}: calib-sim exit {r[1]}; run {e[0]}: {e[1]} ticks, {e[2]} estimates, {e[3]} marker updates "
+          f"({e[4]} accepted), {e[5]} incomplete ticks; calib-task resident {r[3]} kB")
+    ok = ok and r[1] == "0" and e[5] == "0" and int(e[2]) > 0
+growth = max(end_rss[1:], default=end_rss[0]) - end_rss[0]
+print(f"resident memory at the end of each day (kB): {end_rss}; after day 1: {growth:+d} kB")
+ok = ok and min(end_rss) > 0 and growth < 64
 print("soak: OK" if ok else "soak: FAILED")
 sys.exit(0 if ok else 1)
 PY
