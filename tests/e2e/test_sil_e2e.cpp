@@ -303,16 +303,18 @@ TEST_F(SilE2E, TwoTasksOnOneDomainMakeTheRunAmbiguous) {
   const int domain = 156;
   // The task whose READY came second may have been configured after the first
   // tick; it then refuses every later tick (sequence_jump) and ends by its idle timeout.
+  // The monitor may have taken that task's health for the task's; it then ends
+  // by its timeout, still with exit 3 (ambiguous takes precedence).
   Process t1 = task(domain, {"--idle-timeout-s", "5"});
   Process t2({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--idle-timeout-s", "5"}, log("task2"));
-  Process m = monitor(domain, "monitor", 60.0);
+  Process m = monitor(domain, "monitor", 5.0);
   Process s = sim(domain, {"--wait-monitors", "1", "--discovery-timeout-s", "30"});
   ASSERT_TRUE(t1.started() && t2.started() && m.started() && s.started());
   const auto rs = s.wait_for(90.0);
   ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
   EXPECT_EQ(*rs, 6) << s.log();
   EXPECT_NE(s.log().find("acks of this run came from a second writer"), std::string::npos) << s.log();
-  const auto rm = m.wait_for(20.0);
+  const auto rm = m.wait_for(40.0);
   ASSERT_TRUE(rm.has_value()) << m.log();
   EXPECT_EQ(*rm, 3) << m.log();
   const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
