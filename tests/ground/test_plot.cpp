@@ -30,6 +30,7 @@ TEST(Plot, HostilePathAndTitleRunNothing) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / "calib_plot_test" / "x'; touch PWNED_SHELL; echo '";
   fs::remove_all(dir.parent_path());
+  fs::remove("PWNED_SHELL");  // left in the working directory by a run of a shell-plot mutant
   fs::create_directories(dir);
   const fs::path pwned = dir / "PWNED_GNUPLOT";
   const std::string title = "t'\nsystem \"touch '" + pwned.string() + "'\"\nset title '";
@@ -40,6 +41,7 @@ TEST(Plot, HostilePathAndTitleRunNothing) {
   EXPECT_FALSE(fs::exists("PWNED_SHELL"));
   EXPECT_FALSE(fs::exists(dir / "PWNED_SHELL"));
   fs::remove_all(dir.parent_path());
+  fs::remove("PWNED_SHELL");
 }
 
 TEST(Plot, AFailedPlotIsAnError) {
