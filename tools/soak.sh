@@ -24,7 +24,9 @@ rm -rf "$OUT"; mkdir -p "$OUT"
 export CYCLONEDDS_URI=${CYCLONEDDS_URI:-file://$REPO/config/cyclonedds.xml}
 export CALIB_DDS_TAG=soak-$$
 
-"$BUILD/fsw/app/calib-task" --domain $DOMAIN --serve --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
+# SOAK_TASK_WRAPPER: a command put before calib-task, e.g. "heaptrack -o DIR/heap"
+# (the resident-memory figures are then the wrapper's, not calib-task's).
+${SOAK_TASK_WRAPPER:-} "$BUILD/fsw/app/calib-task" --domain $DOMAIN --serve --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
 TASK_PID=$!
 trap 'kill -TERM $TASK_PID 2>/dev/null; kill -TERM $SAMPLER 2>/dev/null' EXIT
 ( echo "wall_s,rss_kb"
@@ -44,7 +46,8 @@ for day in $(seq 1 "$DAYS"); do
   echo "$day,$rc_sim,$EPOCHREALTIME,$(awk '/^VmRSS:/ {print $2}' "/proc/$TASK_PID/status")" >>"$OUT/days.csv"
   [ "$rc_sim" -ne 0 ] && rc_all=1
 done
-kill -TERM "$TASK_PID"; wait "$TASK_PID" 2>/dev/null
+pkill -TERM -P "$TASK_PID" 2>/dev/null  # calib-task under a wrapper
+kill -TERM "$TASK_PID" 2>/dev/null; wait "$TASK_PID" 2>/dev/null
 wait "$SAMPLER" 2>/dev/null
 trap - EXIT
 
