@@ -154,12 +154,13 @@ void add_paper_command(CLI::App& app, PaperCommand& c) {
                ->check(CLI::Range(2, 100000));
   c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)")
                ->check(sim::unsigned_decimal());
-  c.command->add_option("--threads", c.opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
+  c.command->add_option("--threads", c.opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256))->capture_default_str();
   c.command->add_option("--json", c.json, "Write the rows as JSON to this file");
   c.command
       ->add_option("--markers", c.markers,
                    "Tables 1, 2: markers used, 'calibration' (the scenario's, 1 and 16) or 'all'")
-      ->check(CLI::IsMember({"calibration", "all"}));
+      ->check(CLI::IsMember({"calibration", "all"}))
+      ->capture_default_str();
 }
 
 int run_paper(PaperCommand& c) {
@@ -191,14 +192,15 @@ void add_montecarlo_command(CLI::App& app, MonteCarloCommand& c) {
                ->check(CLI::Range(2, 100000));
   c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)")
                ->check(sim::unsigned_decimal());
-  c.command->add_option("--threads", c.opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256));
+  c.command->add_option("--threads", c.opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256))->capture_default_str();
   c.command->add_option("--n-st", c.n_st, "Tracker counts to run (default: 1 3)");
   c.command->add_flag("--referencing", c.opt.referencing, "Also geo-reference the scenario's object");
   c.command->add_option("--json", c.json, "Write the rows as JSON to this file");
   c.command->add_flag("--ablation", c.ablation,
                       "Instead: the onboard filter's ingredients one by one (docs/onboard_filter.md)");
   c.command->add_option("--markers", c.markers, "Unknown-marker scenarios: 'calibration' (the scenario's) or 'all'")
-      ->check(CLI::IsMember({"calibration", "all"}));
+      ->check(CLI::IsMember({"calibration", "all"}))
+      ->capture_default_str();
 }
 
 int run_montecarlo(MonteCarloCommand& c) {
@@ -236,12 +238,12 @@ struct ConvergenceCommand {
 
 void add_convergence_command(CLI::App& app, ConvergenceCommand& c) {
   c.command = app.add_subcommand("convergence", "Plot one variant's onboard convergence with +-3 sigma from P");
-  c.command->add_option("--scenario", c.scenario, "Scenario TOML file")->check(CLI::ExistingFile);
+  c.command->add_option("--scenario", c.scenario, "Scenario TOML file")->check(CLI::ExistingFile)->capture_default_str();
   c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)")
                ->check(sim::unsigned_decimal());
-  c.command->add_option("--variant", c.variant, "Variant number")->check(sim::unsigned_decimal());
-  c.command->add_option("--n-st", c.n_st, "Number of star trackers")->check(CLI::Range(1, 4));
-  c.command->add_option("--out", c.out, "Output prefix: PREFIX.csv and PREFIX.png");
+  c.command->add_option("--variant", c.variant, "Variant number")->check(sim::unsigned_decimal())->capture_default_str();
+  c.command->add_option("--n-st", c.n_st, "Number of star trackers")->check(CLI::Range(1, 4))->capture_default_str();
+  c.command->add_option("--out", c.out, "Output prefix: PREFIX.csv and PREFIX.png")->capture_default_str();
 }
 
 int run_convergence_command(ConvergenceCommand& c) {
