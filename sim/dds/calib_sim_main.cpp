@@ -201,18 +201,18 @@ int main(int argc, char** argv) {
       ->envname(dds::kSecurityEnv);
   app.add_option("--realtime-factor", o.realtime_factor,
                  "Pace the ticks at F x real time (gaps capped at 2 s); 0 = as fast as lock-step allows")
-      ->check(sim::finite_in(0.0, 1e6));
+      ->check(sim::finite_in(0.0, 1e6))->capture_default_str();
   app.add_option("--ack-timeout-s", o.ack_timeout_s, "Bound of the wait for each tick's ack")
-      ->check(sim::finite_in(0.01, 3600.0));
+      ->check(sim::finite_in(0.01, 3600.0))->capture_default_str();
   app.add_option("--discovery-timeout-s", o.discovery_timeout_s, "Bound of the wait for calib-task (and monitors)")
-      ->check(sim::finite_in(0.1, 3600.0));
+      ->check(sim::finite_in(0.1, 3600.0))->capture_default_str();
   app.add_option("--wait-monitors", o.wait_monitors,
                  "Also wait until calib-task's estimate writer has matched this many readers")
-      ->check(CLI::Range(0, 64));
+      ->check(CLI::Range(0, 64))->capture_default_str();
   app.add_option("--linger-s", o.linger_s, "Keep the transient-local truth available this long after the run")
-      ->check(sim::finite_in(0.0, 3600.0));
+      ->check(sim::finite_in(0.0, 3600.0))->capture_default_str();
   app.add_option("--progress-every", o.progress_every, "Print a progress line every N ticks (0: never)")
-      ->check(CLI::Range(0, 1000000));
+      ->check(CLI::Range(0, 1000000))->capture_default_str();
   app.add_flag("--quiet", o.quiet, "No progress lines");
   app.add_flag("--operator-stdin", o.operator_stdin,
                "Internal (secure runs): publish the run set-up read from stdin as role 'operator', until stdin closes");
