@@ -1,5 +1,6 @@
 #include "calib/dds/environment.hpp"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -21,6 +22,36 @@ char g_uri[4200];
 char g_error[4400];
 
 constexpr char kFileScheme[] = "file://";
+// A config carrying this mark names a non-loopback interface: it may only be
+// loaded inside a network namespace a test made (tests/rig/cyclonedds-rig.xml).
+constexpr char kNamespaceOnlyMark[] = "calib:network-namespace-only";
+
+// True unless this process sees a test's namespace: exactly `lo` and the one
+// interface CALIB_RIG_INTERFACE names (the veth end the test put there), and,
+// where pid 1's namespace can be read, not pid 1's.
+bool in_initial_network_namespace() {
+  char self[64] = {};
+  char init[64] = {};
+  if (readlink("/proc/self/ns/net", self, sizeof self - 1) > 0 &&
+      readlink("/proc/1/ns/net", init, sizeof init - 1) > 0 && std::strcmp(self, init) == 0) {
+    return true;
+  }
+  const char* rig = std::getenv("CALIB_RIG_INTERFACE");
+  DIR* d = opendir("/sys/class/net");
+  if (rig == nullptr || rig[0] == '\0' || d == nullptr) {
+    if (d != nullptr) (void)closedir(d);
+    return true;
+  }
+  bool other = false;
+  int seen = 0;
+  while (const dirent* e = readdir(d)) {
+    if (e->d_name[0] == '.') continue;
+    ++seen;
+    if (std::strcmp(e->d_name, "lo") != 0 && std::strcmp(e->d_name, rig) != 0) other = true;
+  }
+  (void)closedir(d);
+  return other || seen != 2;
+}
 
 // Checks one file of the list; path is not NUL-terminated (length n).
 bool check_file(const char* path, std::size_t n, char* why, std::size_t why_size) {
@@ -38,11 +69,13 @@ bool check_file(const char* path, std::size_t n, char* why, std::size_t why_size
   }
   struct stat st {};
   const char* problem = nullptr;
-  char byte = 0;
+  char head[4096] = {};
   if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
     problem = "not a regular file";
-  } else if (read(fd, &byte, 1) != 1) {
+  } else if (read(fd, head, sizeof head - 1) <= 0) {
     problem = "empty or unreadable";
+  } else if (std::strstr(head, kNamespaceOnlyMark) != nullptr && in_initial_network_namespace()) {
+    problem = "is for a test's own network namespaces only (it names a non-loopback interface), not this machine's network";
   }
   (void)close(fd);
   if (problem == nullptr) return true;

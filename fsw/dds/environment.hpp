@@ -29,6 +29,8 @@ bool cyclone_config_from_user();
 
 // Null when every file the current CYCLONEDDS_URI names is a readable, non-empty
 // regular file; otherwise why not (static storage, overwritten by the next call).
+// A file marked "calib:network-namespace-only" in its first 4 kB (the two-host
+// rig test's profile) is refused in the machine's own network namespace.
 // Items of the comma-separated list that are inline XML ("<...") are not files;
 // items with "${" are left to Cyclone's own expansion and not checked.
 const char* cyclone_config_error();

@@ -5,6 +5,7 @@
 add_executable(test_dds_environment test_environment.cpp)
 target_link_libraries(test_dds_environment PRIVATE calib_dds GTest::gtest_main)
 target_compile_options(test_dds_environment PRIVATE ${CALIB_WARNINGS})
+target_compile_definitions(test_dds_environment PRIVATE CALIB_RIG_PROFILE="${CMAKE_CURRENT_SOURCE_DIR}/cyclonedds-rig.xml")
 gtest_discover_tests(test_dds_environment
   DISCOVERY_TIMEOUT 60
   TEST_PREFIX "rig."

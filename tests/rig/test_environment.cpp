@@ -76,4 +76,11 @@ TEST_F(CycloneUriCheck, InlineXmlAndCycloneExpandedNamesAreNotFiles) {
   EXPECT_EQ(check("file://${CALIB_SOME_DIR}/x.xml"), "ok");
 }
 
+// The two-host rig's profile names a non-loopback interface: refused outside
+// the network namespaces its test makes (this test runs in the machine's own).
+TEST_F(CycloneUriCheck, TheRigProfileIsRefusedOnThisMachinesNetwork) {
+  const std::string why = check(std::string("file://") + CALIB_RIG_PROFILE);
+  EXPECT_NE(why.find("network namespaces only"), std::string::npos) << why;
+}
+
 }  // namespace

@@ -24,7 +24,7 @@ TASK=$BUILD/fsw/app/calib-task
 SIM=$BUILD/sim/dds/calib-sim
 GROUND=$BUILD/ground/calib-ground
 SCENARIO=$REPO/sim/scenarios/table3.toml
-RIG_CONFIG=file://$REPO/config/cyclonedds-rig.xml
+RIG_CONFIG=file://$REPO/tests/rig/cyclonedds-rig.xml
 DOMAIN=43
 TIMEOUT_S=240
 rm -rf "$OUT"; mkdir -p "$OUT"

@@ -1,18 +1,19 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  Cyclone DDS configuration of a two-host rig (docs/rig.md): the rig's own
-  interface and a unicast peer list, both given by the environment, so that no
-  process ever picks an interface by itself.
+  calib:network-namespace-only
+  The Cyclone DDS profile of the two-host rig TEST (tests/rig/two_host.sh,
+  docs/rig.md). It names a non-loopback interface, so it may only be used
+  inside the network namespaces that test makes itself (a veth pair with
+  addresses it picks), never on this machine's interfaces: every calib-*
+  program refuses it (the mark above) in the machine's own network namespace,
+  and it is not installed.
 
-    CALIB_RIG_INTERFACE  the one interface the rig's traffic uses (required)
-    CALIB_RIG_SELF       this host's address on it (a peer too: processes on
-                         the same host find each other through it; required)
-    CALIB_RIG_PEER       the other host's address (required)
-    CALIB_DDS_TAG        discovery tag, as in cyclonedds.xml (optional)
+    CALIB_RIG_INTERFACE  the test's veth end (required)
+    CALIB_RIG_SELF       this namespace's address on it (a peer too; required)
+    CALIB_RIG_PEER       the other namespace's address (required)
+    CALIB_DDS_TAG        discovery tag, as in config/cyclonedds.xml (optional)
 
-  A variable left unset stops the process at start with Cyclone's message
-  naming it. Multicast stays off; discovery is unicast to exactly the two
-  addresses above (ParticipantIndex auto, as in cyclonedds.xml).
+  Multicast stays off; discovery is unicast to exactly the two addresses above.
 -->
 <CycloneDDS xmlns="https://cdds.io/config"
             xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"
