@@ -2,7 +2,7 @@
 # The two-host rig, for real, on one machine (docs/rig.md): two network
 # namespaces joined by a veth pair with addresses this test picks; calib-sim
 # and the monitor in one "host", calib-task in the other, over the rig profile
-# config/cyclonedds-rig.xml. The estimates must equal, bit for bit, those of
+# tests/rig/cyclonedds-rig.xml. The estimates must equal, bit for bit, those of
 # the same run over loopback (tools/sil_demo.sh).
 #
 #   two_host.sh BUILD_DIR OUT_DIR [PKI_DIR]
