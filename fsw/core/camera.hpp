@@ -12,6 +12,11 @@ struct CameraModel {
   double focal_length_m{6.0};    // f (model value f* in the estimator)
   double half_width_x_m{0.4};    // detector half-size along x
   double half_width_y_m{0.4};    // detector half-size along y
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.focal_length_m, s.half_width_x_m, s.half_width_y_m);
+  }
 
   // Checks the parameters themselves (positive, finite).
   [[nodiscard]] Status validate() const;

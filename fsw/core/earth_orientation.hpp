@@ -15,6 +15,11 @@ struct EarthOrientationParams {
   double ut1_minus_utc_s{0.0};
   double xp_rad{0.0};
   double yp_rad{0.0};
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.epoch_jd_utc, s.tai_minus_utc_s, s.ut1_minus_utc_s, s.xp_rad, s.yp_rad);
+  }
 };
 
 // C_JI at sim time t_s (seconds since the epoch).

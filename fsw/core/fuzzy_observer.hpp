@@ -29,6 +29,11 @@ struct FuzzyObserverParams {
   double alpha{1.0};          // measurement variance of the scalar equation
   double beta{1.0};           // normaliser of the inflation
   Vec3 W{Vec3::Zero()};       // inflation weights of theta, W_i >= 0
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.alpha, s.beta, s.W);
+  }
 
   [[nodiscard]] Status validate() const {
     if (!std::isfinite(alpha) || !std::isfinite(beta) || !W.allFinite()) return Status::kNonFinite;
@@ -192,6 +197,12 @@ class FuzzyObserverN {
   [[nodiscard]] const MatN& U() const { return U_; }
   [[nodiscard]] const VecN& D() const { return D_; }
   [[nodiscard]] bool initialised() const { return initialised_; }
+
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.x_, s.U_, s.D_, s.initialised_);
+  }
 
  private:
   VecN x_{VecN::Zero()};

@@ -49,6 +49,11 @@ struct NuisanceModel {
   double gps_sigma_m{0.0};                    // per image, per axis
   double focal_rel_sigma{0.0};                // f*/f - 1
   double catalogue_sigma_m{0.0};              // per marker, per axis
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.star_tracker_sigma_rad, s.gps_sigma_m, s.focal_rel_sigma, s.catalogue_sigma_m);
+  }
 
   [[nodiscard]] Status validate() const;
   [[nodiscard]] bool any() const;
@@ -63,6 +68,11 @@ struct OnboardConfig {
   int max_iterations{6};                    // iterations of one marker's update, >= 1
   double iteration_tolerance_rad{1e-11};    // stop when the relinearisation point moves less
   double gate_nis{0.0};                     // reject if the normalised innovation squared (2 dof) exceeds this; 0 = off
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.camera, s.C_EK_model, s.P0, s.observer, s.nuisance, s.max_iterations, s.iteration_tolerance_rad, s.gate_nis);
+  }
 
   [[nodiscard]] Status validate() const;
 };
@@ -85,6 +95,11 @@ struct OnboardCounters {
   std::uint32_t last_iterations{0};         // iterations used by the last accepted update
   std::uint32_t unconverged{0};             // accepted updates that hit max_iterations
   std::uint32_t marker_slots_recycled{0};   // catalogue-error slots taken from another marker
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.accepted, s.rejected_total, s.rejected, s.last_iterations, s.unconverged, s.marker_slots_recycled);
+  }
 };
 
 class OnboardCalibrator {
@@ -104,6 +119,13 @@ class OnboardCalibrator {
   [[nodiscard]] const OnboardCounters& counters() const { return counters_; }
   [[nodiscard]] const OnboardConfig& config() const { return config_; }
   [[nodiscard]] bool initialised() const { return initialised_; }
+
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.config_, s.C_EK_, s.observer_, s.counters_, s.image_id_, s.have_image_, s.use_clock_, s.slot_marker_,
+       s.slot_last_use_, s.initialised_);
+  }
 
  private:
   // What one update changes, built on copies: committed only on success.

@@ -4,6 +4,7 @@
 
 #include "calib/core/camera.hpp"
 #include "calib/core/rotations.hpp"
+#include "calib/task/state_archive.hpp"
 
 namespace calib {
 
@@ -35,6 +36,40 @@ Status TaskConfig::validate() const {
     return Status::kBadParameter;
   }
   return interpolation.validate();
+}
+
+std::size_t CalibrationTask::state_size() const {
+  StateWriter counter(nullptr, 0);
+  counter(*this);
+  return counter.size();
+}
+
+std::size_t CalibrationTask::save_state(std::uint8_t* out, std::size_t capacity) const {
+  StateWriter w(out, capacity);
+  w(*this);
+  return w.ok() ? w.size() : 0;
+}
+
+Status CalibrationTask::restore_state(const std::uint8_t* in, std::size_t size) {
+  bool ok = in != nullptr && size == state_size();
+  if (ok) {
+    StateReader r(in, size);
+    r(*this);
+    ok = r.ok();
+  }
+  if (!ok) forget_state();
+  return ok ? Status::kOk : Status::kBadParameter;
+}
+
+void CalibrationTask::forget_state() {
+  // What is left of a refused image is not trusted: back to before init().
+  initialised_ = false;
+  for (auto& tracker : trackers_) tracker.clear();
+  gps_.clear();
+  n_pending_ = 0;
+  n_catalogue_ = 0;
+  estimate_ = CalibrationEstimate{};
+  health_ = TaskHealth{};
 }
 
 Status CalibrationTask::init(const TaskConfig& config) {

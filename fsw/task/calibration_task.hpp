@@ -13,6 +13,7 @@
 // capacities): give the task static storage (or allocate it once before the
 // run), not a small thread stack. No member function allocates.
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <tuple>
 
@@ -51,6 +52,11 @@ struct TaskConfig {
   double max_lead_s{1.0};
 
   [[nodiscard]] Status validate() const;
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.onboard, s.eop, s.num_trackers, s.interpolation, s.max_wait_s, s.max_lead_s);
+  }
 };
 
 enum class TaskState : std::uint8_t {
@@ -77,6 +83,12 @@ struct InputCounters {
   std::uint32_t accepted{0};
   std::uint32_t rejected_total{0};
   std::array<std::uint32_t, kTaskRejectReasonCount> rejected{};
+
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.received, s.accepted, s.rejected_total, s.rejected);
+  }
 };
 
 struct TaskHealth {
@@ -94,6 +106,15 @@ struct TaskHealth {
   std::array<std::int32_t, kMaxTrackers> tracker_buffer_fill{};
   std::int32_t gps_buffer_fill{0};
   std::int32_t catalogue_size{0};
+
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.state, s.star_tracker, s.gps, s.centroid, s.centroids_applied, s.centroids_pending, s.core_rejected,
+       s.core_unconverged, s.ticks, s.ticks_rejected, s.last_tick_s, s.tracker_buffer_fill, s.gps_buffer_fill,
+       s.catalogue_size);
+    io.require(s.state <= TaskState::kRunning);
+  }
 };
 
 // Snapshot of the calibrator after the last step that called it.
@@ -107,6 +128,12 @@ struct CalibrationEstimate {
   std::uint32_t rejected{0};              // marker updates rejected by the calibrator
   std::uint32_t markers_processed{0};     // accepted + rejected: calls of update()
   std::uint32_t sequence{0};              // 0 = the model after init; +1 per new snapshot
+
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.t_s, s.tick_s, s.theta_hat, s.C_EK, s.P, s.accepted, s.rejected, s.markers_processed, s.sequence);
+  }
 };
 
 class CalibrationTask {
@@ -161,7 +188,28 @@ class CalibrationTask {
   [[nodiscard]] const TaskConfig& config() const { return config_; }
   [[nodiscard]] const OnboardCalibrator& calibrator() const { return calibrator_; }
 
+  // Warm restart (docs/reliability.md): the task's whole state - configuration,
+  // catalogue, calibrator, buffers, pending centroids, counters, estimate - as
+  // a byte image whose size depends only on the compile-time capacities.
+  [[nodiscard]] std::size_t state_size() const;
+  // Writes the image; the bytes written, or 0 if `capacity` is below state_size().
+  std::size_t save_state(std::uint8_t* out, std::size_t capacity) const;
+  // Takes the state of an image written by save_state of the same build. A
+  // wrong size or an index out of its range is kBadParameter and leaves the
+  // task uninitialised (every input rejected until init()): a cold start.
+  Status restore_state(const std::uint8_t* in, std::size_t size);
+
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.config_, s.calibrator_, s.initialised_, s.order_, s.trackers_, s.gps_, s.pending_, s.n_pending_,
+       s.last_resolved_, s.have_resolved_, s.catalogue_, s.n_catalogue_, s.cji_, s.cji_t_, s.have_cji_, s.have_tick_,
+       s.next_tick_s_, s.have_next_tick_, s.new_estimate_, s.estimate_, s.health_);
+    io.require(s.n_pending_ >= 0 && s.n_pending_ <= kMaxPendingCentroids && s.n_catalogue_ >= 0 &&
+               s.n_catalogue_ <= kMaxCatalogueEntries);
+  }
+
  private:
+  void forget_state();
   TaskRejectReason reject(InputCounters& c, TaskRejectReason r);
   [[nodiscard]] bool too_far_ahead(double t) const;
   // Per input: its own checks (before the common time checks of on_input), and

@@ -126,6 +126,12 @@ class InputOrder {
     have_[k] = true;
   }
 
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.last_t_, s.have_);
+  }
+
  private:
   std::array<double, InputTraits<S>::streams> last_t_{};
   std::array<bool, InputTraits<S>::streams> have_{};

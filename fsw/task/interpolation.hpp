@@ -123,6 +123,11 @@ struct InterpolationTolerances {
   double max_tracker_gap_s{kNoGapLimit};     // bracketing tracker samples at most this far apart
   double max_gps_gap_s{kNoGapLimit};         // bracketing GPS fixes at most this far apart
   double max_tracker_disagreement_rad{0.0};  // tracker vs mean attitude; 0 = no check
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.max_tracker_gap_s, s.max_gps_gap_s, s.max_tracker_disagreement_rad);
+  }
 
   [[nodiscard]] Status validate() const;
 };

@@ -59,6 +59,13 @@ class RingBuffer {
   [[nodiscard]] bool full() const { return size_ == Capacity; }
   [[nodiscard]] static constexpr int capacity() { return Capacity; }
 
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.storage_, s.head_, s.size_);
+    io.require(s.head_ >= 0 && s.head_ < Capacity && s.size_ >= 0 && s.size_ <= Capacity);
+  }
+
   // Contiguous view of the size() live elements, oldest first. Valid until the
   // next push_back / pop_front / clear.
   [[nodiscard]] const T* data() const { return storage_.data() + head_; }
