@@ -40,10 +40,17 @@ void usage(std::FILE* f) {
       "  --health-period-s S  publish health at least every S s (default 1)\n"
       "  --linger-s S         after the end of the run keep serving S s before exiting (default 0)\n"
       "  --serve              do not exit at the end of a run; wait for the next one\n"
+      "  --checkpoint FILE    warm restart: save the whole state to FILE after every tick (temporary file,\n"
+      "                       fsync, rename) and resume from it at start when the sim still plays its run;\n"
+      "                       a truncated, corrupt or other-version FILE is reported and refused (cold start).\n"
+      "                       Default: none (docs/reliability.md \"Warm restart\")\n"
       "  --quiet              no progress lines\n"
       "  --version            print the version and git state, then exit\n"
       "Environment: CYCLONEDDS_URI (default: the repository's loopback config; refused if it cannot be read),\n"
-      "  CALIB_DDS_TAG (discovery tag), CALIB_DDS_SECURITY (default of --security).\n"
+      "  CALIB_DDS_TAG (discovery tag), CALIB_DDS_SECURITY (default of --security),\n"
+      "  CALIB_TASK_CRASH_AT (test hook, for the restart tests: centroid:K kills this process with SIGKILL on\n"
+      "  receiving the run's K-th centroid; TICK:stepped and TICK:saved after stepping tick seq TICK, before\n"
+      "  and after saving its checkpoint).\n"
       "Exit codes: 0 end of run or SIGINT/SIGTERM; 1 DDS or set-up error (an unreadable config, a participant\n"
       "  refused by DDS Security); 2 bad arguments; 3 idle timeout.\n",
       f);
@@ -124,6 +131,10 @@ bool parse_argument(int argc, char** argv, int& i, calib::app::TaskNodeOptions& 
     opt.security.dir = v;
     return v != nullptr;
   }
+  if (std::strcmp(a, "--checkpoint") == 0) {
+    opt.checkpoint_path = v;
+    return v != nullptr && v[0] != '\0';
+  }
   if (std::strcmp(a, "--domain") == 0) {
     long n = 0;
     if (!parse_int(v, 0, 230, n)) return false;
@@ -132,6 +143,33 @@ bool parse_argument(int argc, char** argv, int& i, calib::app::TaskNodeOptions& 
   }
   for (const DoubleOption& o : kDoubleOptions) {
     if (std::strcmp(a, o.name) == 0) return parse_double(v, o.lo, o.hi, opt.*o.field);
+  }
+  return false;
+}
+
+// CALIB_TASK_CRASH_AT = centroid:K | TICK:stepped | TICK:saved. False if malformed.
+bool parse_crash_point(const char* s, calib::app::CrashPoint& out) {
+  using Where = calib::app::CrashPoint::Where;
+  long k = 0;
+  if (std::strncmp(s, "centroid:", 9) == 0) {
+    if (!parse_int(s + 9, 1, 100000000, k)) return false;
+    out.where = Where::kCentroid;
+    out.centroid = static_cast<std::uint32_t>(k);
+    return true;
+  }
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long tick = std::strtoul(s, &end, 10);
+  if (errno != 0 || end == s || *end != ':' || tick == 0 || tick > 0xffffffffUL) return false;
+  const char* where = end + 1;
+  out.tick = static_cast<std::uint32_t>(tick);
+  if (std::strcmp(where, "stepped") == 0) {
+    out.where = Where::kStepped;
+    return true;
+  }
+  if (std::strcmp(where, "saved") == 0) {
+    out.where = Where::kSaved;
+    return true;
   }
   return false;
 }
@@ -179,6 +217,13 @@ int main(int argc, char** argv) {
   opt.security.dir = calib::dds::security_dir_from_env();
   const int parsed = parse_options(argc, argv, opt);
   if (parsed >= 0) return parsed;
+  if (const char* crash = std::getenv("CALIB_TASK_CRASH_AT"); crash != nullptr && crash[0] != '\0') {
+    if (!parse_crash_point(crash, opt.crash)) {
+      std::fprintf(stderr, "calib-task: bad CALIB_TASK_CRASH_AT '%s' (centroid:K, TICK:stepped, TICK:saved)\n",
+                   crash);
+      return 2;
+    }
+  }
 
   const char* uri = calib::dds::ensure_cyclone_config();
   if (const char* bad = calib::dds::cyclone_config_error()) {

@@ -1,8 +1,11 @@
 #include "calib/app/task_node.hpp"
 
+#include <csignal>
 #include <cstdarg>
 #include <cstdio>
+#include <cstring>
 #include <tuple>
+#include <type_traits>
 
 namespace calib::app {
 
@@ -60,6 +63,13 @@ bool TaskNode::init(const TaskNodeOptions& opt) {
   if (rc != DDS_RETCODE_OK) {
     std::fprintf(stderr, "calib-task: waitset attach failed: %s\n", dds_strretcode(rc));
     return false;
+  }
+  if (opt.checkpoint_path != nullptr) {
+    if (!store_.set_path(opt.checkpoint_path)) {
+      std::fprintf(stderr, "calib-task: checkpoint path too long: %s\n", opt.checkpoint_path);
+      return false;
+    }
+    load_checkpoint();
   }
   start_ = wall_now();
   last_activity_ = start_;
@@ -124,6 +134,7 @@ void TaskNode::try_configure() {
   if (cat_latest_.run_id != run) return;  // wait for the matching pair
   if (run == 0 || run == rejected_cfg_run_ || run == finished_run_) return;
   if (configured_) return;  // the run's config is fixed until it ends (refuse_control)
+  if (try_resume()) return;
 
   dds::RunSetup setup;
   const char* why = "";
@@ -149,6 +160,7 @@ void TaskNode::try_configure() {
 void TaskNode::start_run(std::uint32_t run, int n_trackers, int n_catalogue, double focal_length_m) {
   // A new run: everything of the previous one is dropped; its writers are pinned anew.
   configured_ = true;
+  resumed_ = false;
   cfg_writer_ = cfg_latest_writer_;
   cat_writer_ = cat_latest_writer_;
   tick_writer_ = 0;
@@ -213,6 +225,7 @@ void TaskNode::drain_inputs() {
     Input<S>& in = input<S>();
     drain(in.port, [&](const dds::MsgOf<S>& m, const dds_sample_info_t& info) {
       accept_sample(in.stage, m, info.publication_handle, dds::topic_name(dds::TopicOf<dds::MsgOf<S>>::id));
+      if constexpr (std::is_same_v<S, MarkerCentroid>) maybe_crash(CrashPoint::Where::kCentroid, in.stage.received);
     });
   });
 }
@@ -293,6 +306,13 @@ void TaskNode::feed_tick(const calib_msg_SimTick& t) {
 void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
   feed_tick(t);
   const Status s = task_.step(t.t);
+  link_.last_tick_seq = t.seq;
+  if (t.last) link_.end_of_run = true;
+  maybe_crash(CrashPoint::Where::kStepped, t.seq);
+  // Saved before any output of the tick: a restart from it resends nothing the
+  // task has not stepped, and republishes the estimate (try_resume).
+  save_checkpoint(t);
+  maybe_crash(CrashPoint::Where::kSaved, t.seq);
   if (task_.has_new_estimate()) {
     dds::to_msg(task_.estimate(), link_.run_id, t.seq, est_msg_);
     if (w_est_.write(est_msg_) != DDS_RETCODE_OK) count(LinkRejectReason::kWriteError);
@@ -306,13 +326,11 @@ void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
     status = dds::AckStatus::kStepRejected;
   }
   lossy_ = false;
-  link_.last_tick_seq = t.seq;
   const double wall = wall_now();
   last_tick_wall_ = wall;
   last_activity_ = wall;
   have_tick_ = true;
   if (t.last) {
-    link_.end_of_run = true;
     finished_at_ = wall;
     link_.state = LinkState::kFinished;
     log("end of run 0x%08x: %u ticks, estimate %u, %u marker updates (%u accepted), %u incomplete ticks",
@@ -334,6 +352,94 @@ bool TaskNode::send_ack(std::uint32_t seq, dds::AckStatus status) {
   if (w_ack_.write(ack_msg_) == DDS_RETCODE_OK) return true;
   count(LinkRejectReason::kWriteError);
   return false;
+}
+
+std::size_t TaskNode::checkpoint_size() const { return sizeof(NodeResume) + task_.state_size(); }
+
+void TaskNode::load_checkpoint() {
+  static_assert(std::is_trivially_copyable_v<NodeResume>, "NodeResume is stored as bytes");
+  CheckpointLoad c = store_.load(kCheckpointFormat, checkpoint_size());
+  if (c == CheckpointLoad::kValid) {
+    std::memcpy(&resume_, store_.payload(), sizeof resume_);
+    const std::uint32_t run = resume_.link.run_id;
+    const bool consistent = run != 0 && resume_.cfg.run_id == run && resume_.cat.run_id == run &&
+                            resume_.last_stepped.run_id == run && resume_.last_stepped.seq == resume_.link.last_tick_seq;
+    if (!consistent) c = CheckpointLoad::kCorrupt;
+  }
+  link_.checkpoint_load = static_cast<std::uint8_t>(c);
+  resume_pending_ = c == CheckpointLoad::kValid;
+  if (resume_pending_) {
+    log("checkpoint %s: run 0x%08x after tick %u, estimate %u; resumed when the sim plays that run",
+        store_.path(), resume_.link.run_id, resume_.last_stepped.seq, resume_.link.estimate_sequence);
+  } else if (c == CheckpointLoad::kMissing) {
+    log("checkpoint %s: none yet, cold start", store_.path());
+  } else {
+    std::fprintf(stderr, "calib-task: checkpoint %s refused (%s): cold start\n", store_.path(), to_string(c));
+  }
+}
+
+bool TaskNode::try_resume() {
+  if (!resume_pending_) return false;
+  resume_pending_ = false;
+  const NodeResume& r = resume_;
+  const char* why = nullptr;
+  if (cfg_latest_.run_id != r.link.run_id) {
+    why = "the sim plays another run";
+  } else if (r.link.end_of_run) {
+    why = "its run had ended";
+  } else if (!dds::same_content(cfg_latest_, r.cfg) || !dds::same_content(cat_latest_, r.cat)) {
+    why = "the run's configuration or catalogue differs";
+  } else if (task_.restore_state(store_.payload() + sizeof(NodeResume), task_.state_size()) != Status::kOk) {
+    why = "the task's state was refused";
+  }
+  if (why != nullptr) {
+    link_.checkpoint_load = static_cast<std::uint8_t>(CheckpointLoad::kAbandoned);
+    log("checkpoint of run 0x%08x not resumed: %s; cold start", r.link.run_id, why);
+    return false;
+  }
+  const TaskConfig& c = task_.config();
+  start_run(r.link.run_id, c.num_trackers, task_.health().catalogue_size, c.onboard.camera.focal_length_m);
+  // The link continues where the checkpoint left it: counters, and the
+  // sequence numbers the sim resends from.
+  std::memcpy(link_.rejected, r.link.rejected, sizeof link_.rejected);
+  link_.ticks_incomplete = r.link.ticks_incomplete;
+  link_.last_tick_seq = r.last_stepped.seq;
+  link_.resumed_at_tick = r.last_stepped.seq;
+  link_.estimate_sequence = task_.sequence();
+  link_.checkpoint_writes = r.link.checkpoint_writes;
+  link_.checkpoint_write_errors = r.link.checkpoint_write_errors;
+  for_each_input([&]<class S>(std::type_identity<S>) {
+    input<S>().stage.received = r.last_stepped.*dds::InputWire<S>::announced;
+  });
+  last_queued_ = r.last_stepped;
+  resumed_ = true;
+  log("run 0x%08x resumed after tick %u: estimate %u, %u marker updates", link_.run_id, link_.last_tick_seq,
+      task_.sequence(), task_.estimate().markers_processed);
+  return true;
+}
+
+void TaskNode::save_checkpoint(const calib_msg_SimTick& t) {
+  if (!store_.enabled()) return;
+  ++link_.checkpoint_writes;
+  resume_.cfg = cfg_latest_;
+  resume_.cat = cat_latest_;
+  resume_.last_stepped = t;
+  resume_.link = link_;
+  std::memcpy(store_.payload(), &resume_, sizeof resume_);
+  const std::size_t n = task_.save_state(store_.payload() + sizeof resume_, CheckpointStore::kPayloadCapacity - sizeof resume_);
+  if (n == 0 || !store_.save(kCheckpointFormat, sizeof resume_ + n)) {
+    ++link_.checkpoint_write_errors;
+    if (link_.checkpoint_write_errors == 1) std::fprintf(stderr, "calib-task: cannot save checkpoint %s\n", store_.path());
+  }
+}
+
+void TaskNode::maybe_crash(CrashPoint::Where where, std::uint32_t at) const {
+  // `at` is the tick seq, or for kCentroid the centroid's seq.
+  const CrashPoint& c = opt_.crash;
+  if (c.where != where || at != (where == CrashPoint::Where::kCentroid ? c.centroid : c.tick)) return;
+  log("CALIB_TASK_CRASH_AT: killing this process (%s %u)", where == CrashPoint::Where::kCentroid ? "centroid" : "tick",
+      at);
+  std::raise(SIGKILL);
 }
 
 void TaskNode::update_matches() {
@@ -359,7 +465,17 @@ void TaskNode::maybe_send_ready() {
   const bool matched = r_tick_.reader.matched() > 0 && all_inputs([&]<class S>(std::type_identity<S>) {
     return input<S>().port.reader.matched() > 0;
   });
-  if (!matched || !send_ack(0, dds::AckStatus::kReady)) return;
+  if (!matched) return;
+  if (resumed_) {
+    // The estimate of the last tick may not have gone out before the reset.
+    if (task_.sequence() > 0) {
+      dds::to_msg(task_.estimate(), link_.run_id, link_.last_tick_seq, est_msg_);
+      if (w_est_.write(est_msg_) != DDS_RETCODE_OK) count(LinkRejectReason::kWriteError);
+    }
+    if (!send_ack(link_.last_tick_seq, dds::AckStatus::kResumed)) return;
+  } else if (!send_ack(0, dds::AckStatus::kReady)) {
+    return;
+  }
   ready_sent_ = true;
   set_state(LinkState::kReady);
 }

@@ -30,6 +30,7 @@
 #include <optional>
 
 #include "calib_topics.h"
+#include "calib/app/checkpoint_store.hpp"
 #include "calib/dds/convert.hpp"
 #include "calib/dds/inputs.hpp"
 #include "calib/dds/node.hpp"
@@ -38,6 +39,25 @@
 #include "calib/task/calibration_task.hpp"
 
 namespace calib::app {
+
+// Test hook (CALIB_TASK_CRASH_AT, docs/reliability.md "Warm restart"): the
+// process kills itself with SIGKILL at one point of one tick, as a reset would,
+// so the restart tests can cut a run exactly there.
+struct CrashPoint {
+  enum class Where : std::uint8_t {
+    kNever,
+    kCentroid,  // on staging the run's `centroid`-th centroid (wire seq), before its tick is stepped
+    kStepped,   // tick `tick` stepped, its checkpoint not yet saved
+    kSaved,     // tick `tick` saved, no output of it written yet
+  };
+  Where where{Where::kNever};
+  std::uint32_t tick{0};      // kStepped, kSaved
+  std::uint32_t centroid{0};  // kCentroid
+};
+
+// The format of the checkpoint payload: the node's part (NodeResume) then the
+// task's image. Bump it whenever either layout changes.
+inline constexpr std::uint32_t kCheckpointFormat = 1;
 
 struct TaskNodeOptions {
   dds_domainid_t domain{0};
@@ -49,6 +69,8 @@ struct TaskNodeOptions {
   bool serve{false};             // after the end of a run, wait for the next one instead of exiting
   bool verbose{true};
   dds::SecurityIdentity security{nullptr, dds::SecurityRole::kTask};  // --security DIR (docs/security.md)
+  const char* checkpoint_path{nullptr};  // --checkpoint FILE: warm restart (null: none)
+  CrashPoint crash{};
 };
 
 enum class ExitReason : std::uint8_t { kEndOfRun, kSignal, kIdleTimeout, kError };
@@ -108,6 +130,19 @@ class TaskNode {
   bool refuse_writer(dds_instance_handle_t pinned, dds_instance_handle_t writer, const char* topic);
   void try_configure();
   void start_run(std::uint32_t run, int n_trackers, int n_catalogue, double focal_length_m);
+  // Warm restart: what the node keeps of a run besides the task's state.
+  struct NodeResume {
+    calib_msg_CalibrationConfig cfg;
+    calib_msg_MarkerCatalogue cat;
+    calib_msg_SimTick last_stepped;  // its seq and cumulative sample counts
+    dds::LinkHealth link;
+  };
+  [[nodiscard]] std::size_t checkpoint_size() const;
+  void load_checkpoint();
+  // True when the configured run is the checkpoint's and it was resumed.
+  bool try_resume();
+  void save_checkpoint(const calib_msg_SimTick& t);
+  void maybe_crash(CrashPoint::Where where, std::uint32_t at) const;
   template <class Msg, int N>
   void accept_sample(Stage<Msg, N>& stage, const Msg& m, dds_instance_handle_t writer, const char* topic);
   void drain_inputs();
@@ -168,6 +203,10 @@ class TaskNode {
   CatalogueEntry catalogue_[kMaxCatalogueEntries]{};
 
   CalibrationTask task_{};
+  CheckpointStore store_;
+  NodeResume resume_{};        // a loaded checkpoint's (resume_pending_), or the next save's
+  bool resume_pending_{false};
+  bool resumed_{false};        // the configured run was resumed: its READY is a RESUMED ack
   bool configured_{false};
   bool ready_sent_{false};
   dds::LinkHealth link_{};

@@ -326,6 +326,10 @@ void to_msg(const TaskHealth& h, const LinkHealth& link, calib_msg_TaskHealth& m
   m.link_reason_count = static_cast<std::uint32_t>(kLinkRejectReasonCount);
   m.input_writers_matched = link.input_writers_matched;
   m.estimate_readers = link.estimate_readers;
+  m.checkpoint_load = link.checkpoint_load;
+  m.resumed_at_tick = link.resumed_at_tick;
+  m.checkpoint_writes = link.checkpoint_writes;
+  m.checkpoint_write_errors = link.checkpoint_write_errors;
 }
 
 }  // namespace calib::dds

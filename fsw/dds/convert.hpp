@@ -112,6 +112,11 @@ struct LinkHealth {
   std::uint32_t rejected[kLinkRejectReasonCount]{};
   std::uint32_t input_writers_matched{0};
   std::uint32_t estimate_readers{0};
+  // Warm restart (calib/app/checkpoint_store.hpp).
+  std::uint8_t checkpoint_load{0};
+  std::uint32_t resumed_at_tick{0};
+  std::uint32_t checkpoint_writes{0};
+  std::uint32_t checkpoint_write_errors{0};
 };
 void to_msg(const TaskHealth& h, const LinkHealth& link, calib_msg_TaskHealth& m);
 

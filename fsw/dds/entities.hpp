@@ -4,6 +4,7 @@
 // ok() / error() report; every operation returns a dds_return_t. Deleting an
 // entity deletes its children, so declare a participant before the entities
 // created from it (members are destroyed in reverse order).
+#include <cstddef>
 #include <cstdint>
 
 #include <dds/dds.h>
@@ -78,6 +79,21 @@ inline std::int32_t subscription_matched(dds_entity_t reader) {
   dds_subscription_matched_status_t st{};
   const dds_return_t rc = dds_get_subscription_matched_status(reader, &st);
   return rc < 0 ? rc : static_cast<std::int32_t>(st.current_count);
+}
+
+// True while `writer` is matched with `reader`: false once it was deleted or,
+// after a crash, its participant's lease expired. When it cannot tell (an
+// error, or more matched writers than it looks at) it says true: a writer is
+// never taken for gone on a guess.
+inline bool is_matched_publication(dds_entity_t reader, dds_instance_handle_t writer) {
+  constexpr std::size_t kLooked = 64;
+  dds_instance_handle_t hs[kLooked];
+  const dds_return_t n = dds_get_matched_publications(reader, hs, kLooked);
+  if (n < 0 || static_cast<std::size_t>(n) > kLooked) return true;
+  for (dds_return_t i = 0; i < n; ++i) {
+    if (hs[i] == writer) return true;
+  }
+  return false;
 }
 
 template <class Msg>

@@ -89,6 +89,7 @@ enum class AckStatus : std::uint8_t {
   kOk = calib_msg_ACK_OK,
   kIncomplete = calib_msg_ACK_INCOMPLETE,
   kStepRejected = calib_msg_ACK_STEP_REJECTED,
+  kResumed = calib_msg_ACK_RESUMED,
 };
 
 constexpr const char* to_string(AckStatus s) {
@@ -97,6 +98,7 @@ constexpr const char* to_string(AckStatus s) {
     case AckStatus::kOk: return "ok";
     case AckStatus::kIncomplete: return "incomplete";
     case AckStatus::kStepRejected: return "step_rejected";
+    case AckStatus::kResumed: return "resumed";
   }
   return "unknown";
 }

@@ -86,7 +86,7 @@ class WriterWatch {
       return Source::kTask;
     }
     if (conflicting_.count(writer) > 0) return Source::kConflict;
-    if (!still_matched(reader, task_)) {
+    if (!dds::is_matched_publication(reader, task_)) {
       task_ = writer;
       ++incarnations_;
       std::printf("monitor: calib-task restarted: a new writer of %s (run %s) after the previous one went away\n",
@@ -119,19 +119,6 @@ class WriterWatch {
   }
 
  private:
-  static bool still_matched(dds_entity_t reader, dds_instance_handle_t w) {
-    std::vector<dds_instance_handle_t> hs(16);
-    dds_return_t n = dds_get_matched_publications(reader, hs.data(), hs.size());
-    if (n > static_cast<dds_return_t>(hs.size())) {
-      hs.resize(static_cast<std::size_t>(n));
-      n = dds_get_matched_publications(reader, hs.data(), hs.size());
-    }
-    for (dds_return_t i = 0; i < n && i < static_cast<dds_return_t>(hs.size()); ++i) {
-      if (hs[static_cast<std::size_t>(i)] == w) return true;
-    }
-    return n < 0;  // cannot tell: do not take it for gone
-  }
-
   const char* topic_;
   dds_instance_handle_t task_{0};
   std::set<dds_instance_handle_t> conflicting_;

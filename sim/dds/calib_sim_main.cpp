@@ -71,13 +71,16 @@ void say(const Options& o, const char* fmt, ...) {
   std::fflush(stdout);
 }
 
-// Exit code of a run that stops early; kGoOn while it goes on.
+// Exit code of a run that stops early; kGoOn while it goes on, kResume when a
+// restarted task resumed (play on from player.resume_tick()).
 constexpr int kGoOn = -1;
+constexpr int kResume = -2;
 
 int wait_for_task(const Options& o, sil::LockStepPlayer& player, const dds::SignalWatcher& signals) {
   switch (player.wait_ready(o.discovery_timeout_s, o.wait_monitors, &signals)) {
     case sil::LockStepPlayer::Wait::kOk: break;
     case sil::LockStepPlayer::Wait::kInterrupted: return 130;
+    case sil::LockStepPlayer::Wait::kResumed:  // only wait_ack resumes
     case sil::LockStepPlayer::Wait::kSetupFailed:
       std::fprintf(stderr, "calib-sim: the operator process could not publish the run set-up (its reason above)\n");
       return 1;
@@ -107,6 +110,16 @@ int play_tick(const Options& o, const sil::SilRun& run, std::size_t k, sil::Lock
       std::fprintf(stderr, "calib-sim: no ack for tick %u (t = %.3f s) within %.1f s\n", seq, run.ticks[k],
                    o.ack_timeout_s);
       return 4;
+    case sil::LockStepPlayer::Wait::kResumed:
+      say(o, "calib-task restarted and resumed its checkpoint after tick %zu: playing on from tick %zu",
+          player.resume_tick(), player.resume_tick() + 1);
+      player.rewind(player.resume_tick());
+      if (player.wait_matched(o.ack_timeout_s, &signals) != sil::LockStepPlayer::Wait::kOk) {
+        std::fprintf(stderr, "calib-sim: the resumed calib-task's readers did not match within %.1f s\n",
+                     o.ack_timeout_s);
+        return 4;
+      }
+      return kResume;
   }
   if (player.last_ack_status() != calib_msg_ACK_OK) {
     ++not_ok;
@@ -132,15 +145,21 @@ int play_ticks(const Options& o, const sil::SilRun& run, sil::LockStepPlayer& pl
   const double t0 = dds::wall_now();
   double next_wall = t0;
   std::size_t not_ok = 0;
-  for (std::size_t k = 0; k < run.ticks.size(); ++k) {
+  for (std::size_t k = 0; k < run.ticks.size();) {
     pace(o, run, k, next_wall);
     if (signals.requested()) return 130;
     const int rc = play_tick(o, run, k, player, signals, not_ok);
+    if (rc == kResume) {
+      k = player.resume_tick();
+      continue;
+    }
     if (rc != kGoOn) return rc;
+    ++k;
   }
   const double wall = dds::wall_now() - t0;
-  say(o, "done: %zu ticks in %.3f s wall (%.1f us per tick), %zu not OK", run.ticks.size(), wall,
-      1e6 * wall / static_cast<double>(std::max<std::size_t>(1, run.ticks.size())), not_ok);
+  say(o, "done: %zu ticks in %.3f s wall (%.1f us per tick), %zu not OK, %zu resume(s) of a restarted task",
+      run.ticks.size(), wall, 1e6 * wall / static_cast<double>(std::max<std::size_t>(1, run.ticks.size())), not_ok,
+      player.resumes());
   if (player.foreign_acks() > 0) {
     std::fprintf(stderr,
                  "calib-sim: %zu acks of this run came from a second writer (another calib-task or a rogue on the "

@@ -56,6 +56,10 @@ struct LockStepPlayer::Impl {
   // other writer (a second calib-task, a rogue) are counted and ignored.
   dds_instance_handle_t task_writer{0};
   std::size_t foreign_acks{0};
+  // A RESUMED ack from a new writer, held until the task's writer is gone.
+  dds_instance_handle_t resume_writer{0};
+  std::uint32_t resume_seq{0};
+  std::size_t resumes{0};
   std::uint32_t estimate_readers{0};
 
   int domain;
@@ -101,6 +105,11 @@ struct LockStepPlayer::Impl {
     (void)r_ack.drain([&](const calib_msg_TickAck& a, const dds_sample_info_t& info) {
       if (a.run_id != run_id) return;
       if (task_writer == 0 && a.seq == 0 && a.status == calib_msg_ACK_READY) task_writer = info.publication_handle;
+      if (info.publication_handle != task_writer && a.status == calib_msg_ACK_RESUMED && task_writer != 0) {
+        resume_writer = info.publication_handle;
+        resume_seq = a.seq;
+        return;
+      }
       if (info.publication_handle != task_writer) {
         ++foreign_acks;
         return;
@@ -115,6 +124,23 @@ struct LockStepPlayer::Impl {
     (void)r_health.drain([&](const calib_msg_TaskHealth& h) {
       if (h.run_id == run_id) estimate_readers = h.estimate_readers;
     });
+  }
+
+  // Adopts a held RESUMED ack once the task's writer is no longer matched and
+  // the resumed tick is one the sim has published; true when adopted.
+  bool adopt_resume(std::uint32_t awaited_seq) {
+    if (resume_writer == 0 || dds::is_matched_publication(r_ack.reader.get(), task_writer)) return false;
+    const dds_instance_handle_t writer = resume_writer;
+    resume_writer = 0;
+    if (resume_seq >= awaited_seq + 1) {  // a tick not yet published: not a resume of this run
+      ++foreign_acks;
+      return false;
+    }
+    task_writer = writer;
+    ++resumes;
+    last_ack_seq = resume_seq;
+    have_ack = resume_seq > 0;
+    return true;
   }
 
   bool writers_matched() const {
@@ -138,7 +164,30 @@ dds_entity_t LockStepPlayer::guard() const { return d_->node.guard().get(); }
 std::uint32_t LockStepPlayer::run_id() const { return d_->run_id; }
 std::size_t LockStepPlayer::tick_count() const { return d_->run != nullptr ? d_->run->ticks.size() : 0; }
 std::uint8_t LockStepPlayer::last_ack_status() const { return d_->last_ack_status; }
-std::size_t LockStepPlayer::foreign_acks() const { return d_->foreign_acks; }
+std::size_t LockStepPlayer::foreign_acks() const { return d_->foreign_acks + (d_->resume_writer != 0 ? 1 : 0); }
+std::size_t LockStepPlayer::resume_tick() const { return d_->resume_seq; }
+std::size_t LockStepPlayer::resumes() const { return d_->resumes; }
+
+void LockStepPlayer::rewind(std::size_t k) {
+  Impl& d = *d_;
+  d.cursor = sim::PlaybackCursor{};
+  for_each_input([&]<class S>(std::type_identity<S>) { d.output<S>().published = 0; });
+  if (d.run == nullptr) return;
+  for (std::size_t j = 0; j < k && j < d.run->ticks.size(); ++j) {
+    sim::deliver_until(d.run->v, d.run->ticks[j], d.cursor, [&]<class S>(const S&) { ++d.output<S>().published; });
+  }
+}
+
+LockStepPlayer::Wait LockStepPlayer::wait_matched(double timeout_s, const dds::SignalWatcher* signals) {
+  Impl& d = *d_;
+  const double deadline = dds::wall_now() + timeout_s;
+  while (!d.writers_matched()) {
+    if (d.interrupted(signals)) return Wait::kInterrupted;
+    if (dds::wall_now() > deadline) return Wait::kTimeout;
+    (void)d.node.waitset().wait(DDS_MSECS(50));
+  }
+  return Wait::kOk;
+}
 
 std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   Impl& d = *d_;
@@ -151,6 +200,9 @@ std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   d.last_ack_seq = 0;
   d.task_writer = 0;
   d.foreign_acks = 0;
+  d.resume_writer = 0;
+  d.resume_seq = 0;
+  d.resumes = 0;
   d.estimate_readers = 0;
 
   auto cfg = std::make_unique<calib_msg_CalibrationConfig>();
@@ -227,6 +279,7 @@ LockStepPlayer::Wait LockStepPlayer::wait_ack(std::uint32_t seq, double timeout_
   for (;;) {
     d.take_replies();
     if (d.have_ack && d.last_ack_seq >= seq) return Wait::kOk;
+    if (d.adopt_resume(seq)) return Wait::kResumed;
     if (d.interrupted(signals)) return Wait::kInterrupted;
     if (dds::wall_now() > deadline) return Wait::kTimeout;
     (void)d.node.waitset().wait(DDS_MSECS(100));

@@ -22,7 +22,9 @@ namespace calib::sil {
 class LockStepPlayer {
  public:
   // kSetupFailed: the operator process (secure runs) ended with an error.
-  enum class Wait : std::uint8_t { kOk, kTimeout, kInterrupted, kSetupFailed };
+  // kResumed (wait_ack): the task restarted from its checkpoint; play on from
+  // tick resume_tick() after rewind() and wait_matched().
+  enum class Wait : std::uint8_t { kOk, kTimeout, kInterrupted, kSetupFailed, kResumed };
 
   // Plain (security_dir empty): one participant writes everything. Secure:
   // this participant has role `sim` of the PKI in security_dir (sensors,
@@ -57,11 +59,24 @@ class LockStepPlayer {
   bool publish_samples(std::size_t k);
   // SimTick k (seq k + 1) with the cumulative counts; last for the final tick.
   bool publish_tick(std::size_t k);
-  // Until TickAck(seq) of this run arrived.
+  // Until TickAck(seq) of this run arrived, or (kResumed) a restarted task
+  // resumed the run: a RESUMED ack from a new writer, taken once the writer
+  // of the READY ack is gone (no longer matched: its lease expired), for a
+  // tick the sim has published (docs/dds.md "Warm restart").
   Wait wait_ack(std::uint32_t seq, double timeout_s, const dds::SignalWatcher* signals = nullptr);
+  // After kResumed: the 0-based index of the next tick to play (the resumed
+  // task has stepped every tick before it).
+  [[nodiscard]] std::size_t resume_tick() const;
+  [[nodiscard]] std::size_t resumes() const;
+  // Makes tick k the next one publish_samples plays: the samples of ticks
+  // before it count as published (their sequence numbers stay the same).
+  void rewind(std::size_t k);
+  // Until every sensor/tick writer has matched a reader again (after a resume).
+  Wait wait_matched(double timeout_s, const dds::SignalWatcher* signals = nullptr);
   [[nodiscard]] std::uint8_t last_ack_status() const;
   // Acks of this run from a writer other than the one of its READY ack (a
-  // second calib-task or a rogue on the domain): ignored, counted here.
+  // second calib-task or a rogue on the domain): ignored, counted here, with
+  // a RESUMED ack that was never taken because the task's writer stayed alive.
   [[nodiscard]] std::size_t foreign_acks() const;
 
   // Keeps the transient-local writers' data acknowledged (bounded).
