@@ -18,6 +18,7 @@ add_library(calib_sim STATIC
   simulator.cpp
   sensor_noise.cpp
   cli_checks.cpp
+  dataset.cpp
 )
 calib_public_headers(calib_sim sim)
 target_include_directories(calib_sim SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})

@@ -1,12 +1,13 @@
 #include "calib/sim/scenario.hpp"
 
+#include "calib/sim/toml_reader.hpp"
+
 #include <cmath>
 #include <fstream>
 #include <limits>
 #include <optional>
 #include <set>
 #include <sstream>
-#include <toml++/toml.h>
 #include <utility>
 #include <vector>
 
@@ -14,151 +15,7 @@ namespace calib::sim {
 
 namespace {
 
-std::string type_name(const toml::node& n) {
-  switch (n.type()) {
-    case toml::node_type::table: return "a table";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a float";
-    case toml::node_type::boolean: return "a boolean";
-    default: return "a date/time";
-  }
-}
-
-// Reads the keys of one table, remembering which were used so that finish()
-// can reject the rest.
-class TableReader {
- public:
-  TableReader(const toml::table& t, std::string file, std::string path)
-      : t_(t), file_(std::move(file)), path_(std::move(path)) {}
-
-  double number(const std::string& key) { return number_of(require(key), key); }
-
-  std::optional<double> optional_number(const std::string& key) {
-    const toml::node* n = find(key);
-    if (n == nullptr) return std::nullopt;
-    return number_of(*n, key);
-  }
-
-  std::int64_t integer(const std::string& key) { return integer_of(require(key), key); }
-
-  int small_int(const std::string& key) {
-    const std::int64_t v = integer(key);
-    if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) {
-      fail(key, "expected a small integer", find(key));
-    }
-    return static_cast<int>(v);
-  }
-
-  bool boolean(const std::string& key) {
-    const toml::node& n = require(key);
-    if (const auto* b = n.as_boolean()) return b->get();
-    fail(key, "expected a boolean (true/false), got " + type_name(n), &n);
-  }
-
-  std::string string(const std::string& key) {
-    const toml::node& n = require(key);
-    if (const auto* s = n.as_string()) return s->get();
-    fail(key, "expected a string, got " + type_name(n), &n);
-  }
-
-  std::vector<int> int_list(const std::string& key) {
-    const toml::node& n = require(key);
-    const toml::array* a = n.as_array();
-    if (a == nullptr) fail(key, "expected an array of integers, got " + type_name(n), &n);
-    std::vector<int> out;
-    for (std::size_t i = 0; i < a->size(); ++i) {
-      const toml::node& e = (*a)[i];
-      const auto* v = e.as_integer();
-      if (v == nullptr) fail(key, "expected an array of integers, element " + std::to_string(i) +
-                                      " is " + type_name(e), &e);
-      out.push_back(static_cast<int>(v->get()));
-    }
-    return out;
-  }
-
-  // `n` numbers, e.g. a per-axis sigma.
-  Vec3 vec3(const std::string& key) {
-    const toml::node& n = require(key);
-    const toml::array* a = n.as_array();
-    if (a == nullptr || a->size() != 3) {
-      fail(key, "expected an array of 3 numbers, got " + type_name(n), &n);
-    }
-    Vec3 v;
-    for (int i = 0; i < 3; ++i) v(i) = number_of((*a)[static_cast<std::size_t>(i)], key);
-    return v;
-  }
-
-  TableReader table(const std::string& key) {
-    const toml::node& n = require(key);
-    const toml::table* t = n.as_table();
-    if (t == nullptr) fail(key, "expected a table [" + key + "], got " + type_name(n), &n);
-    return TableReader(*t, file_, full(key));
-  }
-
-  std::vector<TableReader> array_of_tables(const std::string& key) {
-    const toml::node& n = require(key);
-    const toml::array* a = n.as_array();
-    if (a == nullptr || !a->is_array_of_tables()) {
-      fail(key, "expected an array of tables [[" + key + "]], got " + type_name(n), &n);
-    }
-    std::vector<TableReader> out;
-    for (std::size_t i = 0; i < a->size(); ++i) {
-      out.emplace_back(*(*a)[i].as_table(), file_, full(key) + "[" + std::to_string(i) + "]");
-    }
-    return out;
-  }
-
-  const toml::node* find(const std::string& key) {
-    used_.insert(key);
-    return t_.get(key);
-  }
-
-  void finish() const {
-    for (auto&& [k, v] : t_) {
-      const std::string key(k.str());
-      if (used_.count(key) == 0) fail(key, "unknown key (misspelt? see sim/README.md)", &v);
-    }
-  }
-
-  [[noreturn]] void fail(const std::string& key, const std::string& what, const toml::node* n) const {
-    std::ostringstream s;
-    s << file_;
-    const auto& src = (n != nullptr) ? n->source() : t_.source();
-    if (src.begin.line > 0) s << ':' << src.begin.line;
-    s << ": " << full(key) << ": " << what;
-    throw ScenarioError(s.str());
-  }
-
- private:
-  std::string full(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
-
-  const toml::node& require(const std::string& key) {
-    const toml::node* n = find(key);
-    if (n == nullptr) fail(key, "missing key", nullptr);
-    return *n;
-  }
-
-  double number_of(const toml::node& n, const std::string& key) const {
-    if (const auto* f = n.as_floating_point()) {
-      if (!std::isfinite(f->get())) fail(key, "expected a finite number", &n);
-      return f->get();
-    }
-    if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
-    fail(key, "expected a number, got " + type_name(n), &n);
-  }
-
-  std::int64_t integer_of(const toml::node& n, const std::string& key) const {
-    if (const auto* i = n.as_integer()) return i->get();
-    fail(key, "expected an integer, got " + type_name(n), &n);
-  }
-
-  const toml::table& t_;
-  std::string file_;
-  std::string path_;
-  std::set<std::string> used_;
-};
+using TableReader = TomlTableReader<ScenarioError>;
 
 PoleModel pole_model(TableReader& r, const std::string& key) {
   const std::string s = r.string(key);
@@ -290,7 +147,7 @@ ReferencingConfig read_referencing(TableReader t) {
 
 ScenarioConfig read(const toml::table& root, const std::string& file) {
   ScenarioConfig c;
-  TableReader top(root, file, "");
+  TableReader top(root, TomlMessages{file, "sim/README.md", false}, "");
   c.name = top.string("name");
   const std::int64_t seed = top.integer("seed");
   if (seed < 0) top.fail("seed", "expected an integer >= 0", top.find("seed"));

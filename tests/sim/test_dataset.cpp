@@ -1,0 +1,345 @@
+// The data-set format (sim/dataset.hpp, docs/data-format.md): write then read
+// is the identity bit for bit, the checked-in example is the variant it says
+// it is, the unit conversions the reader offers agree with the metric form,
+// and every kind of malformed file is refused with "file:line:column: what".
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "calib/sim/dataset.hpp"
+#include "calib/sim/earth.hpp"
+#include "calib/sim/scenario.hpp"
+
+using namespace calib;
+using namespace calib::sim;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kExample = std::string(CALIB_EXAMPLE_DATA_DIR) + "/table3";
+const std::string kScenarios = CALIB_SIM_SCENARIO_DIR;
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+template <class M>
+bool same_bits(const M& a, const M& b) {
+  for (Eigen::Index i = 0; i < a.size(); ++i) {
+    if (!same_bits(a.data()[i], b.data()[i])) return false;
+  }
+  return true;
+}
+
+// Every field a consumer reads, compared bit for bit.
+void expect_same(const DataSet& a, const DataSet& b) {
+  ASSERT_EQ(a.v.star_tracker.size(), b.v.star_tracker.size());
+  for (std::size_t i = 0; i < a.v.star_tracker.size(); ++i) {
+    const auto &x = a.v.star_tracker[i], &y = b.v.star_tracker[i];
+    EXPECT_TRUE(same_bits(x.t_s, y.t_s) && same_bits(x.q_IE.coeffs(), y.q_IE.coeffs()) && x.tracker_id == y.tracker_id)
+        << "star tracker row " << i;
+  }
+  ASSERT_EQ(a.v.gps.size(), b.v.gps.size());
+  for (std::size_t i = 0; i < a.v.gps.size(); ++i) {
+    const auto &x = a.v.gps[i], &y = b.v.gps[i];
+    EXPECT_TRUE(same_bits(x.t_s, y.t_s) && same_bits(x.R_J, y.R_J) && same_bits(x.V_J, y.V_J)) << "GPS row " << i;
+  }
+  ASSERT_EQ(a.v.centroids.size(), b.v.centroids.size());
+  for (std::size_t i = 0; i < a.v.centroids.size(); ++i) {
+    const auto &x = a.v.centroids[i], &y = b.v.centroids[i];
+    EXPECT_TRUE(x.image_id == y.image_id && x.marker_id == y.marker_id && same_bits(x.t_exposure_s, y.t_exposure_s) &&
+                same_bits(x.x_m, y.x_m) && same_bits(x.y_m, y.y_m))
+        << "centroid row " << i;
+  }
+  ASSERT_EQ(a.v.catalogue.size(), b.v.catalogue.size());
+  for (std::size_t i = 0; i < a.v.catalogue.size(); ++i) {
+    EXPECT_EQ(a.v.catalogue[i].marker_id, b.v.catalogue[i].marker_id);
+    EXPECT_TRUE(same_bits(a.v.catalogue[i].r_J, b.v.catalogue[i].r_J)) << "catalogue row " << i;
+  }
+  EXPECT_TRUE(same_bits(a.v.eop.epoch_jd_utc, b.v.eop.epoch_jd_utc));
+  EXPECT_TRUE(same_bits(a.v.eop.tai_minus_utc_s, b.v.eop.tai_minus_utc_s));
+  EXPECT_TRUE(same_bits(a.v.eop.ut1_minus_utc_s, b.v.eop.ut1_minus_utc_s));
+  EXPECT_TRUE(same_bits(a.v.eop.xp_rad, b.v.eop.xp_rad) && same_bits(a.v.eop.yp_rad, b.v.eop.yp_rad));
+  EXPECT_TRUE(same_bits(a.v.camera_model.focal_length_m, b.v.camera_model.focal_length_m));
+  EXPECT_TRUE(same_bits(a.v.camera_model.half_width_x_m, b.v.camera_model.half_width_x_m));
+  EXPECT_TRUE(same_bits(a.v.camera_model.half_width_y_m, b.v.camera_model.half_width_y_m));
+  EXPECT_TRUE(same_bits(a.v.C_EK_model, b.v.C_EK_model));
+  EXPECT_EQ(a.v.n_trackers, b.v.n_trackers);
+  EXPECT_EQ(a.v.calibration_marker_ids, b.v.calibration_marker_ids);
+  EXPECT_EQ(a.marker_ids, b.marker_ids);
+  EXPECT_TRUE(same_bits(a.noise.star_tracker_sigma_rad, b.noise.star_tracker_sigma_rad));
+  EXPECT_TRUE(same_bits(a.noise.gps_sigma_m, b.noise.gps_sigma_m));
+  EXPECT_TRUE(same_bits(a.noise.catalogue_sigma_m, b.noise.catalogue_sigma_m));
+  EXPECT_TRUE(same_bits(a.noise.image_sigma_m, b.noise.image_sigma_m));
+  EXPECT_TRUE(same_bits(a.noise.focal_rel_sigma, b.noise.focal_rel_sigma));
+  ASSERT_EQ(a.has_truth, b.has_truth);
+  if (a.has_truth) {
+    EXPECT_TRUE(same_bits(a.v.truth.theta, b.v.truth.theta));
+    EXPECT_TRUE(same_bits(a.v.truth.C_EK, b.v.truth.C_EK));
+    EXPECT_TRUE(same_bits(a.v.truth.focal_length_m, b.v.truth.focal_length_m));
+  }
+}
+
+// A scratch copy of the example data set, edited per test.
+class Scratch {
+ public:
+  explicit Scratch(const std::string& tag)
+      : dir_(fs::path(::testing::TempDir()) / ("calib_dataset_" + tag + "_" + std::to_string(getpid()))) {
+    fs::remove_all(dir_);
+    fs::copy(kExample, dir_, fs::copy_options::recursive);
+  }
+  ~Scratch() { fs::remove_all(dir_); }
+  Scratch(const Scratch&) = delete;
+  Scratch& operator=(const Scratch&) = delete;
+
+  [[nodiscard]] std::string dir() const { return dir_.string(); }
+  [[nodiscard]] std::string file(const std::string& name) const { return (dir_ / name).string(); }
+
+  // Line `n` (1-based) of `name` replaced by `text`.
+  void set_line(const std::string& name, std::size_t n, const std::string& text) const {
+    std::vector<std::string> lines = read_lines(name);
+    ASSERT_LE(n, lines.size());
+    lines[n - 1] = text;
+    write_lines(name, lines);
+  }
+  [[nodiscard]] std::string line(const std::string& name, std::size_t n) const { return read_lines(name).at(n - 1); }
+  void append(const std::string& name, const std::string& text) const {
+    std::vector<std::string> lines = read_lines(name);
+    lines.push_back(text);
+    write_lines(name, lines);
+  }
+
+ private:
+  [[nodiscard]] std::vector<std::string> read_lines(const std::string& name) const {
+    std::ifstream in(file(name));
+    std::vector<std::string> lines;
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+    return lines;
+  }
+  void write_lines(const std::string& name, const std::vector<std::string>& lines) const {
+    std::ofstream out(file(name));
+    for (const auto& l : lines) out << l << '\n';
+  }
+  fs::path dir_;
+};
+
+// The message read_dataset throws for the folder (empty if none).
+std::string error_of(const std::string& dir) {
+  try {
+    (void)read_dataset(dir);
+  } catch (const DataSetError& e) {
+    return e.what();
+  }
+  return {};
+}
+
+// Field `k` (0-based) of a CSV line replaced.
+std::string with_field(const std::string& line, std::size_t k, const std::string& value) {
+  std::vector<std::string> f;
+  std::stringstream s(line);
+  for (std::string x; std::getline(s, x, ',');) f.push_back(x);
+  f.at(k) = value;
+  std::string out;
+  for (std::size_t i = 0; i < f.size(); ++i) out += (i ? "," : "") + f[i];
+  return out;
+}
+
+// 1-based column where field k of the line starts.
+std::size_t column_of(const std::string& line, std::size_t k) {
+  std::size_t pos = 0;
+  for (std::size_t i = 0; i < k; ++i) pos = line.find(',', pos) + 1;
+  return pos + 1;
+}
+
+}  // namespace
+
+TEST(DataSet, WriteThenReadIsTheIdentity) {
+  ScenarioConfig cfg = load_scenario(kScenarios + "/table3.toml");
+  cfg.star_tracker.count = 3;
+  const DataSet d = simulate_dataset(cfg, 7, 2);
+  const std::string dir = (fs::path(::testing::TempDir()) / ("calib_dataset_rt_" + std::to_string(getpid()))).string();
+  write_dataset(dir, d);
+  const DataSet back = read_dataset(dir);
+  expect_same(d, back);
+  EXPECT_EQ(back.name, d.name);
+  fs::remove_all(dir);
+}
+
+TEST(DataSet, TheExampleIsTheVariantItNames) {
+  const DataSet example = read_dataset(kExample);
+  const DataSet sim = simulate_dataset(load_scenario(kScenarios + "/table3.toml"), 1, 0);
+  EXPECT_EQ(example.name, sim.name);
+  expect_same(example, sim);
+  const DataSetCounts n = counts(example);
+  EXPECT_EQ(n.star_tracker, sim.v.star_tracker.size());
+  EXPECT_EQ(n.catalogue, sim.v.catalogue.size());
+  EXPECT_NE(summary(example).find(std::to_string(n.centroids) + " centroids in " + std::to_string(n.images) + " images"),
+            std::string::npos);
+}
+
+TEST(DataSet, EpochIsoAndTaiMinusUtcFromErfa) {
+  EXPECT_EQ(jd_utc_from_iso("2026-06-21T12:00:00Z"), 2461213.0);
+  EXPECT_EQ(jd_utc_from_iso("2026-06-21T12:00:00"), 2461213.0);
+  EXPECT_EQ(iso_from_jd_utc(2461213.0), "2026-06-21T12:00:00.000000000Z");
+  EXPECT_EQ(tai_minus_utc_at(2461213.0), 37.0);        // since 2017-01-01
+  EXPECT_EQ(tai_minus_utc_at(2451545.0), 32.0);        // 2000-01-01
+  EXPECT_THROW((void)jd_utc_from_iso("2026-06-21 12:00:00"), DataSetError);
+  EXPECT_THROW((void)jd_utc_from_iso("2026-13-01T00:00:00"), DataSetError);
+}
+
+TEST(DataSet, TaiMinusUtcDefaultsToErfa) {
+  Scratch s("tai");
+  s.set_line("manifest.toml", 9, "# tai_minus_utc_s left out");
+  EXPECT_EQ(read_dataset(s.dir()).v.eop.tai_minus_utc_s, 37.0);
+}
+
+// Pixels with a pitch and principal point, and a geodetic catalogue, read as
+// the metric ITRS form they convert to.
+TEST(DataSet, PixelCentroidsAndGeodeticCatalogueConvert) {
+  const DataSet metric = read_dataset(kExample);
+  Scratch s("units");
+  const double pitch = 5.5e-6;
+  const double u0 = 8192.5, v0 = 8190.0;
+  {
+    std::ofstream c(s.file("centroids.csv"));
+    c << "t_s,image_id,marker_id,x_px,y_px\n";
+    c.precision(17);
+    for (const auto& x : metric.v.centroids) {
+      c << x.t_exposure_s << ',' << x.image_id << ',' << x.marker_id << ',' << x.x_m / pitch + u0 << ','
+        << x.y_m / pitch + v0 << '\n';
+    }
+    std::ofstream k(s.file("catalogue.csv"));
+    k << "marker_id,lat_deg,lon_deg,h_m,sigma_m\n";
+    k.precision(17);
+    for (const auto& e : metric.v.catalogue) {
+      const Geodetic g = geodetic_from_ecef(e.r_J);
+      k << e.marker_id << ',' << g.lat_deg << ',' << g.lon_deg << ',' << g.h_m << ',' << metric.noise.catalogue_sigma_m
+        << '\n';
+    }
+  }
+  // Without a pitch the pixels cannot be read.
+  EXPECT_NE(error_of(s.dir()).find("centroids.csv:2:"), std::string::npos) << error_of(s.dir());
+  {
+    // The camera table gets the pixel model (inserted after its first key).
+    std::ifstream in(s.file("manifest.toml"));
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string m = text.str();
+    const std::string key = "half_width_y_m";
+    m.insert(m.find(key), "pixel_pitch_m = 5.5e-6\nprincipal_point_px = [8192.5, 8190.0]\n");
+    std::ofstream(s.file("manifest.toml")) << m;
+  }
+  const DataSet px = read_dataset(s.dir());
+  ASSERT_EQ(px.v.centroids.size(), metric.v.centroids.size());
+  for (std::size_t i = 0; i < px.v.centroids.size(); ++i) {
+    EXPECT_NEAR(px.v.centroids[i].x_m, metric.v.centroids[i].x_m, 1e-15);
+    EXPECT_NEAR(px.v.centroids[i].y_m, metric.v.centroids[i].y_m, 1e-15);
+  }
+  ASSERT_EQ(px.v.catalogue.size(), metric.v.catalogue.size());
+  for (std::size_t i = 0; i < px.v.catalogue.size(); ++i) {
+    EXPECT_LT((px.v.catalogue[i].r_J - metric.v.catalogue[i].r_J).norm(), 1e-6);
+  }
+}
+
+// ---- malformed files: one test per kind, each the message with its position.
+
+TEST(DataSetRefuses, AMissingColumn) {
+  Scratch s("missing");
+  s.set_line("gps.csv", 2, "t_s,r_itrs_x_m,r_itrs_y_m,r_itrs_z_m,v_itrs_x_m_s,v_itrs_y_m_s");
+  const std::string e = error_of(s.dir());
+  EXPECT_NE(e.find(s.file("gps.csv") + ":2:"), std::string::npos) << e;
+  EXPECT_NE(e.find("missing column 'v_itrs_z_m_s'"), std::string::npos) << e;
+}
+
+TEST(DataSetRefuses, AMisnamedColumn) {
+  Scratch s("misnamed");
+  s.set_line("star_tracker.csv", 2, "t_s,tracker_id,q_w,q_gcrs_e_x,q_gcrs_e_y,q_gcrs_e_z");
+  const std::string e = error_of(s.dir());
+  EXPECT_NE(e.find(s.file("star_tracker.csv") + ":2:16: unknown column 'q_w'"), std::string::npos) << e;
+}
+
+TEST(DataSetRefuses, ANonNumber) {
+  Scratch s("nonnumber");
+  const std::string row = s.line("gps.csv", 5);
+  s.set_line("gps.csv", 5, with_field(row, 2, "12.5m"));
+  const std::string e = error_of(s.dir());
+  EXPECT_NE(e.find(s.file("gps.csv") + ":5:" + std::to_string(column_of(row, 2)) +
+                   ": r_itrs_y_m: not a number: '12.5m'"),
+            std::string::npos)
+      << e;
+}
+
+TEST(DataSetRefuses, NaN) {
+  Scratch s("nan");
+  const std::string row = s.line("centroids.csv", 7);
+  s.set_line("centroids.csv", 7, with_field(row, 3, "nan"));
+  const std::string e = error_of(s.dir());
+  EXPECT_NE(e.find(s.file("centroids.csv") + ":7:" + std::to_string(column_of(row, 3)) +
+                   ": x_m: not a finite number: 'nan'"),
+            std::string::npos)
+      << e;
+}
+
+TEST(DataSetRefuses, ANonUnitQuaternion) {
+  Scratch s("quat");
+  const std::string row = s.line("star_tracker.csv", 10);
+  s.set_line("star_tracker.csv", 10, with_field(row, 2, "0.9"));
+  const std::string e = error_of(s.dir());
+  EXPECT_NE(e.find(s.file("star_tracker.csv") + ":10:" + std::to_string(column_of(row, 2)) +
+                   ": not a unit quaternion: norm"),
+            std::string::npos)
+      << e;
+}
+
+TEST(DataSetRefuses, TimeGoingBackwards) {
+  Scratch s("backwards");
+  const std::string row = s.line("gps.csv", 20);
+  s.set_line("gps.csv", 20, with_field(row, 0, "1.5"));
+  const std::string e = error_of(s.dir());
+  EXPECT_NE(e.find(s.file("gps.csv") + ":20:1: time goes backwards: t_s = 1.5 after"), std::string::npos) << e;
+}
+
+TEST(DataSetRefuses, ADuplicateRow) {
+  Scratch s("duplicate");
+  s.set_line("star_tracker.csv", 4, s.line("star_tracker.csv", 3));
+  const std::string e = error_of(s.dir());
+  EXPECT_NE(e.find(s.file("star_tracker.csv") + ":4:1: duplicate row: tracker 0 at t_s = 2238 already on line 3"),
+            std::string::npos)
+      << e;
+  Scratch c("duplicate_centroid");
+  c.set_line("centroids.csv", 4, c.line("centroids.csv", 3));
+  const std::string ce = error_of(c.dir());
+  EXPECT_NE(ce.find(c.file("centroids.csv") + ":4:"), std::string::npos) << ce;
+  EXPECT_NE(ce.find("duplicate row: image 101, marker 101 already on line 3"), std::string::npos) << ce;
+}
+
+TEST(DataSetRefuses, AnUnknownMarker) {
+  Scratch s("unknown");
+  const std::string row = s.line("centroids.csv", 3);
+  s.set_line("centroids.csv", 3, with_field(row, 2, "999"));
+  const std::string e = error_of(s.dir());
+  EXPECT_NE(e.find(s.file("centroids.csv") + ":3:" + std::to_string(column_of(row, 2)) +
+                   ": unknown marker 999 (not in the manifest's markers.ids)"),
+            std::string::npos)
+      << e;
+}
+
+TEST(DataSetRefuses, ABadManifest) {
+  Scratch s("manifest");
+  s.set_line("manifest.toml", 3, "format_version = 2");
+  EXPECT_NE(error_of(s.dir()).find(s.file("manifest.toml") + ":3:18: format_version: this program reads version 1"),
+            std::string::npos)
+      << error_of(s.dir());
+  Scratch m("manifest_key");
+  m.set_line("manifest.toml", 10, "ut1_minus_utc_s = 0.0\nut1_utc_s = 0.1");
+  EXPECT_NE(error_of(m.dir()).find(m.file("manifest.toml") + ":11:13: time.ut1_utc_s: unknown key"), std::string::npos)
+      << error_of(m.dir());
+  Scratch c("stray");
+  std::ofstream(c.file("extra.csv")) << "a\n";
+  EXPECT_NE(error_of(c.dir()).find("extra.csv: a CSV file the manifest does not name"), std::string::npos);
+}
