@@ -18,6 +18,7 @@ add_library(calib_ground STATIC
   unknown_markers.cpp
   bundle_adjustment.cpp
   unknown_experiment.cpp
+  dataset_solve.cpp
 )
 calib_public_headers(calib_ground ground)
 target_link_libraries(calib_ground PUBLIC calib_core calib_task calib_sim nlohmann_json::nlohmann_json Threads::Threads)

@@ -2,6 +2,8 @@
 //   paper        --table 1|2|3|4|5   the paper's tables, ours next to theirs
 //   montecarlo   --scenario FILE     any scenario, every estimator (--ablation: the onboard filter's ingredients)
 //   convergence  one variant's onboard convergence, plotted with +-3 sigma from P
+//   export       one simulated variant written as a data set (docs/data-format.md)
+//   solve        calibration from a data set: estimates, covariance, chi-square, residuals, outliers
 //   monitor      the DDS monitor/logger of the SIL rig (ground/dds)
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -11,6 +13,7 @@
 #include "calib/common/build_info.hpp"
 #include "calib/sim/cli_checks.hpp"
 #include "calib/core/scoring.hpp"
+#include "calib/ground/dataset_solve.hpp"
 #include "calib/ground/estimators.hpp"
 #include "calib/ground/experiment.hpp"
 #include "calib/ground/onboard_replay.hpp"
@@ -18,6 +21,7 @@
 #include "calib/ground/report.hpp"
 #include "calib/sim/sensor_noise.hpp"
 #include "calib/ground/unknown_experiment.hpp"
+#include "calib/sim/dataset.hpp"
 #include "calib/sim/simulator.hpp"
 #include "calib/sim/scenario.hpp"
 #ifdef CALIB_HAVE_MONITOR
@@ -251,6 +255,74 @@ int run_convergence_command(ConvergenceCommand& c) {
   return run_convergence(cfg, c.opt.seed, c.variant, c.n_st, c.out);
 }
 
+// calib-ground export --scenario S --variant k --out DIR
+struct ExportCommand {
+  CLI::App* command{nullptr};
+  std::string scenario;
+  ExperimentOptions opt;  // the seed
+  CLI::Option* seed{nullptr};
+  std::uint64_t variant{0};
+  int n_st{0};
+  std::string out;
+};
+
+void add_export_command(CLI::App& app, ExportCommand& c) {
+  c.command = app.add_subcommand("export", "Write one simulated variant as a data set, truth included "
+                                           "(docs/data-format.md)");
+  c.command->add_option("--scenario", c.scenario, "Scenario TOML file")->required()->check(CLI::ExistingFile);
+  c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)")
+               ->check(sim::unsigned_decimal());
+  c.command->add_option("--variant", c.variant, "Monte Carlo variant index k")
+      ->check(sim::unsigned_decimal())
+      ->capture_default_str();
+  c.command->add_option("--n-st", c.n_st, "Number of star trackers (default: the scenario's)")->check(CLI::Range(1, 16));
+  c.command->add_option("--out", c.out, "Data-set folder to write (created if missing)")->required();
+}
+
+int run_export(ExportCommand& c) {
+  sim::ScenarioConfig cfg = load(c.scenario, c.seed, nullptr, c.opt);
+  if (c.n_st > 0) cfg.star_tracker.count = c.n_st;
+  const sim::DataSet d = sim::simulate_dataset(cfg, c.opt.seed, c.variant);
+  sim::write_dataset(c.out, d);
+  std::printf("wrote %s: '%s', %s\n", c.out.c_str(), d.name.c_str(), sim::summary(d).c_str());
+  return 0;
+}
+
+// calib-ground solve DIR
+struct SolveCommand {
+  CLI::App* command{nullptr};
+  std::string dir;
+  SolveOptions opt;
+  std::string out{"solve"};
+  bool no_plot{false};
+};
+
+void add_solve_command(CLI::App& app, SolveCommand& c) {
+  c.command = app.add_subcommand("solve", "Calibrate from a data set (docs/data-format.md): theta_hat, C_EK, "
+                                          "covariance, chi-square, residuals, outliers");
+  c.command->add_option("DIR", c.dir, "Data-set folder")->required()->check(CLI::ExistingDirectory);
+  c.command->add_option("--out", c.out, "Output prefix: PREFIX.json, PREFIX_residuals.csv, PREFIX_residuals.png")
+      ->capture_default_str();
+  c.command->add_option("--outlier-k", c.opt.outlier_k, "Outlier threshold in robust sigmas (1.4826 MAD)")
+      ->check(sim::finite_in(1.0, 1e6))
+      ->capture_default_str();
+  c.command->add_flag("--no-plot", c.no_plot, "Skip the residual PNG (no gnuplot needed)");
+}
+
+int run_solve(SolveCommand& c) {
+  const sim::DataSet d = sim::read_dataset(c.dir);
+  std::printf("read %s: %s\n", c.dir.c_str(), sim::summary(d).c_str());
+  const SolveResult r = solve_dataset(d, c.opt);
+  print_solve(std::cout, r);
+  write_solve_json(c.out + ".json", r);
+  std::printf("wrote %s.json\n", c.out.c_str());
+  if (!c.no_plot) {
+    write_solve_plot(c.out + "_residuals.csv", c.out + "_residuals.png", r);
+    std::printf("wrote %s_residuals.csv %s_residuals.png\n", c.out.c_str(), c.out.c_str());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -258,14 +330,18 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("calib-ground ") + calib::version() + " (" + calib::git_describe() + ")");
   app.require_subcommand(1);
   app.footer(
-      "Exit codes (the same convention as calib-sim and calib-task): 0 success, 1 error (a bad scenario file,\n"
-      "I/O, a failed plot), 2 bad arguments; 'monitor --help' lists the monitor's own.");
+      "Exit codes (the same convention as calib-sim and calib-task): 0 success, 1 error (a bad scenario file\n"
+      "or data set, I/O, a failed plot), 2 bad arguments; 'monitor --help' lists the monitor's own.");
   PaperCommand paper;
   add_paper_command(app, paper);
   MonteCarloCommand montecarlo;
   add_montecarlo_command(app, montecarlo);
   ConvergenceCommand convergence;
   add_convergence_command(app, convergence);
+  ExportCommand export_command;
+  add_export_command(app, export_command);
+  SolveCommand solve;
+  add_solve_command(app, solve);
 #ifdef CALIB_HAVE_MONITOR
   // calib-ground monitor: subscribes to the calibration topics (ground/dds).
   MonitorCommand monitor(app);
@@ -283,6 +359,8 @@ int main(int argc, char** argv) {
 #endif
     if (*convergence.command) return run_convergence_command(convergence);
     if (*montecarlo.command) return run_montecarlo(montecarlo);
+    if (*export_command.command) return run_export(export_command);
+    if (*solve.command) return run_solve(solve);
   } catch (const std::exception& e) {
     std::cerr << "calib-ground: " << e.what() << "\n";
     return 1;

@@ -38,4 +38,12 @@ ReplayResult replay_task(const sim::VariantData& v, const TaskConfig& config, bo
   return out;
 }
 
+TaskConfig task_config_for(const sim::DataSet& d) {
+  return task_config_for(d.v, make_onboard_config(d.noise, d.v.camera_model, d.v.C_EK_model));
+}
+
+ReplayResult replay_task(const sim::DataSet& d, bool keep_history) {
+  return replay_task(d.v, task_config_for(d), keep_history);
+}
+
 }  // namespace calib::ground

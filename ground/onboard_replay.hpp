@@ -4,6 +4,7 @@
 // the result is the one calib-task computes in the SIL rig.
 #include <vector>
 
+#include "calib/sim/dataset.hpp"
 #include "calib/sim/variant.hpp"
 #include "calib/task/calibration_task.hpp"
 
@@ -20,5 +21,11 @@ struct ReplayResult {
 TaskConfig task_config_for(const sim::VariantData& v, const OnboardConfig& onboard);
 
 ReplayResult replay_task(const sim::VariantData& v, const TaskConfig& config, bool keep_history = false);
+
+// A data set (sim/dataset.hpp) through the flight default filter, tuned from
+// the set's sensor specification (make_onboard_config), as calib-task would
+// run it when the set is played over DDS (calib-sim --replay).
+TaskConfig task_config_for(const sim::DataSet& d);
+ReplayResult replay_task(const sim::DataSet& d, bool keep_history = false);
 
 }  // namespace calib::ground

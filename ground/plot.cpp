@@ -94,4 +94,33 @@ void write_convergence_plot(const std::vector<ConvergencePoint>& points, const s
   if (!std::ifstream(png_path)) throw std::runtime_error("gnuplot wrote no " + png_path);
 }
 
+void write_residual_plot(const std::string& csv_path, const std::string& png_path, const std::string& title) {
+  const std::string gp_path = png_path + ".gp";
+  {
+    std::ofstream gp(gp_path);
+    if (!gp) throw std::runtime_error("cannot write " + gp_path);
+    const std::string csv = gnuplot_quoted(csv_path);
+    gp << "set terminal pngcairo size 1000,800 font 'Sans,10' noenhanced\n"
+       << "set output " << gnuplot_quoted(png_path) << "\n"
+       << "set datafile separator ','\n"
+       << "set key top right\n"
+       << "set grid\n"
+       << "set ylabel 'residual [um]'\n"
+       << "set multiplot layout 2,1 title " << gnuplot_quoted(title) << "\n";
+    // Column 1 is the image's ordinal, column 3 the marker id; 5, 6 the residual, 9 the outlier flag.
+    for (const auto& [col, label] : {std::pair{1, "image (in time order)"}, std::pair{3, "marker id"}}) {
+      gp << "set xlabel '" << label << "'\n"
+         << "plot " << csv << " every ::1 using " << col << ":5 with points pt 7 ps 0.5 lc rgb '#b00000' title 'x', \\\n"
+         << "     '' every ::1 using " << col << ":6 with points pt 7 ps 0.5 lc rgb '#0040b0' title 'y', \\\n"
+         << "     '' every ::1 using " << col << ":($9 > 0 ? $5 : 1/0) with points pt 6 ps 2 lc rgb 'black' "
+         << "title 'outlier', \\\n"
+         << "     '' every ::1 using " << col << ":($9 > 0 ? $6 : 1/0) with points pt 6 ps 2 lc rgb 'black' notitle\n";
+    }
+    gp << "unset multiplot\n";
+  }
+  std::remove(png_path.c_str());
+  run_gnuplot(gp_path);
+  if (!std::ifstream(png_path)) throw std::runtime_error("gnuplot wrote no " + png_path);
+}
+
 }  // namespace calib::ground

@@ -20,4 +20,9 @@ struct ConvergencePoint {
 void write_convergence_plot(const std::vector<ConvergencePoint>& points, const std::string& title,
                             const std::string& csv_path, const std::string& png_path);
 
+// Renders the residual CSV of calib-ground solve (columns image_ordinal,
+// image_id, marker_id, t_s, dx_um, dy_um, dx_arcsec, dy_arcsec, outlier) as
+// two panels, per image and per marker, outliers circled. Throws like the above.
+void write_residual_plot(const std::string& csv_path, const std::string& png_path, const std::string& title);
+
 }  // namespace calib::ground

@@ -4,3 +4,9 @@ add_test(NAME cli.bad_values_are_refused
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_values.sh
           $<TARGET_FILE:calib-task> $<TARGET_FILE:calib-sim> $<TARGET_FILE:calib-ground>)
 set_tests_properties(cli.bad_values_are_refused PROPERTIES TIMEOUT 120 LABELS cli)
+
+# Malformed data sets: calib-ground solve exits 1 with file:line:column (docs/data-format.md).
+add_test(NAME cli.dataset_errors_exit_nonzero
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dataset_errors.sh $<TARGET_FILE:calib-ground>
+          ${PROJECT_SOURCE_DIR}/data/example/table3)
+set_tests_properties(cli.dataset_errors_exit_nonzero PROPERTIES TIMEOUT 120 LABELS cli)

@@ -3,5 +3,6 @@ file(GLOB GROUND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test
 add_executable(test_ground ${GROUND_TEST_SOURCES})
 target_link_libraries(test_ground PRIVATE calib_ground GTest::gtest_main)
 target_compile_options(test_ground PRIVATE ${CALIB_WARNINGS})
-target_compile_definitions(test_ground PRIVATE CALIB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/sim/scenarios")
+target_compile_definitions(test_ground PRIVATE CALIB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/sim/scenarios"
+                                               CALIB_EXAMPLE_DATA_DIR="${CMAKE_SOURCE_DIR}/data/example")
 gtest_discover_tests(test_ground DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS ground)
