@@ -1,4 +1,5 @@
-// calib-sim: plays one variant of a scenario over DDS to calib-task, in
+// calib-sim: plays one variant of a scenario (or, with --replay DIR, a data
+// set of docs/data-format.md) over DDS to calib-task, in
 // lock-step (docs/dds.md): the samples of tick k, then SimTick k with the
 // cumulative sample counts, then wait for TickAck k before tick k+1.
 // With --security DIR (default $CALIB_DDS_SECURITY) its participant has role
@@ -38,6 +39,7 @@ namespace {
 
 struct Options {
   sil::SilOptions sil;
+  std::string replay;  // a data-set folder instead of a scenario
   std::uint64_t seed{0};
   int n_st{0};
   int domain{0};
@@ -188,9 +190,15 @@ int main(int argc, char** argv) {
       "Environment: CYCLONEDDS_URI (default: the repository's loopback config), CALIB_DDS_TAG (discovery tag),\n"
       "CALIB_DDS_SECURITY (default of --security).");
   Options o;
-  app.add_option("--scenario", o.sil.scenario_path, "Scenario TOML file (the paper's Table 3 by default)")
-      ->check(CLI::ExistingFile)
-      ->capture_default_str();
+  CLI::Option* scenario =
+      app.add_option("--scenario", o.sil.scenario_path, "Scenario TOML file (the paper's Table 3 by default)")
+          ->check(CLI::ExistingFile)
+          ->capture_default_str();
+  app.add_option("--replay", o.replay,
+                 "Play this data set (docs/data-format.md) instead of a scenario variant: its streams, set-up and "
+                 "catalogue on the rig's ticks")
+      ->check(CLI::ExistingDirectory)
+      ->excludes(scenario);
   app.add_option("--seed", o.seed, "Random seed (default: the scenario's)")->check(sim::unsigned_decimal());
   app.add_option("--variant", o.sil.variant, "Monte Carlo variant index k")->check(sim::unsigned_decimal())->capture_default_str();
   app.add_option("--n-st", o.n_st, "Number of star trackers (default: the scenario's)")->check(CLI::Range(1, calib::kMaxTrackers));
@@ -237,7 +245,11 @@ int main(int argc, char** argv) {
                   o.security_dir.empty() ? "" : (", security " + o.security_dir).c_str());
       std::fflush(stdout);
     }
-    const sil::SilRun run = sil::make_sil_run(o.sil);
+    if (!o.replay.empty() && (app.count("--seed") > 0 || app.count("--variant") > 0 || app.count("--n-st") > 0)) {
+      std::fprintf(stderr, "calib-sim: --replay plays a data set as it is: no --seed, --variant or --n-st\n");
+      return 2;
+    }
+    const sil::SilRun run = o.replay.empty() ? sil::make_sil_run(o.sil) : sil::make_replay_run(sim::read_dataset(o.replay));
     const std::string cap = sil::check_capacities(run);
     if (!cap.empty()) {
       std::fprintf(stderr, "calib-sim: the scenario does not fit calib-task: %s\n", cap.c_str());

@@ -27,13 +27,29 @@ SilRun make_sil_run(const SilOptions& opt) {
   r.cfg.seed = r.seed;  // as ground::run_known_marker_experiment does
   const sim::Simulator simulator(r.cfg);
   r.v = simulator.run_variant(r.seed, opt.variant);
-  r.setup.camera = r.v.camera_model;
-  r.setup.C_EK_model = r.v.C_EK_model;
-  r.setup.eop = r.v.eop;
-  r.setup.n_trackers = r.v.n_trackers;
-  r.setup.noise = sim::sensor_noise(r.cfg);
-  r.setup.catalogue_count = static_cast<std::uint32_t>(r.v.catalogue.size());
+  r.setup = run_setup(r.v, sim::sensor_noise(r.cfg));
   r.ticks = sil_tick_times(r.v);
+  return r;
+}
+
+dds::RunSetup run_setup(const sim::VariantData& v, const SensorNoise& noise) {
+  dds::RunSetup s;
+  s.camera = v.camera_model;
+  s.C_EK_model = v.C_EK_model;
+  s.eop = v.eop;
+  s.n_trackers = v.n_trackers;
+  s.noise = noise;
+  s.catalogue_count = static_cast<std::uint32_t>(v.catalogue.size());
+  return s;
+}
+
+SilRun make_replay_run(const sim::DataSet& d) {
+  SilRun r;
+  r.cfg.name = d.name;
+  r.v = d.v;
+  r.setup = run_setup(r.v, d.noise);
+  r.ticks = sil_tick_times(r.v);
+  r.has_truth = d.has_truth;
   return r;
 }
 

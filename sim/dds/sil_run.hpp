@@ -13,6 +13,7 @@
 
 #include "calib/dds/convert.hpp"
 #include "calib/sim/config.hpp"
+#include "calib/sim/dataset.hpp"
 #include "calib/sim/variant.hpp"
 #include "calib/task/input_channels.hpp"
 
@@ -34,10 +35,19 @@ struct SilRun {
   sim::VariantData v;
   dds::RunSetup setup;                 // what calib_config carries
   std::vector<double> ticks;           // sim::tick_times(v, period, max_wait + period)
+  bool has_truth{true};                // false: a data set without truth (no Truth sample is published)
 };
 
 // Throws (std::exception) on a bad scenario file or option.
 SilRun make_sil_run(const SilOptions& opt);
+
+// A data set (docs/data-format.md) as the run calib-sim plays with --replay:
+// its streams and set-up, the rig's ticks, no scenario (cfg.name is the set's
+// name, seed 0). Throws like make_sil_run.
+SilRun make_replay_run(const sim::DataSet& d);
+
+// What calib_config carries for a variant and a sensor specification.
+dds::RunSetup run_setup(const sim::VariantData& v, const SensorNoise& noise);
 
 // The tick grid of the rig (sim::rig_tick_times) with, for the final flush,
 // the flight default TaskConfig::max_wait_s (the same as ground::replay_task).

@@ -10,7 +10,8 @@ target_compile_definitions(test_e2e PRIVATE
   CALIB_TASK_EXE="$<TARGET_FILE:calib-task>"
   CALIB_SIM_EXE="$<TARGET_FILE:calib-sim>"
   CALIB_GROUND_EXE="$<TARGET_FILE:calib-ground>"
-  CALIB_E2E_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/out")
+  CALIB_E2E_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/out"
+  CALIB_EXAMPLE_DATA_DIR="${PROJECT_SOURCE_DIR}/data/example")
 target_compile_options(test_e2e PRIVATE ${CALIB_WARNINGS})
 add_dependencies(test_e2e calib-task calib-sim calib-ground)
 gtest_discover_tests(test_e2e

@@ -19,6 +19,7 @@
 #include "calib/dds/environment.hpp"
 #include "calib/dds/protocol.hpp"
 #include "calib/ground/onboard_replay.hpp"
+#include "calib/sim/dataset.hpp"
 #include "calib/sim/sensor_noise.hpp"
 #include "process.hpp"
 #include "calib/sim/dds/sil_run.hpp"
@@ -114,9 +115,8 @@ std::vector<std::pair<std::uint32_t, calib::Vec3>> read_estimates(const fs::path
   return rows;
 }
 
-void expect_final_matches_replay(const nlohmann::json& s) {
-  const Reference& ref = reference();
-  const calib::CalibrationEstimate& e = ref.replay.estimate;
+void expect_final_matches_replay(const nlohmann::json& s, const calib::ground::ReplayResult& replay = reference().replay) {
+  const calib::CalibrationEstimate& e = replay.estimate;
   ASSERT_TRUE(s.contains("final")) << s.dump(2);
   const auto& fin = s["final"];
   EXPECT_EQ(fin["seq"].get<std::uint32_t>(), e.sequence);
@@ -182,6 +182,39 @@ TEST_F(SilE2E, TaskOverDdsIsBitIdenticalToInProcessReplay) {
   EXPECT_FALSE(h.contains("link_rejected")) << h.dump(2);
   EXPECT_TRUE(fs::exists(out_ / "monitor" / "convergence.png")) << m.log();
   EXPECT_TRUE(summary.contains("error_arcsec"));
+}
+
+// (a') A data set (the checked-in example, docs/data-format.md) played by
+// calib-sim --replay: calib-task's estimates are the in-process replay of the
+// same set (ground::replay_task(DataSet)) bit for bit.
+TEST_F(SilE2E, DataSetReplayOverDdsIsBitIdenticalToInProcessReplay) {
+  const int domain = 197;
+  const std::string dir = std::string(CALIB_EXAMPLE_DATA_DIR) + "/table3";
+  const calib::ground::ReplayResult ref = calib::ground::replay_task(calib::sim::read_dataset(dir), true);
+  Process t = task(domain, {"--idle-timeout-s", "60"});
+  Process m = monitor(domain, "monitor", 60.0);
+  Process s = sim(domain, {"--replay", dir, "--wait-monitors", "1", "--discovery-timeout-s", "30"});
+  ASSERT_TRUE(t.started() && m.started() && s.started());
+  const auto rs = s.wait_for(90.0);
+  ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
+  EXPECT_EQ(*rs, 0) << s.log();
+  const auto rt = t.wait_for(15.0);
+  ASSERT_TRUE(rt.has_value()) << t.log();
+  EXPECT_EQ(*rt, 0) << t.log();
+  const auto rm = m.wait_for(15.0);
+  ASSERT_TRUE(rm.has_value()) << m.log();
+
+  const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
+  ASSERT_FALSE(summary.is_null()) << m.log();
+  expect_final_matches_replay(summary, ref);
+  const auto rows = read_estimates(out_ / "monitor" / "estimates.csv");
+  EXPECT_EQ(rows.size(), ref.history.size());
+  for (const auto& [seq, theta] : rows) {
+    ASSERT_GE(seq, 1u);
+    ASSERT_LE(seq, ref.history.size());
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(theta(i)), bits(ref.history[seq - 1].theta_hat(i))) << seq;
+  }
+  EXPECT_EQ(summary["health"]["centroid"]["received"].get<std::uint32_t>(), ref.health.centroid.received);
 }
 
 // (b) A monitor that joins after the run still gets the latest estimate
