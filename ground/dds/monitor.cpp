@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "calib/core/scoring.hpp"
@@ -69,40 +70,54 @@ const char* link_state_name(std::uint8_t s) {
 }
 
 // Who writes one of the task's output topics (docs/dds.md "Rogue writers").
-// The first writer is the task's. A sample from another writer while that one
-// is still matched is a conflict - a second calib-task or a rogue on the
-// domain: its samples are not used and the result is ambiguous (exit 3). A new
-// writer after the task's went away (no longer matched: a clean exit, or a
-// crash once its lease expired) is a new incarnation of the task and takes over.
+// The first writer is the task's. A new writer while the task's is still
+// matched is held as a candidate, its samples kept aside: a task restarted
+// after a crash starts writing before the dead one's lease has expired. If the
+// task's writer goes away (no longer matched) while the candidate is held, the
+// candidate is a new incarnation of the task: it takes over and its held
+// samples are used. If the task's writer writes again, both are alive - a
+// second calib-task or a rogue on the domain: the candidate and every further
+// writer are conflicts, their samples are not used and the result is
+// ambiguous (exit 3).
 class WriterWatch {
  public:
-  enum class Source : std::uint8_t { kTask, kNewIncarnation, kConflict };
+  enum class Source : std::uint8_t { kTask, kNewIncarnation, kHeld, kConflict };
 
   explicit WriterWatch(const char* topic) : topic_(topic) {}
 
+  // kHeld: keep the sample until promote() or a conflict says what it was.
+  // A kTask sample may first turn the candidate into a conflict (conflict_now()).
   Source classify(dds_entity_t reader, dds_instance_handle_t writer, std::uint32_t run) {
     if (task_ == 0 || writer == task_) {
       task_ = writer;
+      if (candidate_ != 0) declare_conflict(candidate_, candidate_run_);
       return Source::kTask;
     }
     if (conflicting_.count(writer) > 0) return Source::kConflict;
-    if (!dds::is_matched_publication(reader, task_)) {
-      task_ = writer;
-      ++incarnations_;
-      std::printf("monitor: calib-task restarted: a new writer of %s (run %s) after the previous one went away\n",
-                  topic_, run_hex(run).c_str());
-      std::fflush(stdout);
+    if (writer == candidate_) return Source::kHeld;
+    if (candidate_ == 0 && !dds::is_matched_publication(reader, task_)) {
+      take_over(writer, run);
       return Source::kNewIncarnation;
     }
-    conflicting_.insert(writer);
-    runs_.insert(run);
-    std::fprintf(stderr,
-                 "calib-ground monitor: warning: a second writer of %s (run %s) while the first one is alive: a "
-                 "second calib-task or a rogue on the domain; its samples are not used, the result is ambiguous "
-                 "(exit 3)\n",
-                 topic_, run_hex(run).c_str());
+    if (candidate_ == 0) {
+      candidate_ = writer;
+      candidate_run_ = run;
+      return Source::kHeld;
+    }
+    declare_conflict(writer, run);
     return Source::kConflict;
   }
+
+  // True once the held candidate has taken over (the task's writer is gone).
+  bool promote(dds_entity_t reader) {
+    if (candidate_ == 0 || dds::is_matched_publication(reader, task_)) return false;
+    const dds_instance_handle_t w = candidate_;
+    candidate_ = 0;
+    take_over(w, candidate_run_);
+    return true;
+  }
+  // True once after the candidate was found to be a conflict: its held samples are foreign.
+  bool conflict_now() { return std::exchange(new_conflict_, false); }
 
   [[nodiscard]] bool conflict() const { return !conflicting_.empty(); }
 
@@ -119,8 +134,32 @@ class WriterWatch {
   }
 
  private:
+  void take_over(dds_instance_handle_t writer, std::uint32_t run) {
+    task_ = writer;
+    ++incarnations_;
+    std::printf("monitor: calib-task restarted: a new writer of %s (run %s) after the previous one went away\n", topic_,
+                run_hex(run).c_str());
+    std::fflush(stdout);
+  }
+  void declare_conflict(dds_instance_handle_t writer, std::uint32_t run) {
+    if (writer == candidate_) {
+      candidate_ = 0;
+      new_conflict_ = true;
+    }
+    conflicting_.insert(writer);
+    runs_.insert(run);
+    std::fprintf(stderr,
+                 "calib-ground monitor: warning: a second writer of %s (run %s) while the first one is alive: a "
+                 "second calib-task or a rogue on the domain; its samples are not used, the result is ambiguous "
+                 "(exit 3)\n",
+                 topic_, run_hex(run).c_str());
+  }
+
   const char* topic_;
   dds_instance_handle_t task_{0};
+  dds_instance_handle_t candidate_{0};
+  std::uint32_t candidate_run_{0};
+  bool new_conflict_{false};
   std::set<dds_instance_handle_t> conflicting_;
   std::set<std::uint32_t> runs_;
   int incarnations_{0};
@@ -134,6 +173,10 @@ struct EstimateRow {
 
 class Monitor {
  public:
+  // Samples of a candidate writer (WriterWatch), in arrival order.
+  template <class Msg>
+  using Held = std::vector<std::pair<Msg, dds_instance_handle_t>>;
+
   explicit Monitor(const MonitorOptions& o) : opt_(o), out_(o.out_dir) {}
 
   int run() {
@@ -241,33 +284,62 @@ class Monitor {
 
   void take_all() {
     (void)r_truth_.drain([&](const calib_msg_Truth& m) { on_truth(m); });
+    const auto estimate = [&](const calib_msg_CalibrationEstimate& m) { on_estimate(m); };
+    const auto health = [&](const calib_msg_TaskHealth& m) { on_health(m); };
+    const auto ack = [](const calib_msg_TickAck&) {};  // acks only tell who else steps the sim's ticks
     (void)r_est_.drain([&](const calib_msg_CalibrationEstimate& m, const dds_sample_info_t& info) {
-      if (from_task(est_writers_, r_est_.reader.get(), info, "calib_estimate", m.run_id, m.seq)) on_estimate(m);
+      route(est_writers_, held_est_, r_est_.reader.get(), m, info.publication_handle, "calib_estimate", estimate);
     });
     (void)r_health_.drain([&](const calib_msg_TaskHealth& m, const dds_sample_info_t& info) {
-      if (from_task(health_writers_, r_health_.reader.get(), info, "calib_health", m.run_id, m.seq)) on_health(m);
+      route(health_writers_, held_health_, r_health_.reader.get(), m, info.publication_handle, "calib_health", health);
     });
-    // Acks only tell who else steps the sim's ticks.
     (void)r_ack_.drain([&](const calib_msg_TickAck& m, const dds_sample_info_t& info) {
-      (void)from_task(ack_writers_, r_ack_.reader.get(), info, "calib_tick_ack", m.run_id, m.seq);
+      route(ack_writers_, held_ack_, r_ack_.reader.get(), m, info.publication_handle, "calib_tick_ack", ack);
     });
+    settle(est_writers_, held_est_, r_est_.reader.get(), estimate);
+    settle(health_writers_, held_health_, r_health_.reader.get(), health);
+    settle(ack_writers_, held_ack_, r_ack_.reader.get(), ack);
   }
 
-  // True if the sample is the task's (WriterWatch); a second writer's sample
-  // goes to foreign.csv instead (created at the first one).
-  bool from_task(WriterWatch& w, dds_entity_t reader, const dds_sample_info_t& info, const char* topic,
-                 std::uint32_t run, std::uint32_t seq) {
+  // A sample of one of the task's output topics (WriterWatch): used by
+  // on_task, held while its writer is a candidate, or (a second writer's)
+  // logged to foreign.csv.
+  template <class Msg, class OnTask>
+  void route(WriterWatch& w, Held<Msg>& held, dds_entity_t reader, const Msg& m, dds_instance_handle_t writer,
+             const char* topic, const OnTask& on_task) {
     last_sample_ = wall_now();
-    const WriterWatch::Source src = w.classify(reader, info.publication_handle, run);
-    if (src == WriterWatch::Source::kNewIncarnation && &w == &health_writers_) have_health_ = false;
-    if (src != WriterWatch::Source::kConflict) return true;
+    const WriterWatch::Source src = w.classify(reader, writer, m.run_id);
+    if (w.conflict_now()) {
+      for (const auto& [hm, hw] : held) write_foreign(topic, hw, hm.run_id, hm.seq);
+      held.clear();
+    }
+    switch (src) {
+      case WriterWatch::Source::kNewIncarnation:
+        if (&w == &health_writers_) have_health_ = false;  // a new process numbers its health from 1
+        on_task(m);
+        break;
+      case WriterWatch::Source::kTask: on_task(m); break;
+      case WriterWatch::Source::kHeld: held.emplace_back(m, writer); break;
+      case WriterWatch::Source::kConflict: write_foreign(topic, writer, m.run_id, m.seq); break;
+    }
+  }
+
+  // The held candidate's samples once it has taken over from a task that went away.
+  template <class Msg, class OnTask>
+  void settle(WriterWatch& w, Held<Msg>& held, dds_entity_t reader, const OnTask& on_task) {
+    if (!w.promote(reader)) return;
+    if (&w == &health_writers_) have_health_ = false;
+    for (const auto& sample : held) on_task(sample.first);
+    held.clear();
+  }
+
+  void write_foreign(const char* topic, dds_instance_handle_t writer, std::uint32_t run, std::uint32_t seq) {
     if (!foreign_csv_) {
       foreign_csv_ = std::make_unique<File>(out_ / "foreign.csv");
       std::fprintf(foreign_csv_->get(), "topic,writer,run_id,seq\n");
     }
-    std::fprintf(foreign_csv_->get(), "%s,%llu,%s,%u\n", topic,
-                 static_cast<unsigned long long>(info.publication_handle), run_hex(run).c_str(), seq);
-    return false;
+    std::fprintf(foreign_csv_->get(), "%s,%llu,%s,%u\n", topic, static_cast<unsigned long long>(writer),
+                 run_hex(run).c_str(), seq);
   }
 
   [[nodiscard]] bool ambiguous() const {
@@ -602,6 +674,9 @@ class Monitor {
   MonitorOptions opt_;
   std::filesystem::path out_;
   std::unique_ptr<File> est_csv_, health_csv_, truth_csv_, foreign_csv_;
+  Held<calib_msg_CalibrationEstimate> held_est_;
+  Held<calib_msg_TaskHealth> held_health_;
+  Held<calib_msg_TickAck> held_ack_;
   dds::SignalWatcher signals_;
   dds::NodeCore node_;  // before the ports: its participant is deleted last
   dds::ReaderPort<calib_msg_CalibrationEstimate, 64> r_est_;

@@ -358,4 +358,94 @@ TEST_F(SilE2E, TwoTasksOnOneDomainMakeTheRunAmbiguous) {
   EXPECT_TRUE(*r1 == 0 || *r2 == 0) << "neither task finished the run\n" << t1.log() << t2.log();
 }
 
+
+// Warm restart (docs/reliability.md): calib-task killed with SIGKILL at a
+// point of the run (its CALIB_TASK_CRASH_AT hook) and started again on the
+// same checkpoint. calib-sim waits for the dead task's lease to expire, takes
+// the new task's RESUMED ack and replays from the tick after the checkpoint;
+// the final estimate and every estimate logged are the uninterrupted in-process
+// replay's, bit for bit, none is missing, and the monitor follows the new
+// incarnation.
+class SilRestart : public SilE2E, public ::testing::WithParamInterface<int> {};
+
+// The tick seq whose step produced the n-th estimate of the reference run.
+std::uint32_t tick_of_estimate(std::size_t n) {
+  const Reference& ref = reference();
+  const double t = ref.replay.history.at(n).tick_s;
+  for (std::size_t k = 0; k < ref.run.ticks.size(); ++k) {
+    if (ref.run.ticks[k] == t) return static_cast<std::uint32_t>(k + 1);
+  }
+  return 0;
+}
+
+TEST_P(SilRestart, KilledTaskResumesFromItsCheckpointBitIdentical) {
+  const Reference& ref = reference();
+  ASSERT_GT(ref.replay.history.size(), 20u);
+  // 0: in the middle of the first image's centroids (the 3rd of the run);
+  // 1: after stepping the tick of the 10th estimate, before its checkpoint;
+  // 2: after saving the checkpoint of the 20th estimate's tick, before the
+  //    estimate went out (the resumed task republishes it).
+  const std::uint32_t t10 = tick_of_estimate(9), t20 = tick_of_estimate(19);
+  ASSERT_GT(t10, 0u);
+  ASSERT_GT(t20, 0u);
+  const std::string cases[] = {"centroid:3", std::to_string(t10) + ":stepped", std::to_string(t20) + ":saved"};
+  const std::string& crash_at = cases[GetParam()];
+  const int domain = 161 + GetParam();
+  const std::string checkpoint = (out_ / "task.checkpoint").string();
+
+  Process m = monitor(domain, "monitor", 60.0);
+  setenv("CALIB_TASK_CRASH_AT", crash_at.c_str(), 1);
+  Process t1({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--checkpoint", checkpoint}, log("task1"));
+  unsetenv("CALIB_TASK_CRASH_AT");
+  // The ack wait covers the dead task's lease (Cyclone's default, 10 s) and the restart.
+  Process s = sim(domain, {"--wait-monitors", "1", "--discovery-timeout-s", "30", "--ack-timeout-s", "40"});
+  ASSERT_TRUE(t1.started() && m.started() && s.started());
+  const auto r1 = t1.wait_for(60.0);
+  ASSERT_TRUE(r1.has_value()) << "calib-task was not killed at " << crash_at << "\n" << t1.log();
+  ASSERT_EQ(*r1, 128 + SIGKILL) << t1.log();
+  ASSERT_TRUE(fs::exists(checkpoint)) << t1.log();
+
+  Process t2({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--checkpoint", checkpoint}, log("task2"));
+  ASSERT_TRUE(t2.started());
+  const auto rs = s.wait_for(90.0);
+  ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
+  EXPECT_EQ(*rs, 0) << s.log();
+  EXPECT_NE(s.log().find("1 resume(s) of a restarted task"), std::string::npos) << s.log();
+  const auto r2 = t2.wait_for(15.0);
+  ASSERT_TRUE(r2.has_value()) << t2.log();
+  EXPECT_EQ(*r2, 0) << t2.log();
+  EXPECT_NE(t2.log().find("resumed after tick"), std::string::npos) << t2.log();
+  const auto rm = m.wait_for(20.0);
+  ASSERT_TRUE(rm.has_value()) << m.log();
+  EXPECT_EQ(*rm, 0) << m.log();
+
+  const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
+  ASSERT_FALSE(summary.is_null()) << m.log();
+  EXPECT_EQ(summary["ended"], "end_of_run");
+  expect_final_matches_replay(summary);
+  EXPECT_EQ(summary["writers"]["calib_health"]["incarnations"], 2) << summary.dump(2);
+  EXPECT_EQ(summary["ambiguous"], false);
+  EXPECT_EQ(summary["health"]["ticks"].get<std::uint32_t>(), ref.replay.health.ticks);
+  EXPECT_EQ(summary["health"]["centroid"]["received"].get<std::uint32_t>(), ref.replay.health.centroid.received);
+  EXPECT_EQ(summary["health"]["star_tracker"]["received"].get<std::uint32_t>(), ref.replay.health.star_tracker.received);
+  EXPECT_EQ(summary["health"]["centroids_applied"].get<std::uint32_t>(), ref.replay.health.centroids_applied);
+
+  // Every estimate logged is the replay's of its seq; a republished one repeats it exactly.
+  std::vector<bool> seen(ref.replay.history.size() + 1, false);
+  for (const auto& [seq, theta] : read_estimates(out_ / "monitor" / "estimates.csv")) {
+    ASSERT_GE(seq, 1u);
+    ASSERT_LE(seq, ref.replay.history.size());
+    seen[seq] = true;
+    const calib::Vec3& want = ref.replay.history[seq - 1].theta_hat;
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(theta(i)), bits(want(i))) << "estimate " << seq << " axis " << i;
+  }
+  for (std::size_t q = 1; q < seen.size(); ++q) EXPECT_TRUE(seen[q]) << "estimate " << q << " missing";
+}
+
+INSTANTIATE_TEST_SUITE_P(CrashPoints, SilRestart, ::testing::Values(0, 1, 2),
+                         [](const ::testing::TestParamInfo<int>& i) {
+                           return std::string(i.param == 0 ? "MidImage" : i.param == 1 ? "SteppedNotSaved"
+                                                                                       : "SavedNotPublished");
+                         });
+
 }  // namespace
