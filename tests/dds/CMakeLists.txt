@@ -49,3 +49,15 @@ gtest_discover_tests(test_rogue
     TIMEOUT 60
     LABELS dds
     ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+
+# calib-task's checkpoint file and the node's refusals (label dds).
+add_executable(test_checkpoint test_checkpoint.cpp)
+target_link_libraries(test_checkpoint PRIVATE calib_task_node GTest::gtest_main)
+target_compile_options(test_checkpoint PRIVATE ${CALIB_WARNINGS})
+gtest_discover_tests(test_checkpoint
+  DISCOVERY_TIMEOUT 60
+  TEST_PREFIX "dds."
+  PROPERTIES
+    TIMEOUT 60
+    LABELS dds
+    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")

@@ -100,6 +100,10 @@ TEST(TaskNodeNoHeap, LockStepRunWithoutOperatorNewInTheLoop) {
   opt.domain = domain;
   opt.idle_timeout_s = 60.0;
   opt.verbose = false;
+  // With warm restart on: the checkpoint saved after every tick allocates nothing either.
+  const std::string checkpoint = ::testing::TempDir() + "noheap-" + std::to_string(getpid()) + ".checkpoint";
+  std::remove(checkpoint.c_str());
+  opt.checkpoint_path = checkpoint.c_str();
   ASSERT_TRUE(g_node.init(opt));
 
   dds::SignalWatcher no_signals;  // never started: the run ends by SimTick.last
@@ -127,6 +131,9 @@ TEST(TaskNodeNoHeap, LockStepRunWithoutOperatorNewInTheLoop) {
   node.join();
   EXPECT_EQ(why, app::ExitReason::kEndOfRun);
   EXPECT_EQ(news, 0) << "operator new called on the task's thread inside the loop";
+  EXPECT_EQ(g_node.link().checkpoint_writes, run.ticks.size());
+  EXPECT_EQ(g_node.link().checkpoint_write_errors, 0u);
+  std::remove(checkpoint.c_str());
   std::printf("[ info ] %zu ticks: %ld malloc/calloc/realloc calls on the task thread inside Cyclone "
               "(%.1f per tick), 0 operator new\n",
               run.ticks.size(), mallocs, static_cast<double>(mallocs) / static_cast<double>(run.ticks.size()));

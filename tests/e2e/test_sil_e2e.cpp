@@ -442,6 +442,35 @@ TEST_P(SilRestart, KilledTaskResumesFromItsCheckpointBitIdentical) {
   for (std::size_t q = 1; q < seen.size(); ++q) EXPECT_TRUE(seen[q]) << "estimate " << q << " missing";
 }
 
+// A checkpoint of a run the sim no longer plays (here: one that ended) is not
+// resumed: the task says why and plays the new run from a cold start.
+TEST_F(SilE2E, CheckpointOfAnotherRunIsNotResumed) {
+  const int domain = 164;
+  const std::string checkpoint = (out_ / "task.checkpoint").string();
+  {
+    Process t({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--checkpoint", checkpoint}, log("task1"));
+    Process s = sim(domain, {"--discovery-timeout-s", "30"});
+    ASSERT_TRUE(t.started() && s.started());
+    const auto rs = s.wait_for(90.0);
+    ASSERT_TRUE(rs.has_value() && *rs == 0) << s.log();
+    const auto rt = t.wait_for(15.0);
+    ASSERT_TRUE(rt.has_value() && *rt == 0) << t.log();
+  }
+  ASSERT_TRUE(fs::exists(checkpoint));
+  Process t({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--checkpoint", checkpoint}, log("task2"));
+  Process m = monitor(domain, "monitor", 60.0);
+  Process s = sim(domain, {"--wait-monitors", "1", "--discovery-timeout-s", "30"});
+  const auto rs = s.wait_for(90.0);
+  ASSERT_TRUE(rs.has_value()) << s.log();
+  EXPECT_EQ(*rs, 0) << s.log();
+  const auto rt = t.wait_for(15.0);
+  ASSERT_TRUE(rt.has_value() && *rt == 0) << t.log();
+  EXPECT_NE(t.log().find("not resumed: the sim plays another run"), std::string::npos) << t.log();
+  const auto rm = m.wait_for(20.0);
+  ASSERT_TRUE(rm.has_value() && *rm == 0) << m.log();
+  expect_final_matches_replay(read_json(out_ / "monitor" / "summary.json"));
+}
+
 INSTANTIATE_TEST_SUITE_P(CrashPoints, SilRestart, ::testing::Values(0, 1, 2),
                          [](const ::testing::TestParamInfo<int>& i) {
                            return std::string(i.param == 0 ? "MidImage" : i.param == 1 ? "SteppedNotSaved"
