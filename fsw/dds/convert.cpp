@@ -103,6 +103,7 @@ void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib
   m.catalogue_sigma = s.noise.catalogue_sigma_m;
   m.image_sigma = s.noise.image_sigma_m;
   m.focal_rel_sigma = s.noise.focal_rel_sigma;
+  m.gate_nis = s.gate_nis;
   m.catalogue_count = s.catalogue_count;
   std::memset(m.scenario, 0, sizeof m.scenario);
   if (scenario != nullptr) std::strncpy(m.scenario, scenario, sizeof m.scenario - 1);
@@ -118,9 +119,10 @@ bool all_finite(const double* v, int n) {
 bool same_bits(const double* a, const double* b, std::size_t n) { return std::memcmp(a, b, n * sizeof(double)) == 0; }
 
 // The scalar doubles of a configuration, in IDL order.
-std::array<double, 12> scalars(const calib_msg_CalibrationConfig& m) {
-  return {m.focal_length, m.half_width_x, m.half_width_y, m.epoch_jd_utc,    m.tai_minus_utc, m.ut1_minus_utc,
-          m.xp,           m.yp,           m.gps_sigma,    m.catalogue_sigma, m.image_sigma,   m.focal_rel_sigma};
+std::array<double, 13> scalars(const calib_msg_CalibrationConfig& m) {
+  return {m.focal_length, m.half_width_x, m.half_width_y,    m.epoch_jd_utc, m.tai_minus_utc,
+          m.ut1_minus_utc, m.xp,          m.yp,              m.gps_sigma,    m.catalogue_sigma,
+          m.image_sigma,   m.focal_rel_sigma, m.gate_nis};
 }
 
 // The field of m outside its physical range (kConfigLimits), or nullptr.
@@ -144,7 +146,8 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
                 {"gps_sigma", m.gps_sigma, l.gps_sigma_m},
                 {"catalogue_sigma", m.catalogue_sigma, l.catalogue_sigma_m},
                 {"image_sigma", m.image_sigma, l.image_sigma_m},
-                {"focal_rel_sigma", m.focal_rel_sigma, l.focal_rel_sigma}};
+                {"focal_rel_sigma", m.focal_rel_sigma, l.focal_rel_sigma},
+                {"gate_nis", m.gate_nis, l.gate_nis}};
   for (const auto& c : checks) {
     if (!c.r.contains(c.v)) return c.field;
   }
@@ -157,7 +160,7 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
 }  // namespace
 
 Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char** refused) {
-  const std::array<double, 12> v = scalars(m);
+  const std::array<double, 13> v = scalars(m);
   if (!all_finite(v.data(), static_cast<int>(v.size())) || !all_finite(m.C_EK_model, 9) ||
       !all_finite(m.star_tracker_sigma, 3)) {
     if (refused != nullptr) *refused = "non-finite value";
@@ -184,13 +187,14 @@ Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char*
   s.noise.catalogue_sigma_m = m.catalogue_sigma;
   s.noise.image_sigma_m = m.image_sigma;
   s.noise.focal_rel_sigma = m.focal_rel_sigma;
+  s.gate_nis = m.gate_nis;
   s.catalogue_count = m.catalogue_count;
   out = s;
   return Status::kOk;
 }
 
 bool same_content(const calib_msg_CalibrationConfig& a, const calib_msg_CalibrationConfig& b) {
-  const std::array<double, 12> va = scalars(a), vb = scalars(b);
+  const std::array<double, 13> va = scalars(a), vb = scalars(b);
   return a.run_id == b.run_id && a.n_trackers == b.n_trackers && a.catalogue_count == b.catalogue_count &&
          same_bits(va.data(), vb.data(), va.size()) && same_bits(a.C_EK_model, b.C_EK_model, 9) &&
          same_bits(a.star_tracker_sigma, b.star_tracker_sigma, 3) &&
@@ -199,7 +203,9 @@ bool same_content(const calib_msg_CalibrationConfig& a, const calib_msg_Calibrat
 
 TaskConfig task_config(const RunSetup& s) {
   TaskConfig c;  // flight defaults for everything that does not travel
-  c.onboard = make_onboard_config(s.noise, s.camera, s.C_EK_model);
+  OnboardTuning tuning;
+  tuning.gate_nis = s.gate_nis;
+  c.onboard = make_onboard_config(s.noise, s.camera, s.C_EK_model, tuning);
   c.eop = s.eop;
   c.num_trackers = s.n_trackers;
   return c;

@@ -31,10 +31,21 @@ struct SensorNoise {
   double focal_rel_sigma{0.0};                // f*/f - 1
 };
 
+// Threshold of the innovation gate for a false-alarm probability p per
+// marker: the normalised innovation squared of a marker's two focal-plane
+// residuals is chi-square with 2 degrees of freedom when the filter is
+// consistent, whose upper tail is exactly exp(-x/2), so the quantile is -2 ln p.
+inline double innovation_gate_for(double false_alarm_probability) { return -2.0 * std::log(false_alarm_probability); }
+
+// The flight default (docs/onboard_filter.md "Innovation gate"): 1e-6 per
+// marker, gate 27.63. A campaign of 10^5 good markers loses one with
+// probability ~10 %; a 20-sigma outlier (NIS ~ 400) never passes.
+inline constexpr double kFlightGateFalseAlarm = 1e-6;
+
 struct OnboardTuning {
   double prior_sigma_rad{1.0 * kRadPerDeg};  // P-(0) = prior^2 E3: the alignment is known to ~10-20 arcmin
   int max_iterations{6};
-  double gate_nis{0.0};              // 0 = no gate
+  double gate_nis{innovation_gate_for(kFlightGateFalseAlarm)};  // 0 = no gate
 };
 
 // Variance of one row of (11) with every error folded in (paper observer).
