@@ -18,9 +18,10 @@ add_library(calib_ground STATIC
   unknown_markers.cpp
   bundle_adjustment.cpp
   unknown_experiment.cpp
+  provenance.cpp
 )
 calib_public_headers(calib_ground ground)
-target_link_libraries(calib_ground PUBLIC calib_core calib_task calib_sim nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(calib_ground PUBLIC calib_core calib_task calib_sim calib_common nlohmann_json::nlohmann_json Threads::Threads)
 target_link_libraries(calib_ground PRIVATE Ceres::ceres)
 target_compile_options(calib_ground PRIVATE ${CALIB_WARNINGS})
 

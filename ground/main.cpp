@@ -15,6 +15,7 @@
 #include "calib/ground/experiment.hpp"
 #include "calib/ground/onboard_replay.hpp"
 #include "calib/ground/plot.hpp"
+#include "calib/ground/provenance.hpp"
 #include "calib/ground/report.hpp"
 #include "calib/sim/sensor_noise.hpp"
 #include "calib/ground/unknown_experiment.hpp"
@@ -49,7 +50,7 @@ int run_experiment(int table, const sim::ScenarioConfig& cfg, ExperimentOptions 
   const ExperimentResult r = run_known_marker_experiment(cfg, opt);
   const auto& rows = table == 4 ? r.referencing : r.calibration;
   print_table(std::cout, table, title_for(table, r, opt), rows);
-  if (!json.empty()) write_json(json, table, r.scenario, opt.runs, opt.seed, rows);
+  if (!json.empty()) write_json(json, table, r.scenario, opt.runs, opt.seed, rows, provenance(cfg.source));
   return 0;
 }
 
@@ -98,7 +99,7 @@ int run_unknown_experiment(int table, sim::ScenarioConfig cfg, ExperimentOptions
                        "(bound: predicted rms)",
                        r);
   }
-  if (!json.empty()) write_json(json, table, r.table.scenario, opt.runs, opt.seed, rows);
+  if (!json.empty()) write_json(json, table, r.table.scenario, opt.runs, opt.seed, rows, provenance(cfg.source));
   return 0;
 }
 
@@ -117,7 +118,8 @@ int run_convergence(sim::ScenarioConfig cfg, std::uint64_t seed, std::uint64_t v
   }
   const std::string title = "onboard filter, scenario " + cfg.name + ", N_ST " + std::to_string(n_st) +
                             ", seed " + std::to_string(seed) + ", variant " + std::to_string(variant);
-  write_convergence_plot(points, title, out + ".csv", out + ".png");
+  const CsvNotes notes{{"seed", std::to_string(seed)}, {"variant", std::to_string(variant)}, {"n_st", std::to_string(n_st)}};
+  write_convergence_plot(points, title, out + ".csv", out + ".png", csv_comments(provenance(cfg.source), notes));
   const auto& last = points.back();
   std::printf("%s: %zu estimates; final error %.2f %.2f %.2f arcsec, sigma %.2f %.2f %.2f arcsec\nwrote %s.csv %s.png\n",
               title.c_str(), points.size(), last.error_arcsec(0), last.error_arcsec(1), last.error_arcsec(2),
@@ -211,7 +213,7 @@ int run_montecarlo(MonteCarloCommand& c) {
     const auto rows = run_observer_ablation(cfg, opt);
     print_table(std::cout, 0, "Onboard filter ablation, scenario " + cfg.name + ", " + std::to_string(opt.runs) +
                                   " variants, seed " + std::to_string(opt.seed) + ", arcsec", rows);
-    if (!c.json.empty()) write_json(c.json, 0, cfg.name, opt.runs, opt.seed, rows);
+    if (!c.json.empty()) write_json(c.json, 0, cfg.name, opt.runs, opt.seed, rows, provenance(cfg.source));
     return 0;
   }
   if (!cfg.catalogue.enabled) {
@@ -221,7 +223,7 @@ int run_montecarlo(MonteCarloCommand& c) {
   const ExperimentResult r = run_known_marker_experiment(cfg, opt);
   print_table(std::cout, 0, title_for(0, r, opt), r.calibration);
   if (opt.referencing) print_table(std::cout, 0, "Geo-referencing, metres", r.referencing);
-  if (!c.json.empty()) write_json(c.json, 0, r.scenario, opt.runs, opt.seed, r.calibration);
+  if (!c.json.empty()) write_json(c.json, 0, r.scenario, opt.runs, opt.seed, r.calibration, provenance(cfg.source));
   return 0;
 }
 
@@ -254,6 +256,7 @@ int run_convergence_command(ConvergenceCommand& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  record_invocation(argc, argv);  // every output's provenance
   CLI::App app{"Ground tool of the camera / star-tracker calibration"};
   app.set_version_flag("--version", std::string("calib-ground ") + calib::version() + " (" + calib::git_describe() + ")");
   app.require_subcommand(1);

@@ -49,11 +49,12 @@ void run_gnuplot(const std::string& script) {
 }  // namespace
 
 void write_convergence_plot(const std::vector<ConvergencePoint>& points, const std::string& title,
-                            const std::string& csv_path, const std::string& png_path) {
+                            const std::string& csv_path, const std::string& png_path,
+                            const std::string& csv_comments) {
   {
     std::ofstream csv(csv_path);
     if (!csv) throw std::runtime_error("cannot write " + csv_path);
-    csv << "t_s,markers,err1_arcsec,err2_arcsec,err3_arcsec,sigma1_arcsec,sigma2_arcsec,sigma3_arcsec\n";
+    csv << csv_comments << "t_s,markers,err1_arcsec,err2_arcsec,err3_arcsec,sigma1_arcsec,sigma2_arcsec,sigma3_arcsec\n";
     csv.precision(10);
     for (const auto& p : points) {
       csv << p.t_s << "," << p.markers;

@@ -15,9 +15,11 @@ struct ConvergencePoint {
   Vec3 sigma_arcsec{Vec3::Zero()};   // sqrt(diag P)
 };
 
-// Writes `csv_path` (one row per point) and renders `png_path` with gnuplot.
+// Writes `csv_path` (`csv_comments`, calib/ground/provenance.hpp, then one row
+// per point) and renders `png_path` with gnuplot.
 // Throws std::runtime_error if gnuplot is missing or fails.
 void write_convergence_plot(const std::vector<ConvergencePoint>& points, const std::string& title,
-                            const std::string& csv_path, const std::string& png_path);
+                            const std::string& csv_path, const std::string& png_path,
+                            const std::string& csv_comments);
 
 }  // namespace calib::ground

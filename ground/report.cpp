@@ -35,8 +35,9 @@ void print_table(std::ostream& os, int table, const std::string& title, const st
 }
 
 void write_json(const std::string& path, int table, const std::string& scenario, int runs, std::uint64_t seed,
-                const std::vector<TableRow>& rows) {
+                const std::vector<TableRow>& rows, const Provenance& provenance) {
   nlohmann::json j;
+  j["provenance"] = to_json(provenance);
   j["table"] = table;
   j["scenario"] = scenario;
   j["runs"] = runs;

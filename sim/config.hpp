@@ -88,6 +88,12 @@ struct ReferencingConfig {
   int object{7};                          // local number of the object to locate
 };
 
+// The file a scenario was read from, for the provenance of every report.
+struct ScenarioSource {
+  std::string file;    // as given to load_scenario; empty if parsed from text
+  std::string sha256;  // SHA-256 of the file's bytes, hex (calib/sim/digest.hpp); empty if parsed from text
+};
+
 struct ScenarioConfig {
   std::string name{"default"};
   std::uint64_t seed{1};
@@ -105,6 +111,7 @@ struct ScenarioConfig {
   GpsConfig gps{};
   CatalogueConfig catalogue{};
   ReferencingConfig referencing{};
+  ScenarioSource source{};  // set by load_scenario; not a simulation setting
 
   ScenarioConfig();  // fills markers.reported with 1..16
 

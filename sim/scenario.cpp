@@ -10,6 +10,8 @@
 #include <utility>
 #include <vector>
 
+#include "calib/sim/digest.hpp"
+
 namespace calib::sim {
 
 namespace {
@@ -350,7 +352,10 @@ ScenarioConfig load_scenario(const std::string& path) {
   if (!in) throw ScenarioError(path + ": cannot open scenario file");
   std::ostringstream text;
   text << in.rdbuf();
-  return parse_scenario(text.str(), path);
+  const std::string bytes = text.str();
+  ScenarioConfig c = parse_scenario(bytes, path);
+  c.source = ScenarioSource{path, sha256_hex(bytes)};
+  return c;
 }
 
 }  // namespace calib::sim

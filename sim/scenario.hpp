@@ -18,6 +18,7 @@ class ScenarioError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Also records the file and the SHA-256 of its bytes in `source`.
 ScenarioConfig load_scenario(const std::string& path);
 
 // Same from TOML text; `source_name` stands for the file name in messages.

@@ -1,6 +1,7 @@
 #include "calib/ground/dds/monitor.hpp"
 
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -20,6 +21,7 @@
 #include "calib/dds/protocol.hpp"
 #include "calib/dds/signals.hpp"
 #include "calib/ground/plot.hpp"
+#include "calib/ground/provenance.hpp"
 #include "calib/task/calibration_task.hpp"
 
 namespace calib::ground {
@@ -56,6 +58,12 @@ class File {
  private:
   std::FILE* f_;
 };
+
+// A bounded string of a sample (not necessarily terminated when full).
+template <std::size_t N>
+std::string bounded(const char (&s)[N]) {
+  return std::string(s, strnlen(s, N));
+}
 
 void put_d(std::FILE* f, double v) { std::fprintf(f, ",%.17g", v); }
 void put_u(std::FILE* f, unsigned long long v) { std::fprintf(f, ",%llu", v); }
@@ -183,10 +191,15 @@ class Monitor {
       }
     }
     signals_.stop();
-    est_csv_->flush();
-    health_csv_->flush();
-    truth_csv_->flush();
-    if (foreign_csv_) foreign_csv_->flush();
+    // The record again at the end of each log: the wall time of the whole log
+    // and the scenario of the run summarised (unknown when the header was written).
+    const std::string trailer = csv_comments(provenance(run_source()));
+    for (const auto* f : {&est_csv_, &health_csv_, &truth_csv_, &foreign_csv_}) {
+      if (*f) {
+        std::fputs(trailer.c_str(), (*f)->get());
+        (*f)->flush();
+      }
+    }
     summarise(ended);
     if (ambiguous()) return 3;
     return ended == "timeout" ? 2 : 0;
@@ -209,7 +222,15 @@ class Monitor {
     return true;
   }
 
+  // The scenario of the run being summarised, as far as the sim's truth told it.
+  sim::ScenarioSource run_source() const {
+    const auto t = truth_.find(run_);
+    return sim::ScenarioSource{"", t != truth_.end() ? bounded(t->second.scenario_sha256) : ""};
+  }
+
   void write_headers() {
+    const std::string comments = csv_comments(provenance(run_source()));
+    for (const auto* f : {&est_csv_, &health_csv_, &truth_csv_}) std::fputs(comments.c_str(), (*f)->get());
     std::FILE* f = est_csv_->get();
     std::fprintf(f, "run_id,seq,tick_seq,t_s,tick_t_s,theta1_rad,theta2_rad,theta3_rad");
     for (int i = 0; i < 3; ++i) std::fprintf(f, ",theta%d_arcsec", i + 1);
@@ -237,7 +258,7 @@ class Monitor {
     std::fprintf(f, ",input_writers_matched,estimate_readers\n");
 
     f = truth_csv_->get();
-    std::fprintf(f, "run_id,scenario,seed,variant,n_trackers,theta1_rad,theta2_rad,theta3_rad,theta1_arcsec,"
+    std::fprintf(f, "run_id,scenario,scenario_sha256,seed,variant,n_trackers,theta1_rad,theta2_rad,theta3_rad,theta1_arcsec,"
                     "theta2_arcsec,theta3_arcsec,focal_length_true_m,focal_length_model_m,ticks");
     for (int i = 0; i < 9; ++i) std::fprintf(f, ",C_EK_true%d%d", i / 3 + 1, i % 3 + 1);
     std::fprintf(f, "\n");
@@ -276,6 +297,7 @@ class Monitor {
     if (src != WriterWatch::Source::kConflict) return true;
     if (!foreign_csv_) {
       foreign_csv_ = std::make_unique<File>(out_ / "foreign.csv");
+      std::fputs(csv_comments(provenance(run_source())).c_str(), foreign_csv_->get());
       std::fprintf(foreign_csv_->get(), "topic,writer,run_id,seq\n");
     }
     std::fprintf(foreign_csv_->get(), "%s,%llu,%s,%u\n", topic,
@@ -291,9 +313,8 @@ class Monitor {
     last_sample_ = wall_now();
     truth_[m.run_id] = m;
     std::FILE* f = truth_csv_->get();
-    char name[sizeof m.scenario + 1];
-    std::snprintf(name, sizeof name, "%s", m.scenario);
-    std::fprintf(f, "%s,%s", run_hex(m.run_id).c_str(), name);
+    std::fprintf(f, "%s,%s,%s", run_hex(m.run_id).c_str(), bounded(m.scenario).c_str(),
+                 bounded(m.scenario_sha256).c_str());
     put_u(f, m.seed);
     put_u(f, m.variant);
     put_u(f, m.n_trackers);
@@ -451,9 +472,8 @@ class Monitor {
       return;
     }
     const calib_msg_Truth& t = *truth;
-    char name[sizeof t.scenario + 1];
-    std::snprintf(name, sizeof name, "%s", t.scenario);
-    std::printf("scenario %s, seed %llu, variant %llu, %u star tracker(s), %u ticks\n", name,
+    const std::string name = bounded(t.scenario);
+    std::printf("scenario %s, seed %llu, variant %llu, %u star tracker(s), %u ticks\n", name.c_str(),
                 static_cast<unsigned long long>(t.seed), static_cast<unsigned long long>(t.variant), t.n_trackers,
                 t.ticks);
     j["scenario"] = name;
@@ -551,7 +571,8 @@ class Monitor {
     }
     try {
       const std::string title = "calib-task over DDS, run " + run_hex(run_) + ": theta_hat error, +-3 sigma from P";
-      write_convergence_plot(points, title, (out_ / "convergence.csv").string(), (out_ / "convergence.png").string());
+      write_convergence_plot(points, title, (out_ / "convergence.csv").string(), (out_ / "convergence.png").string(),
+                             csv_comments(provenance(run_source()), {{"run_id", run_hex(run_)}}));
       std::printf("plot: %s/convergence.png\n", out_.c_str());
       j["plot"] = (out_ / "convergence.png").string();
     } catch (const std::exception& ex) {
@@ -607,7 +628,8 @@ class Monitor {
     return ji;
   }
 
-  void write_json(const nlohmann::json& j) const {
+  void write_json(nlohmann::json j) const {
+    j["provenance"] = to_json(provenance(run_source()));
     std::ofstream f(out_ / "summary.json");
     f << j.dump(2) << "\n";
   }

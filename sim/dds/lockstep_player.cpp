@@ -171,6 +171,7 @@ std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   truth.focal_length_model = run.v.truth.focal_length_model_m;
   truth.ticks = static_cast<std::uint32_t>(run.ticks.size());
   std::snprintf(truth.scenario, sizeof truth.scenario, "%s", run.cfg.name.c_str());
+  std::snprintf(truth.scenario_sha256, sizeof truth.scenario_sha256, "%s", run.cfg.source.sha256.c_str());
   if (d.w_truth.write(truth) != DDS_RETCODE_OK) throw std::runtime_error("cannot publish the run set-up");
   d.publish_setup(*cfg, *cat);
   return d.run_id;

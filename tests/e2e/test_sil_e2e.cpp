@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -100,8 +101,10 @@ std::vector<std::pair<std::uint32_t, calib::Vec3>> read_estimates(const fs::path
   std::vector<std::pair<std::uint32_t, calib::Vec3>> rows;
   std::ifstream f(p);
   std::string line;
-  std::getline(f, line);  // header
+  while (std::getline(f, line) && line.rfind('#', 0) == 0) {
+  }  // the provenance comments, then the header
   while (std::getline(f, line)) {
+    if (line.rfind('#', 0) == 0) continue;  // the record again at the end
     std::vector<std::string> c;
     std::stringstream ss(line);
     std::string cell;
@@ -157,6 +160,18 @@ TEST_F(SilE2E, TaskOverDdsIsBitIdenticalToInProcessReplay) {
   ASSERT_FALSE(summary.is_null()) << m.log();
   EXPECT_EQ(summary["ended"], "end_of_run");
   expect_final_matches_replay(summary);
+  // Provenance: the scenario the sim played, by the hash of its file, and who wrote the logs.
+  ASSERT_TRUE(summary.contains("provenance")) << summary.dump(2);
+  EXPECT_EQ(summary["provenance"]["scenario_sha256"], ref.run.cfg.source.sha256);
+  EXPECT_EQ(ref.run.cfg.source.sha256.size(), 64u);
+  EXPECT_NE(summary["provenance"]["command_line"].get<std::string>().find(" monitor --domain 151 "), std::string::npos);
+  {
+    std::ifstream f(out_ / "monitor" / "truth.csv");
+    const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(text.rfind("# program: calib-ground\n", 0), 0u) << text;
+    EXPECT_NE(text.find(",table3," + ref.run.cfg.source.sha256 + ","), std::string::npos) << text;
+    EXPECT_NE(text.find("\n# scenario_sha256: " + ref.run.cfg.source.sha256 + "\n"), std::string::npos) << text;
+  }
 
   // Every estimate the monitor logged equals the replay's history bit for bit.
   const auto rows = read_estimates(out_ / "monitor" / "estimates.csv");

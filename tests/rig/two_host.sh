@@ -107,9 +107,10 @@ SIL_OUT=$OUT/loopback CALIB_DDS_DOMAIN=$DOMAIN bash "$REPO/tools/sil_demo.sh" "$
 RC_LO=$?
 if [ "$RC_LO" -ne 0 ]; then tail -n 30 "$OUT/loopback.log"; echo "FAIL: loopback reference run failed"; exit 1; fi
 
-# Every estimate, every digit, but the run id (drawn at random per run).
-cut -d, -f2- "$OUT/rig/estimates.csv" >"$OUT/rig.est"
-cut -d, -f2- "$OUT/loopback/estimates.csv" >"$OUT/loopback.est"
+# Every estimate, every digit, but the run id (drawn at random per run) and the
+# provenance comments ('#' lines: command lines and times differ).
+grep -v '^#' "$OUT/rig/estimates.csv" | cut -d, -f2- >"$OUT/rig.est"
+grep -v '^#' "$OUT/loopback/estimates.csv" | cut -d, -f2- >"$OUT/loopback.est"
 N=$(($(wc -l <"$OUT/rig.est") - 1))
 if [ "$N" -lt 1 ] || ! cmp -s "$OUT/rig.est" "$OUT/loopback.est"; then
   diff "$OUT/rig.est" "$OUT/loopback.est" | head -n 10

@@ -37,9 +37,11 @@ namespace {
 
 const fs::path kPki = CALIB_SECURITY_PKI_DIR;
 
-// estimates.csv without its first column, the run id (drawn afresh per run).
+// estimates.csv without its first column, the run id (drawn afresh per run),
+// and without the provenance comments ('#' lines: command line and times differ).
 std::string without_run_ids(const std::string& csv) {
-  return std::regex_replace(csv, std::regex("(^|\n)[^,\n]*,"), "$1,");
+  const std::string rows = std::regex_replace(csv, std::regex("(^|\n)(#[^\n]*\n)+"), "$1");
+  return std::regex_replace(rows, std::regex("(^|\n)[^,\n]*,"), "$1,");
 }
 
 class Security : public ::testing::Test {
