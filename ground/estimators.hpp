@@ -10,10 +10,13 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <vector>
 
+#include "calib/core/scoring.hpp"
 #include "calib/core/types.hpp"
+#include "calib/ground/experiment.hpp"
 #include "calib/ground/bundle_adjustment.hpp"
 #include "calib/ground/calibration_data.hpp"
 #include "calib/ground/known_marker_lsq.hpp"
@@ -39,30 +42,89 @@ struct KnownMarkerVariant {
   double sigma_theta_rad;           // the scenario's prior of theta (the paper's observer's P-(0))
 };
 
+// An iterative solver's account of one run.
+struct SolverStatus {
+  bool converged{false};
+  bool covariance_ok{false};
+  int iterations{0};
+};
+
+// What an estimator returns for one variant: the refined C_EK and what else it reports.
+struct EstimatorResult {
+  Mat3 C_EK{Mat3::Identity()};
+  std::optional<Mat3> covariance;          // of theta, rad^2: the one it claims, when it is a calibrated one
+  std::optional<SolverStatus> solver;      // iterative solvers
+  std::optional<std::uint32_t> rejected;   // marker updates rejected (the flight task's calibrator)
+};
+
+// One variant's outcome of an estimator, for the per-variant CSV: its error
+// against the truth and what it reported (sigma from its covariance, in arcsec).
+inline MethodOutcome method_outcome(const EstimatorResult& e, const Mat3& C_EK_true) {
+  MethodOutcome m;
+  m.error_arcsec = calibration_residual_arcsec(C_EK_true, e.C_EK);
+  if (e.covariance) m.sigma_arcsec = sigma_arcsec(*e.covariance);
+  if (e.solver) {
+    m.converged = e.solver->converged;
+    m.iterations = e.solver->iterations;
+  }
+  m.rejected = e.rejected;
+  return m;
+}
+
+// A variant's record before its estimators ran.
+inline VariantOutcome variant_record(const sim::VariantData& v) {
+  VariantOutcome r;
+  r.n_st = v.n_trackers;
+  r.variant = v.k;
+  r.theta_true_arcsec = v.truth.theta * kArcsecPerRad;
+  return r;
+}
+
+// The records of one tracker count's outcomes (each with a `record`), in variant order.
+template <class Outcome>
+void append_records(const std::vector<Outcome>& outcomes, std::vector<VariantOutcome>& records) {
+  for (const Outcome& o : outcomes) records.push_back(o.record);
+}
+
+// The names of an estimator table (anything with `name`), in its order.
+template <class Table>
+std::vector<std::string> method_names(const Table& table) {
+  std::vector<std::string> names;
+  for (const auto& e : table) names.emplace_back(e.name);
+  return names;
+}
+
+// The flight task's estimate as an estimator's result (its P, its rejections).
+inline EstimatorResult task_result(const CalibrationEstimate& e) { return EstimatorResult{e.C_EK, e.P, {}, e.rejected}; }
+
 struct KnownMarkerEstimator {
   const char* name;
-  Mat3 (*estimate)(const KnownMarkerVariant&);  // the refined C_EK
+  EstimatorResult (*estimate)(const KnownMarkerVariant&);
 };
 
 inline constexpr std::array kKnownMarkerEstimators{
-    // The paper's LSQ of (10), linearised once at C*_EK.
-    KnownMarkerEstimator{"lsq_once", [](const KnownMarkerVariant& x) { return lsq_once(x.data).C_EK; }},
+    // The paper's LSQ of (10), linearised once at C*_EK (its covariance is in
+    // units of an unmodelled row variance: not claimed).
+    KnownMarkerEstimator{"lsq_once", [](const KnownMarkerVariant& x) { return EstimatorResult{lsq_once(x.data).C_EK, {}, {}, {}}; }},
     KnownMarkerEstimator{"lsq_iterated",
-                         [](const KnownMarkerVariant& x) { return lsq_iterated(x.data, x.noise).C_EK; }},
+                         [](const KnownMarkerVariant& x) {
+                           const BatchEstimate b = lsq_iterated(x.data, x.noise);
+                           return EstimatorResult{b.C_EK, b.covariance, SolverStatus{b.converged, true, b.iterations}, {}};
+                         }},
     // The paper's observer (11) as its text describes it, run by the flight task.
     KnownMarkerEstimator{"paper_observer",
                          [](const KnownMarkerVariant& x) {
                            const sim::VariantData& v = x.variant;
                            const OnboardConfig c =
                                make_paper_observer_config(x.noise, v.camera_model, v.C_EK_model, x.sigma_theta_rad);
-                           return replay_task(v, task_config_for(v, c)).estimate.C_EK;
+                           return task_result(replay_task(v, task_config_for(v, c)).estimate);
                          }},
     // The flight default (docs/onboard_filter.md).
     KnownMarkerEstimator{"onboard",
                          [](const KnownMarkerVariant& x) {
                            const sim::VariantData& v = x.variant;
                            const OnboardConfig c = make_onboard_config(x.noise, v.camera_model, v.C_EK_model);
-                           return replay_task(v, task_config_for(v, c)).estimate.C_EK;
+                           return task_result(replay_task(v, task_config_for(v, c)).estimate);
                          }},
 };
 inline constexpr std::size_t kKnownMarkerEstimatorCount = kKnownMarkerEstimators.size();
@@ -78,22 +140,9 @@ struct UnknownMarkerVariant {
   const BundleAdjustmentOptions& ba;
 };
 
-// An iterative solver's account of one run.
-struct SolverStatus {
-  bool converged{false};
-  bool covariance_ok{false};
-  int iterations{0};
-};
-
-struct UnknownMarkerResult {
-  Mat3 C_EK{Mat3::Identity()};
-  std::optional<Mat3> covariance;      // the covariance it claims, when computed (estimators with a covariance row)
-  std::optional<SolverStatus> solver;  // estimators that report their solver
-};
-
 struct UnknownMarkerEstimator {
   const char* name;
-  UnknownMarkerResult (*estimate)(const UnknownMarkerVariant&);
+  EstimatorResult (*estimate)(const UnknownMarkerVariant&);
   const char* covariance_row;  // row of the root of the claimed variance, averaged; nullptr: none
   bool reports_solver;         // convergence, covariance and iterations counted per tracker count
 };
@@ -102,22 +151,22 @@ inline constexpr std::array kUnknownMarkerEstimators{
     // The paper's LSQ of (4), (5) at C*_EK.
     UnknownMarkerEstimator{"lsq_once",
                            [](const UnknownMarkerVariant& x) {
-                             return UnknownMarkerResult{unknown_lsq_once(x.data, x.markers, x.pairing).C_EK, {}, {}};
+                             return EstimatorResult{unknown_lsq_once(x.data, x.markers, x.pairing).C_EK, {}, {}, {}};
                            },
                            nullptr, false},
     // The paper's observer of (6), (7).
     UnknownMarkerEstimator{
         "paper_observer",
         [](const UnknownMarkerVariant& x) {
-          return UnknownMarkerResult{
-              unknown_paper_observer(x.data, x.markers, x.noise, x.observer, x.pairing).C_EK, {}, {}};
+          return EstimatorResult{
+              unknown_paper_observer(x.data, x.markers, x.noise, x.observer, x.pairing).C_EK, {}, {}, {}};
         },
         nullptr, false},
     UnknownMarkerEstimator{"bundle_adjustment",
                            [](const UnknownMarkerVariant& x) {
                              const BundleAdjustmentResult r = bundle_adjust(x.data, x.markers, x.noise, x.ba);
-                             UnknownMarkerResult e{r.C_EK, {},
-                                                   SolverStatus{r.converged, r.covariance_ok, r.iterations}};
+                             EstimatorResult e{r.C_EK, {}, SolverStatus{r.converged, r.covariance_ok, r.iterations},
+                                               {}};
                              if (r.covariance_ok) e.covariance = r.covariance;
                              return e;
                            },

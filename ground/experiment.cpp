@@ -39,6 +39,7 @@ struct KnownOutcome {
   std::array<Vec3, kKnownCount> theta_error_arcsec;
   Vec3 bound_variance_arcsec2;
   std::array<std::optional<Vec3>, kKnownCount> referencing_error_m;  // if requested
+  VariantOutcome record;  // the same and what each estimator reported, for the per-variant CSV
 };
 
 // What every variant of one tracker count shares.
@@ -61,6 +62,7 @@ void georeference_object(const KnownRun& run, std::uint64_t k, const std::array<
     const auto g = georeference(dref, ref.referencing_object_id, C[i]);
     if (!g) throw std::runtime_error(std::string("geo-referencing failed for ") + kKnownMarkerEstimators[i].name);
     out.referencing_error_m[i] = g->r_J - r_true;
+    out.record.methods[i].referencing_error_m = out.referencing_error_m[i];
   }
 }
 
@@ -70,12 +72,16 @@ KnownOutcome known_marker_variant(const KnownRun& run, std::uint64_t k) {
   const CalibrationData d = assemble(v);
   if (d.sighting_count() == 0) throw std::runtime_error("no usable sighting");
   const KnownMarkerVariant in{v, d, run.noise, run.sigma_theta_rad};
+  out.record = variant_record(v);
   std::array<Mat3, kKnownCount> C;
   for (std::size_t i = 0; i < kKnownCount; ++i) {
-    C[i] = kKnownMarkerEstimators[i].estimate(in);
-    out.theta_error_arcsec[i] = calibration_residual_arcsec(v.truth.C_EK, C[i]);
+    const EstimatorResult e = kKnownMarkerEstimators[i].estimate(in);
+    C[i] = e.C_EK;
+    out.record.methods.push_back(method_outcome(e, v.truth.C_EK));
+    out.theta_error_arcsec[i] = out.record.methods.back().error_arcsec;
   }
   out.bound_variance_arcsec2 = variance_arcsec2(known_marker_bound(assemble_truth(v), v.truth.C_EK, run.noise));
+  out.record.bound_sigma_arcsec = out.bound_variance_arcsec2.cwiseSqrt();
   if (run.opt.referencing) georeference_object(run, k, C, out);
   return out;
 }
@@ -101,6 +107,7 @@ ExperimentResult run_known_marker_experiment(const sim::ScenarioConfig& base, co
   const auto t0 = std::chrono::steady_clock::now();
   ExperimentResult result;
   result.scenario = base.name;
+  result.methods = method_names(kKnownMarkerEstimators);
   for (const int n_st : opt.n_st) {
     sim::ScenarioConfig cfg = base;
     cfg.star_tracker.count = n_st;
@@ -112,6 +119,7 @@ ExperimentResult run_known_marker_experiment(const sim::ScenarioConfig& base, co
                                           [&](std::uint64_t k) { return known_marker_variant(run, k); },
                                           ProgressOptions{opt.progress, cfg.name + " N_ST=" + std::to_string(n_st)});
     tabulate_known(outcomes, n_st, opt.referencing, result);
+    append_records(outcomes, result.variants);
   }
   result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;
@@ -141,6 +149,7 @@ constexpr std::size_t kFilterVariantCount = std::size(kFilterVariants);
 struct AblationOutcome {
   std::array<Vec3, kFilterVariantCount> error_arcsec;
   std::array<Vec3, kFilterVariantCount> variance_arcsec2;  // what the filter's P claims
+  VariantOutcome record;
 };
 
 OnboardConfig filter_config(const FilterVariant& x, const SensorNoise& noise, const sim::VariantData& v,
@@ -159,8 +168,12 @@ OnboardConfig filter_config(const FilterVariant& x, const SensorNoise& noise, co
 
 }  // namespace
 
-std::vector<TableRow> run_observer_ablation(const sim::ScenarioConfig& base, const ExperimentOptions& opt) {
-  std::vector<TableRow> rows;
+ExperimentResult run_observer_ablation(const sim::ScenarioConfig& base, const ExperimentOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  ExperimentResult result;
+  result.scenario = base.name;
+  result.methods = method_names(kFilterVariants);
+  std::vector<TableRow>& rows = result.calibration;
   for (const int n_st : opt.n_st) {
     sim::ScenarioConfig cfg = base;
     cfg.star_tracker.count = n_st;
@@ -169,10 +182,12 @@ std::vector<TableRow> run_observer_ablation(const sim::ScenarioConfig& base, con
     const auto one_variant = [&](std::uint64_t k) {
       AblationOutcome out;
       const sim::VariantData v = simulator.run_variant(opt.seed, k);
+      out.record = variant_record(v);
       for (std::size_t i = 0; i < kFilterVariantCount; ++i) {
         const OnboardConfig c = filter_config(kFilterVariants[i], noise, v, cfg.misalignment.sigma_theta_rad);
         const CalibrationEstimate e = replay_task(v, task_config_for(v, c)).estimate;
-        out.error_arcsec[i] = calibration_residual_arcsec(v.truth.C_EK, e.C_EK);
+        out.record.methods.push_back(method_outcome(task_result(e), v.truth.C_EK));
+        out.error_arcsec[i] = out.record.methods.back().error_arcsec;
         out.variance_arcsec2[i] = variance_arcsec2(e.P);
       }
       return out;
@@ -186,8 +201,10 @@ std::vector<TableRow> run_observer_ablation(const sim::ScenarioConfig& base, con
       rows.push_back(
           variance_row(name + " (P)", n_st, column(outcomes, &AblationOutcome::variance_arcsec2, i), "arcsec"));
     }
+    append_records(outcomes, result.variants);
   }
-  return rows;
+  result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return result;
 }
 
 }  // namespace calib::ground

@@ -2,6 +2,7 @@
 // Monte Carlo experiments over a scenario: every estimator on the same
 // variants, summarised as the paper's tables summarise them.
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,11 +37,32 @@ struct ExperimentOptions {
   bool progress{true};
 };
 
+// One variant's outcome of one method, for the per-variant CSV (variants.csv).
+struct MethodOutcome {
+  Vec3 error_arcsec{Vec3::Zero()};          // rot_log(C_EK(true) C_EK(est)^T), as in the tables
+  std::optional<Vec3> sigma_arcsec;         // sqrt(diag) of the covariance the method claims, if it has one
+  std::optional<bool> converged;            // iterative solvers
+  std::optional<int> iterations;            // iterative solvers
+  std::optional<std::uint32_t> rejected;    // marker updates the flight task rejected
+  std::optional<Vec3> referencing_error_m;  // the object's geo-referencing error r(est) - r(true), J (if requested)
+};
+
+// One variant of one tracker count: the truth and every method's outcome.
+struct VariantOutcome {
+  int n_st{1};
+  std::uint64_t variant{0};
+  Vec3 theta_true_arcsec{Vec3::Zero()};
+  std::vector<MethodOutcome> methods;       // in the order of ExperimentResult::methods
+  std::optional<Vec3> bound_sigma_arcsec;   // the root of the bound's variances, if the experiment has a bound
+};
+
 struct ExperimentResult {
   std::string scenario;
   std::vector<TableRow> calibration;   // arcsec
   std::vector<TableRow> referencing;   // metres (if requested)
   double wall_s{0.0};
+  std::vector<std::string> methods;      // the names of VariantOutcome::methods
+  std::vector<VariantOutcome> variants;  // by tracker count, then variant number
 };
 
 // Known markers (Tables 3, 4, 5): a row per estimator of kKnownMarkerEstimators
@@ -54,6 +76,7 @@ ExperimentResult run_known_marker_experiment(const sim::ScenarioConfig& cfg, con
 // observer to the flight default. Rows are named after the variant; a row
 // "<variant> (P)" follows each, its std columns the root of the mean variance
 // the filter's P claims (zero mean columns).
-std::vector<TableRow> run_observer_ablation(const sim::ScenarioConfig& cfg, const ExperimentOptions& opt);
+// `calibration` holds the rows, `variants` each filter variant's outcome (sigma from P).
+ExperimentResult run_observer_ablation(const sim::ScenarioConfig& cfg, const ExperimentOptions& opt);
 
 }  // namespace calib::ground

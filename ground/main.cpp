@@ -210,7 +210,7 @@ int run_montecarlo(MonteCarloCommand& c) {
   if (!c.n_st.empty()) opt.n_st = c.n_st;
   sim::ScenarioConfig cfg = load(c.scenario, c.seed, c.runs, opt);
   if (c.ablation) {
-    const auto rows = run_observer_ablation(cfg, opt);
+    const std::vector<TableRow> rows = run_observer_ablation(cfg, opt).calibration;
     print_table(std::cout, 0, "Onboard filter ablation, scenario " + cfg.name + ", " + std::to_string(opt.runs) +
                                   " variants, seed " + std::to_string(opt.seed) + ", arcsec", rows);
     if (!c.json.empty()) write_json(c.json, 0, cfg.name, opt.runs, opt.seed, rows, provenance(cfg.source));

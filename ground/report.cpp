@@ -1,6 +1,8 @@
 #include "calib/ground/report.hpp"
 
+#include <cstdio>
 #include <fstream>
+#include <optional>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <ostream>
@@ -54,6 +56,65 @@ void write_json(const std::string& path, int table, const std::string& scenario,
   std::ofstream f(path);
   if (!f) throw std::runtime_error("cannot write " + path);
   f << j.dump(2) << "\n";
+}
+
+namespace {
+
+void put(std::ostream& os, double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, ",%.17g", v);
+  os << b;
+}
+void put(std::ostream& os, const std::optional<Vec3>& v) {
+  for (int i = 0; i < 3; ++i) {
+    if (v) {
+      put(os, (*v)(i));
+    } else {
+      os << ',';
+    }
+  }
+}
+template <class T>
+void put(std::ostream& os, const std::optional<T>& v) {
+  os << ',';
+  if (v) os << static_cast<long long>(*v);
+}
+
+}  // namespace
+
+void write_variants_csv(const std::string& path, const ExperimentResult& r, const std::string& comments) {
+  bool referencing = false, bound = false;
+  for (const VariantOutcome& v : r.variants) {
+    bound = bound || v.bound_sigma_arcsec.has_value();
+    for (const MethodOutcome& m : v.methods) referencing = referencing || m.referencing_error_m.has_value();
+  }
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error("cannot write " + path);
+  f << comments << "n_st,variant,theta1_true_arcsec,theta2_true_arcsec,theta3_true_arcsec";
+  for (const std::string& m : r.methods) {
+    for (int i = 1; i <= 3; ++i) f << ',' << m << "_err" << i << "_arcsec";
+    for (int i = 1; i <= 3; ++i) f << ',' << m << "_sigma" << i << "_arcsec";
+    f << ',' << m << "_converged," << m << "_iterations," << m << "_rejected";
+    if (referencing) f << ',' << m << "_ref_err_x_m," << m << "_ref_err_y_m," << m << "_ref_err_z_m";
+  }
+  if (bound) f << ",bound_sigma1_arcsec,bound_sigma2_arcsec,bound_sigma3_arcsec";
+  f << "\n";
+  for (const VariantOutcome& v : r.variants) {
+    if (v.methods.size() != r.methods.size()) throw std::logic_error("variant outcome without every method");
+    f << v.n_st << ',' << v.variant;
+    put(f, std::optional<Vec3>(v.theta_true_arcsec));
+    for (const MethodOutcome& m : v.methods) {
+      put(f, std::optional<Vec3>(m.error_arcsec));
+      put(f, m.sigma_arcsec);
+      put(f, m.converged);
+      put(f, m.iterations);
+      put(f, m.rejected);
+      if (referencing) put(f, m.referencing_error_m);
+    }
+    if (bound) put(f, v.bound_sigma_arcsec);
+    f << "\n";
+  }
+  if (!f) throw std::runtime_error("cannot write " + path);
 }
 
 }  // namespace calib::ground

@@ -109,6 +109,7 @@ struct UnknownOutcome {
   std::optional<Vec3> referencing_bound_variance_m2;
   std::array<std::vector<Vec3>, kUnknownCount> area_error_m;
   std::vector<Vec3> area_bound_variance_m2;
+  VariantOutcome record;  // what each estimator reported, for the per-variant CSV
 };
 
 // What every variant of one tracker count shares.
@@ -142,7 +143,10 @@ void georeference_area(const UnknownRun& run, std::uint64_t k, const Mat3& C_EK_
       const auto g = georeference(dref, o, C[i]);
       if (!g) continue;
       const Vec3 err = g->r_J - r_true.at(o);
-      if (o == object) out.referencing_error_m[i] = err;
+      if (o == object) {
+        out.referencing_error_m[i] = err;
+        out.record.methods[i].referencing_error_m = err;
+      }
       out.area_error_m[i].push_back(err);
     }
   }
@@ -158,11 +162,13 @@ UnknownOutcome unknown_marker_variant(const UnknownRun& run, std::uint64_t k) {
   const CalibrationData d = assemble(v);
   const std::vector<std::uint32_t>& markers = v.calibration_marker_ids;
   const UnknownMarkerVariant in{d, markers, run.noise, run.observer, run.uopt.pairing, run.uopt.ba};
+  out.record = variant_record(v);
   std::array<Mat3, kUnknownCount> C;
   for (std::size_t i = 0; i < kUnknownCount; ++i) {
-    const UnknownMarkerResult e = kUnknownMarkerEstimators[i].estimate(in);
+    const EstimatorResult e = kUnknownMarkerEstimators[i].estimate(in);
     C[i] = e.C_EK;
-    out.theta_error_arcsec[i] = calibration_residual_arcsec(v.truth.C_EK, e.C_EK);
+    out.record.methods.push_back(method_outcome(e, v.truth.C_EK));
+    out.theta_error_arcsec[i] = out.record.methods.back().error_arcsec;
     if (e.covariance) out.claimed_variance_arcsec2[i] = variance_arcsec2(*e.covariance);
     out.solver[i] = e.solver;
   }
@@ -170,6 +176,7 @@ UnknownOutcome unknown_marker_variant(const UnknownRun& run, std::uint64_t k) {
   for (const auto& m : v.truth.markers) truth_positions[m.marker_id] = m.r_J;
   const Mat3 bound = unknown_marker_bound(assemble_truth(v), markers, truth_positions, v.truth.C_EK, run.noise);
   out.bound_variance_arcsec2 = variance_arcsec2(bound);
+  out.record.bound_sigma_arcsec = out.bound_variance_arcsec2.cwiseSqrt();
   if (run.opt.referencing) georeference_area(run, k, v.truth.C_EK, C, bound, out);
   return out;
 }
@@ -241,6 +248,7 @@ UnknownExperimentResult run_unknown_marker_experiment(const sim::ScenarioConfig&
   const auto t0 = std::chrono::steady_clock::now();
   UnknownExperimentResult result;
   result.table.scenario = base.name;
+  result.table.methods = method_names(kUnknownMarkerEstimators);
   for (const int n_st : opt.n_st) {
     sim::ScenarioConfig cfg = base;
     cfg.star_tracker.count = n_st;
@@ -255,6 +263,7 @@ UnknownExperimentResult run_unknown_marker_experiment(const sim::ScenarioConfig&
                                           ProgressOptions{opt.progress, cfg.name + " N_ST=" + std::to_string(n_st)});
     tabulate_calibration(outcomes, n_st, result);
     if (opt.referencing) tabulate_referencing(outcomes, n_st, result);
+    append_records(outcomes, result.table.variants);
   }
   result.table.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;

@@ -1,5 +1,6 @@
 #include "calib/ground/dds/monitor.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -165,8 +166,8 @@ class Monitor {
     write_headers();
     if (!create()) return 1;
     signals_.start(node_.guard().get());
-    const double start = wall_now();
-    last_sample_ = start;
+    started_ = wall_now();
+    last_sample_ = started_;
     std::string ended = "timeout";
     double end_seen_at = 0.0;
     for (;;) {
@@ -235,13 +236,14 @@ class Monitor {
     std::fprintf(f, "run_id,seq,tick_seq,t_s,tick_t_s,theta1_rad,theta2_rad,theta3_rad");
     for (int i = 0; i < 3; ++i) std::fprintf(f, ",theta%d_arcsec", i + 1);
     for (int i = 0; i < 3; ++i) std::fprintf(f, ",sigma%d_arcsec", i + 1);
-    for (int i = 0; i < 9; ++i) std::fprintf(f, ",P%d%d", i / 3 + 1, i % 3 + 1);
+    for (int i = 0; i < 9; ++i) std::fprintf(f, ",P%d%d_rad2", i / 3 + 1, i % 3 + 1);
     for (int i = 0; i < 9; ++i) std::fprintf(f, ",C_EK%d%d", i / 3 + 1, i % 3 + 1);
     std::fprintf(f, ",accepted,rejected,markers_processed\n");
 
     f = health_csv_->get();
-    std::fprintf(f, "run_id,seq,task_state,link_state,end_of_run,last_tick_seq,last_tick_t_s,seconds_since_tick,"
-                    "estimate_sequence,ticks,ticks_rejected,ticks_incomplete");
+    std::fputs(state_codes().c_str(), f);
+    std::fprintf(f, "monitor_time_s,run_id,seq,task_state_code,link_state_code,end_of_run,last_tick_seq,last_tick_t_s,"
+                    "wall_since_tick_s,estimate_sequence,ticks,ticks_rejected,ticks_incomplete");
     for_each_input([&]<class S>(std::type_identity<S>) {
       const char* kind = InputTraits<S>::name;
       std::fprintf(f, ",%s_received,%s_accepted,%s_rejected", kind, kind, kind);
@@ -262,6 +264,28 @@ class Monitor {
                     "theta2_arcsec,theta3_arcsec,focal_length_true_m,focal_length_model_m,ticks");
     for (int i = 0; i < 9; ++i) std::fprintf(f, ",C_EK_true%d%d", i / 3 + 1, i % 3 + 1);
     std::fprintf(f, "\n");
+  }
+
+  // health.csv's state columns are the enums' numbers; their names, from the same to_string().
+  static std::string state_codes() {
+    std::string task = "# task_state_code:", link = "# link_state_code:";
+    for (int c = 0; c <= static_cast<int>(TaskState::kRunning); ++c) {
+      task += (c == 0 ? " " : ", ") + std::to_string(c) + " " + to_string(static_cast<TaskState>(c));
+    }
+    for (int c = 0; c < static_cast<int>(dds::LinkState::kCount); ++c) {
+      link += (c == 0 ? " " : ", ") + std::to_string(c) + " " + dds::to_string(static_cast<dds::LinkState>(c));
+    }
+    return task + "\n" + link + "\n";
+  }
+
+  // When a health sample arrived: seconds since the monitor started (monotonic
+  // clock), strictly increasing (a sample in the same clock reading as the
+  // previous one gets the next representable time).
+  double health_time() {
+    double t = wall_now() - started_;
+    if (t <= last_health_time_) t = std::nextafter(last_health_time_, HUGE_VAL);
+    last_health_time_ = t;
+    return t;
   }
 
   void adopt_run(std::uint32_t id) {
@@ -375,9 +399,9 @@ class Monitor {
                    kStatusCount, dds::kLinkRejectReasonCount);
     }
     std::FILE* f = health_csv_->get();
-    std::fprintf(f, "%s", run_hex(m.run_id).c_str());
+    std::fprintf(f, "%.17g,%s", health_time(), run_hex(m.run_id).c_str());
     put_u(f, m.seq);
-    std::fprintf(f, ",%s,%s,%d", task_state_name(m.task_state), link_state_name(m.link_state), m.end_of_run ? 1 : 0);
+    std::fprintf(f, ",%u,%u,%d", m.task_state, m.link_state, m.end_of_run ? 1 : 0);
     put_u(f, m.last_tick_seq);
     put_d(f, m.last_tick_t);
     put_d(f, m.seconds_since_tick);
@@ -654,7 +678,9 @@ class Monitor {
   bool have_health_{false};
   bool warned_counts_{false};
   std::size_t health_samples_{0};
+  double started_{0.0};          // wall_now() at the start of run()
   double last_sample_{0.0};
+  double last_health_time_{-1.0};
 };
 
 }  // namespace

@@ -117,6 +117,44 @@ std::vector<std::pair<std::uint32_t, calib::Vec3>> read_estimates(const fs::path
   return rows;
 }
 
+// health.csv: a strictly increasing time column, numeric state codes named in
+// its comments, the run ending finished and at the end of the run.
+void expect_health_log(const fs::path& p) {
+  std::ifstream f(p);
+  std::string line, codes;
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(f, line)) {
+    if (line.rfind("# link_state_code: ", 0) == 0) codes = line;
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) c.push_back(cell);
+    (header.empty() ? header : rows.emplace_back()) = c;
+  }
+  using calib::dds::LinkState;
+  const int finished = static_cast<int>(LinkState::kFinished);
+  EXPECT_NE(codes.find(std::to_string(finished) + " " + calib::dds::to_string(LinkState::kFinished)), std::string::npos)
+      << codes;
+  ASSERT_GE(header.size(), 6u);
+  ASSERT_EQ(header[0], "monitor_time_s");
+  ASSERT_EQ(header[3], "task_state_code");
+  ASSERT_EQ(header[4], "link_state_code");
+  ASSERT_GT(rows.size(), 2u);
+  double last = -1.0;
+  for (const auto& r : rows) {
+    ASSERT_EQ(r.size(), header.size());
+    const double t = std::strtod(r[0].c_str(), nullptr);
+    EXPECT_GT(t, last);
+    last = t;
+    const long state = std::strtol(r[4].c_str(), nullptr, 10);
+    EXPECT_TRUE(state >= 0 && state < static_cast<long>(LinkState::kCount)) << r[4];
+  }
+  EXPECT_EQ(rows.back()[4], std::to_string(finished));
+  EXPECT_EQ(rows.back()[5], "1");  // end_of_run
+}
+
 void expect_final_matches_replay(const nlohmann::json& s) {
   const Reference& ref = reference();
   const calib::CalibrationEstimate& e = ref.replay.estimate;
@@ -172,6 +210,8 @@ TEST_F(SilE2E, TaskOverDdsIsBitIdenticalToInProcessReplay) {
     EXPECT_NE(text.find(",table3," + ref.run.cfg.source.sha256 + ","), std::string::npos) << text;
     EXPECT_NE(text.find("\n# scenario_sha256: " + ref.run.cfg.source.sha256 + "\n"), std::string::npos) << text;
   }
+
+  expect_health_log(out_ / "monitor" / "health.csv");
 
   // Every estimate the monitor logged equals the replay's history bit for bit.
   const auto rows = read_estimates(out_ / "monitor" / "estimates.csv");

@@ -22,13 +22,6 @@ sim::ScenarioConfig scenario(const std::string& file) {
   return sim::load_scenario(std::string(CALIB_SCENARIO_DIR) + "/" + file);
 }
 
-template <class Table>
-std::vector<std::string> names_of(const Table& table) {
-  std::vector<std::string> out;
-  for (const auto& e : table) out.emplace_back(e.name);
-  return out;
-}
-
 std::vector<std::string> methods(const std::vector<TableRow>& rows) {
   std::vector<std::string> out;
   for (const auto& r : rows) out.push_back(r.method);
@@ -53,11 +46,11 @@ ExperimentOptions small_run() {
 }  // namespace
 
 TEST(Estimators, EveryNameOnceAndNoneAReferenceRow) {
-  std::vector<std::string> unknown_rows = names_of(kUnknownMarkerEstimators);
+  std::vector<std::string> unknown_rows = method_names(kUnknownMarkerEstimators);
   for (const auto& e : kUnknownMarkerEstimators) {
     if (e.covariance_row != nullptr) unknown_rows.emplace_back(e.covariance_row);
   }
-  for (const auto& names : {names_of(kKnownMarkerEstimators), unknown_rows}) {
+  for (const auto& names : {method_names(kKnownMarkerEstimators), unknown_rows}) {
     ASSERT_FALSE(names.empty());
     const std::set<std::string> unique(names.begin(), names.end());
     EXPECT_EQ(unique.size(), names.size());
@@ -74,7 +67,7 @@ TEST(Estimators, ThePapersTwoMethodsAreRegisteredForEveryTable) {
   // The paper publishes its LSQ and its observer: two of our estimators per table and tracker count.
   for (int table = 1; table <= 5; ++table) {
     const std::vector<std::string> names =
-        table <= 2 ? names_of(kUnknownMarkerEstimators) : names_of(kKnownMarkerEstimators);
+        table <= 2 ? method_names(kUnknownMarkerEstimators) : method_names(kKnownMarkerEstimators);
     for (const int n_st : {1, 3}) {
       int published = 0;
       for (const auto& name : names) published += paper_row(table, name, n_st).has_value();
@@ -85,7 +78,7 @@ TEST(Estimators, ThePapersTwoMethodsAreRegisteredForEveryTable) {
 
 TEST(Estimators, KnownMarkerReportListsEachEstimatorOnce) {
   const ExperimentResult r = run_known_marker_experiment(scenario("table3.toml"), small_run());
-  const std::vector<std::string> names = names_of(kKnownMarkerEstimators);
+  const std::vector<std::string> names = method_names(kKnownMarkerEstimators);
   EXPECT_EQ(methods(r.calibration), plus(names, {kBoundRow}));
   EXPECT_EQ(methods(r.referencing), names);
   for (const auto& row : r.calibration) EXPECT_EQ(row.n, 2) << row.method;
@@ -94,7 +87,7 @@ TEST(Estimators, KnownMarkerReportListsEachEstimatorOnce) {
 
 TEST(Estimators, UnknownMarkerReportListsEachEstimatorOnce) {
   const UnknownExperimentResult r = run_unknown_marker_experiment(scenario("table1.toml"), small_run());
-  const std::vector<std::string> names = names_of(kUnknownMarkerEstimators);
+  const std::vector<std::string> names = method_names(kUnknownMarkerEstimators);
   std::vector<std::string> covariance_rows, solvers;
   for (const auto& e : kUnknownMarkerEstimators) {
     if (e.covariance_row != nullptr) covariance_rows.emplace_back(e.covariance_row);
