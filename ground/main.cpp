@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <iostream>
 
 #include "calib/common/build_info.hpp"
@@ -45,12 +46,20 @@ std::string title_for(int table, const ExperimentResult& r, const ExperimentOpti
   return buf;
 }
 
-int run_experiment(int table, const sim::ScenarioConfig& cfg, ExperimentOptions opt, const std::string& json) {
+// The files written, one line.
+void print_written(const std::vector<std::string>& files) {
+  if (files.empty()) return;
+  std::string list;
+  for (const auto& f : files) list += " " + f;
+  std::printf("wrote%s\n", list.c_str());
+}
+
+int run_experiment(int table, const sim::ScenarioConfig& cfg, ExperimentOptions opt, const OutputOptions& out) {
   opt.referencing = table == 4;
   const ExperimentResult r = run_known_marker_experiment(cfg, opt);
   const auto& rows = table == 4 ? r.referencing : r.calibration;
   print_table(std::cout, table, title_for(table, r, opt), rows);
-  if (!json.empty()) write_json(json, table, r.scenario, opt.runs, opt.seed, rows, provenance(cfg.source));
+  print_written(write_outputs(out, table, r, rows, opt, cfg.source));
   return 0;
 }
 
@@ -81,7 +90,7 @@ void print_bound_target(const UnknownExperimentResult& r, const std::vector<int>
 }
 
 // Unknown markers (Tables 1, 2): every estimator of kUnknownMarkerEstimators and the bound.
-int run_unknown_experiment(int table, sim::ScenarioConfig cfg, ExperimentOptions opt, const std::string& json) {
+int run_unknown_experiment(int table, sim::ScenarioConfig cfg, ExperimentOptions opt, const OutputOptions& out) {
   opt.referencing = opt.referencing || table == 2;
   const UnknownExperimentResult r = run_unknown_marker_experiment(cfg, opt);
   const bool ref = table == 2;
@@ -99,7 +108,7 @@ int run_unknown_experiment(int table, sim::ScenarioConfig cfg, ExperimentOptions
                        "(bound: predicted rms)",
                        r);
   }
-  if (!json.empty()) write_json(json, table, r.table.scenario, opt.runs, opt.seed, rows, provenance(cfg.source));
+  print_written(write_outputs(out, table, r.table, rows, opt, cfg.source));
   return 0;
 }
 
@@ -119,11 +128,14 @@ int run_convergence(sim::ScenarioConfig cfg, std::uint64_t seed, std::uint64_t v
   const std::string title = "onboard filter, scenario " + cfg.name + ", N_ST " + std::to_string(n_st) +
                             ", seed " + std::to_string(seed) + ", variant " + std::to_string(variant);
   const CsvNotes notes{{"seed", std::to_string(seed)}, {"variant", std::to_string(variant)}, {"n_st", std::to_string(n_st)}};
-  write_convergence_plot(points, title, out + ".csv", out + ".png", csv_comments(provenance(cfg.source), notes));
+  std::filesystem::create_directories(out);
+  const std::string csv = (std::filesystem::path(out) / kConvergenceCsv).string();
+  const std::string png = (std::filesystem::path(out) / kConvergencePng).string();
+  write_convergence_plot(points, title, csv, png, csv_comments(provenance(cfg.source), notes));
   const auto& last = points.back();
-  std::printf("%s: %zu estimates; final error %.2f %.2f %.2f arcsec, sigma %.2f %.2f %.2f arcsec\nwrote %s.csv %s.png\n",
+  std::printf("%s: %zu estimates; final error %.2f %.2f %.2f arcsec, sigma %.2f %.2f %.2f arcsec\nwrote %s %s\n",
               title.c_str(), points.size(), last.error_arcsec(0), last.error_arcsec(1), last.error_arcsec(2),
-              last.sigma_arcsec(0), last.sigma_arcsec(1), last.sigma_arcsec(2), out.c_str(), out.c_str());
+              last.sigma_arcsec(0), last.sigma_arcsec(1), last.sigma_arcsec(2), csv.c_str(), png.c_str());
   return 0;
 }
 
@@ -143,9 +155,17 @@ struct PaperCommand {
   ExperimentOptions opt;
   CLI::Option* runs{nullptr};
   CLI::Option* seed{nullptr};
-  std::string json;
+  OutputOptions out;
   std::string markers{"calibration"};
 };
+
+// --out DIR (and the former --json FILE) of paper and montecarlo.
+void add_output_options(CLI::App* command, OutputOptions& out) {
+  command->add_option("--out", out.dir,
+                      "Output directory (made if missing): summary.json (the rows) and variants.csv (every "
+                      "variant: the truth, each method's error, sigma, iterations, rejections); default: none");
+  command->add_option("--json", out.json, "Former spelling: the rows alone as JSON to this file (use --out)");
+}
 
 void add_paper_command(CLI::App& app, PaperCommand& c) {
   c.command = app.add_subcommand("paper", "Reproduce one of the paper's tables (ours next to theirs)");
@@ -157,7 +177,7 @@ void add_paper_command(CLI::App& app, PaperCommand& c) {
   c.seed = c.command->add_option("--seed", c.opt.seed, "Random seed (default: the scenario's)")
                ->check(sim::unsigned_decimal());
   c.command->add_option("--threads", c.opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256))->capture_default_str();
-  c.command->add_option("--json", c.json, "Write the rows as JSON to this file");
+  add_output_options(c.command, c.out);
   c.command
       ->add_option("--markers", c.markers,
                    "Tables 1, 2: markers used, 'calibration' (the scenario's, 1 and 16) or 'all'")
@@ -168,9 +188,9 @@ void add_paper_command(CLI::App& app, PaperCommand& c) {
 int run_paper(PaperCommand& c) {
   const char* file = c.table <= 2 ? "/table1.toml" : c.table == 5 ? "/table5.toml" : "/table3.toml";
   sim::ScenarioConfig cfg = load(std::string(scenario_dir()) + file, c.seed, c.runs, c.opt);
-  if (c.table >= 3) return run_experiment(c.table, cfg, c.opt, c.json);
+  if (c.table >= 3) return run_experiment(c.table, cfg, c.opt, c.out);
   if (c.markers == "all") use_all_markers(cfg);
-  return run_unknown_experiment(c.table, cfg, c.opt, c.json);
+  return run_unknown_experiment(c.table, cfg, c.opt, c.out);
 }
 
 // calib-ground montecarlo --scenario FILE
@@ -181,7 +201,7 @@ struct MonteCarloCommand {
   CLI::Option* runs{nullptr};
   CLI::Option* seed{nullptr};
   std::vector<int> n_st;
-  std::string json;
+  OutputOptions out;
   bool ablation{false};
   std::string markers{"calibration"};
 };
@@ -197,7 +217,7 @@ void add_montecarlo_command(CLI::App& app, MonteCarloCommand& c) {
   c.command->add_option("--threads", c.opt.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256))->capture_default_str();
   c.command->add_option("--n-st", c.n_st, "Tracker counts to run (default: 1 3)");
   c.command->add_flag("--referencing", c.opt.referencing, "Also geo-reference the scenario's object");
-  c.command->add_option("--json", c.json, "Write the rows as JSON to this file");
+  add_output_options(c.command, c.out);
   c.command->add_flag("--ablation", c.ablation,
                       "Instead: the onboard filter's ingredients one by one (docs/onboard_filter.md)");
   c.command->add_option("--markers", c.markers, "Unknown-marker scenarios: 'calibration' (the scenario's) or 'all'")
@@ -210,20 +230,20 @@ int run_montecarlo(MonteCarloCommand& c) {
   if (!c.n_st.empty()) opt.n_st = c.n_st;
   sim::ScenarioConfig cfg = load(c.scenario, c.seed, c.runs, opt);
   if (c.ablation) {
-    const std::vector<TableRow> rows = run_observer_ablation(cfg, opt).calibration;
+    const ExperimentResult r = run_observer_ablation(cfg, opt);
     print_table(std::cout, 0, "Onboard filter ablation, scenario " + cfg.name + ", " + std::to_string(opt.runs) +
-                                  " variants, seed " + std::to_string(opt.seed) + ", arcsec", rows);
-    if (!c.json.empty()) write_json(c.json, 0, cfg.name, opt.runs, opt.seed, rows, provenance(cfg.source));
+                                  " variants, seed " + std::to_string(opt.seed) + ", arcsec", r.calibration);
+    print_written(write_outputs(c.out, 0, r, r.calibration, opt, cfg.source));
     return 0;
   }
   if (!cfg.catalogue.enabled) {
     if (c.markers == "all") use_all_markers(cfg);
-    return run_unknown_experiment(0, cfg, opt, c.json);
+    return run_unknown_experiment(0, cfg, opt, c.out);
   }
   const ExperimentResult r = run_known_marker_experiment(cfg, opt);
   print_table(std::cout, 0, title_for(0, r, opt), r.calibration);
   if (opt.referencing) print_table(std::cout, 0, "Geo-referencing, metres", r.referencing);
-  if (!c.json.empty()) write_json(c.json, 0, r.scenario, opt.runs, opt.seed, r.calibration, provenance(cfg.source));
+  print_written(write_outputs(c.out, 0, r, r.calibration, opt, cfg.source));
   return 0;
 }
 
@@ -235,7 +255,7 @@ struct ConvergenceCommand {
   CLI::Option* seed{nullptr};
   std::uint64_t variant{0};
   int n_st{1};
-  std::string out{"convergence"};
+  std::string out{"."};
 };
 
 void add_convergence_command(CLI::App& app, ConvergenceCommand& c) {
@@ -245,7 +265,8 @@ void add_convergence_command(CLI::App& app, ConvergenceCommand& c) {
                ->check(sim::unsigned_decimal());
   c.command->add_option("--variant", c.variant, "Variant number")->check(sim::unsigned_decimal())->capture_default_str();
   c.command->add_option("--n-st", c.n_st, "Number of star trackers")->check(CLI::Range(1, 4))->capture_default_str();
-  c.command->add_option("--out", c.out, "Output prefix: PREFIX.csv and PREFIX.png")->capture_default_str();
+  c.command->add_option("--out", c.out, "Output directory (made if missing): convergence.csv and convergence.png")
+      ->capture_default_str();
 }
 
 int run_convergence_command(ConvergenceCommand& c) {

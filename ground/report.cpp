@@ -1,6 +1,7 @@
 #include "calib/ground/report.hpp"
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <optional>
 #include <iomanip>
@@ -115,6 +116,25 @@ void write_variants_csv(const std::string& path, const ExperimentResult& r, cons
     f << "\n";
   }
   if (!f) throw std::runtime_error("cannot write " + path);
+}
+
+std::vector<std::string> write_outputs(const OutputOptions& out, int table, const ExperimentResult& r,
+                                       const std::vector<TableRow>& rows, const ExperimentOptions& opt,
+                                       const sim::ScenarioSource& scenario) {
+  std::vector<std::string> written;
+  if (!out.json.empty()) {
+    write_json(out.json, table, r.scenario, opt.runs, opt.seed, rows, provenance(scenario));
+    written.push_back(out.json);
+  }
+  if (out.dir.empty()) return written;
+  const std::filesystem::path dir(out.dir);
+  std::filesystem::create_directories(dir);
+  write_json((dir / kSummaryJson).string(), table, r.scenario, opt.runs, opt.seed, rows, provenance(scenario));
+  written.push_back((dir / kSummaryJson).string());
+  const CsvNotes notes{{"scenario", r.scenario}, {"seed", std::to_string(opt.seed)}, {"runs", std::to_string(opt.runs)}};
+  write_variants_csv((dir / kVariantsCsv).string(), r, csv_comments(provenance(scenario), notes));
+  written.push_back((dir / kVariantsCsv).string());
+  return written;
 }
 
 }  // namespace calib::ground

@@ -9,6 +9,13 @@
 
 namespace calib::ground {
 
+// One output convention for every subcommand: --out DIR (made if missing) with
+// these fixed names inside (the monitor adds its logs, docs/analysis.md).
+inline constexpr const char* kSummaryJson = "summary.json";
+inline constexpr const char* kVariantsCsv = "variants.csv";
+inline constexpr const char* kConvergenceCsv = "convergence.csv";
+inline constexpr const char* kConvergencePng = "convergence.png";
+
 // Our rows side by side with the paper's (same columns as the paper).
 void print_table(std::ostream& os, int table, const std::string& title, const std::vector<TableRow>& rows);
 
@@ -27,5 +34,18 @@ void write_json(const std::string& path, int table, const std::string& scenario,
 // experiment has a bound. A field a method does not report is empty. Numbers
 // as %.17g (they read back exactly).
 void write_variants_csv(const std::string& path, const ExperimentResult& r, const std::string& comments);
+
+// Where paper and montecarlo write their results.
+struct OutputOptions {
+  std::string dir;   // --out DIR: DIR/summary.json (the rows) and DIR/variants.csv; empty: none
+  std::string json;  // --json FILE (the former spelling): the rows alone; empty: none
+};
+
+// The rows of a table (write_json) and every variant of `r` (write_variants_csv,
+// with the seed and run count in its notes), as `out` asks; each with the
+// provenance of `scenario`. Returns the files written.
+std::vector<std::string> write_outputs(const OutputOptions& out, int table, const ExperimentResult& r,
+                                       const std::vector<TableRow>& rows, const ExperimentOptions& opt,
+                                       const sim::ScenarioSource& scenario);
 
 }  // namespace calib::ground

@@ -4,11 +4,12 @@
 # variant 0, over loopback DDS. Builds nothing; all three end by themselves
 # (bounded), then the monitor's result is printed.
 #
-#   bash tools/sil_demo.sh [BUILD_DIR]        (default: ./build)
+#   bash tools/sil_demo.sh [--out DIR] [BUILD_DIR]   (defaults: BUILD_DIR/sil_demo, ./build)
 #
+# --out DIR: the monitor's output directory (its --out) and the three logs.
 # Environment: CYCLONEDDS_URI (default: the repository's loopback config),
 # CALIB_DDS_DOMAIN (default 42), CALIB_DDS_TAG (default: unique per run),
-# SIL_OUT (default: BUILD_DIR/sil_demo), SIL_TIMEOUT_S (default 300),
+# SIL_OUT (the same as --out), SIL_TIMEOUT_S (default 300),
 # SIL_SCENARIO (default: sim/scenarios/table3.toml),
 # SIL_REALTIME_FACTOR (pace the sim at F x real time; default: as fast as lock-step),
 # SIL_SECURITY=1 (DDS Security, docs/security.md: makes a throw-away test PKI in
@@ -17,6 +18,10 @@
 set -uo pipefail
 
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+case "${1:-}" in
+  --out) SIL_OUT=${2:?"sil_demo: --out needs a directory"}; shift 2 ;;
+  --out=*) SIL_OUT=${1#--out=}; shift ;;
+esac
 BUILD_ARG=${1:-build}
 if [ ! -d "$BUILD_ARG" ]; then
   echo "sil_demo: build directory '$BUILD_ARG' not found (build first: cmake -S . -B build && cmake --build build -j2)" >&2
@@ -65,7 +70,7 @@ trap cleanup EXIT INT TERM
 
 "$TASK" --domain "$DOMAIN" "${SEC[@]}" --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
 TASK_PID=$!; PIDS+=("$TASK_PID")
-"$GROUND" monitor --domain "$DOMAIN" "${SEC[@]}" --out-dir "$OUT" --timeout 60 >"$OUT/monitor.log" 2>&1 &
+"$GROUND" monitor --domain "$DOMAIN" "${SEC[@]}" --out "$OUT" --timeout 60 >"$OUT/monitor.log" 2>&1 &
 MON_PID=$!; PIDS+=("$MON_PID")
 # The sim waits (bounded) until the task is ready and the monitor is matched.
 "$SIM" --domain "$DOMAIN" "${SEC[@]}" --scenario "$SCENARIO" --variant 0 --wait-monitors 1 --discovery-timeout-s 60 \

@@ -23,6 +23,7 @@
 #include "calib/dds/signals.hpp"
 #include "calib/ground/plot.hpp"
 #include "calib/ground/provenance.hpp"
+#include "calib/ground/report.hpp"
 #include "calib/task/calibration_task.hpp"
 
 namespace calib::ground {
@@ -595,10 +596,10 @@ class Monitor {
     }
     try {
       const std::string title = "calib-task over DDS, run " + run_hex(run_) + ": theta_hat error, +-3 sigma from P";
-      write_convergence_plot(points, title, (out_ / "convergence.csv").string(), (out_ / "convergence.png").string(),
+      write_convergence_plot(points, title, (out_ / kConvergenceCsv).string(), (out_ / kConvergencePng).string(),
                              csv_comments(provenance(run_source()), {{"run_id", run_hex(run_)}}));
-      std::printf("plot: %s/convergence.png\n", out_.c_str());
-      j["plot"] = (out_ / "convergence.png").string();
+      std::printf("plot: %s\n", (out_ / kConvergencePng).c_str());
+      j["plot"] = (out_ / kConvergencePng).string();
     } catch (const std::exception& ex) {
       std::printf("plot not written: %s\n", ex.what());
     }
@@ -654,7 +655,7 @@ class Monitor {
 
   void write_json(nlohmann::json j) const {
     j["provenance"] = to_json(provenance(run_source()));
-    std::ofstream f(out_ / "summary.json");
+    std::ofstream f(out_ / kSummaryJson);
     f << j.dump(2) << "\n";
   }
 

@@ -16,7 +16,9 @@ MonitorCommand::MonitorCommand(CLI::App& app) {
                    "DDS Security: the PKI directory whose role 'monitor' this process takes (docs/security.md); "
                    "empty: plain (no security)")
       ->envname(dds::kSecurityEnv);
-  sub_->add_option("--out-dir", opt_.out_dir, "Directory for the CSV logs, summary.json and the plot")
+  sub_->add_option("--out,--out-dir", opt_.out_dir,
+                   "Output directory (made if missing): estimates.csv, health.csv, truth.csv, summary.json, "
+                   "convergence.csv and .png (--out-dir: the former spelling)")
       ->capture_default_str();
   sub_->add_option("--timeout", opt_.timeout_s, "End when nothing arrived for this many seconds")
       ->check(sim::finite_in(0.1, 86400.0))

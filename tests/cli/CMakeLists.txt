@@ -4,3 +4,9 @@ add_test(NAME cli.bad_values_are_refused
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_values.sh
           $<TARGET_FILE:calib-task> $<TARGET_FILE:calib-sim> $<TARGET_FILE:calib-ground>)
 set_tests_properties(cli.bad_values_are_refused PROPERTIES TIMEOUT 120 LABELS cli)
+
+# One output convention (--out DIR, fixed names) and every file's provenance.
+add_test(NAME cli.outputs_and_provenance
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/outputs.sh $<TARGET_FILE:calib-ground> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.outputs_and_provenance PROPERTIES TIMEOUT 180 LABELS cli
+  ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")

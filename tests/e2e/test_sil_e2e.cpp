@@ -53,7 +53,7 @@ class SilE2E : public ::testing::Test {
     return Process(a, log("task"));
   }
   Process monitor(int domain, const std::string& sub, double timeout_s) const {
-    return Process({CALIB_GROUND_EXE, "monitor", "--domain", std::to_string(domain), "--out-dir", (out_ / sub).string(),
+    return Process({CALIB_GROUND_EXE, "monitor", "--domain", std::to_string(domain), "--out", (out_ / sub).string(),
                     "--timeout", std::to_string(timeout_s), "--quiet"},
                    log(sub.c_str()));
   }

@@ -17,7 +17,7 @@ for cfg in "$WORK/missing.xml" "$WORK/empty.xml" "$WORK/a_directory"; do
     case $prog in
       task) cmd=("$TASK" --domain 7 --idle-timeout-s 1 --quiet) ;;
       sim) cmd=("$SIM" --domain 7 --discovery-timeout-s 1) ;;
-      monitor) cmd=("$GROUND" monitor --domain 7 --timeout 1 --out-dir "$WORK/mon") ;;
+      monitor) cmd=("$GROUND" monitor --domain 7 --timeout 1 --out "$WORK/mon") ;;
     esac
     CYCLONEDDS_URI="file://$cfg" timeout 20 "${cmd[@]}" >"$WORK/out" 2>"$WORK/err"
     rc=$?

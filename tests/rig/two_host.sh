@@ -75,7 +75,7 @@ on_host() {
 }
 on_host "$NS_B" "$VETH_B" "$ADDR_B" "$ADDR_A" "$TASK" --domain $DOMAIN --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
 TASK_PID=$!; PIDS+=("$TASK_PID")
-on_host "$NS_A" "$VETH_A" "$ADDR_A" "$ADDR_B" "$GROUND" monitor --domain $DOMAIN --out-dir "$OUT/rig" --timeout 60 \
+on_host "$NS_A" "$VETH_A" "$ADDR_A" "$ADDR_B" "$GROUND" monitor --domain $DOMAIN --out "$OUT/rig" --timeout 60 \
   >"$OUT/monitor.log" 2>&1 &
 MON_PID=$!; PIDS+=("$MON_PID")
 on_host "$NS_A" "$VETH_A" "$ADDR_A" "$ADDR_B" "$SIM" --domain $DOMAIN --scenario "$SCENARIO" --variant 0 \

@@ -71,7 +71,7 @@ class Security : public ::testing::Test {
                    log(run + "_task"));
   }
   Process monitor(const std::string& run, int domain, const std::string& pki) const {
-    return Process(with_security({CALIB_GROUND_EXE, "monitor", "--domain", std::to_string(domain), "--out-dir",
+    return Process(with_security({CALIB_GROUND_EXE, "monitor", "--domain", std::to_string(domain), "--out",
                                   (out_ / run).string(), "--timeout", "60", "--quiet", "--no-plot"},
                                  pki),
                    log(run + "_monitor"));
@@ -390,7 +390,7 @@ TEST_F(Security, MissingFilesAreNamed) {
             std::string::npos)
       << s.log();
 
-  Process m(with_security({CALIB_GROUND_EXE, "monitor", "--domain", "188", "--out-dir", (out_ / "m").string(),
+  Process m(with_security({CALIB_GROUND_EXE, "monitor", "--domain", "188", "--out", (out_ / "m").string(),
                            "--timeout", "5", "--no-plot"},
                           (out_ / "no_such_dir").string()),
             log("monitor"));
