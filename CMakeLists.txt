@@ -83,6 +83,7 @@ foreach(dir idl sim sim/dds ground)
 endforeach()
 
 include(cmake/install.cmake)
+include(cmake/man_pages.cmake)
 
 if(CALIB_BUILD_TESTS)
   enable_testing()

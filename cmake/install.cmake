@@ -1,7 +1,8 @@
 # cmake --install: the programs, the flight libraries a consumer links
 # (calib::core, calib::task, calib::common) with their headers under
 # include/calib/, the CMake package (find_package(calib)), a pkg-config file,
-# the DDS config profiles, the scenarios and the docs. Programs find the config
+# the DDS config profiles, the scenarios and the docs (the man pages:
+# cmake/man_pages.cmake). Programs find the config
 # and scenarios relative to their own location (calib/common/build_info.hpp).
 include(CMakePackageConfigHelpers)
 set(CALIB_DOCDIR ${CMAKE_INSTALL_DATAROOTDIR}/doc/calib)  # the package is calib, not the CMake project name
