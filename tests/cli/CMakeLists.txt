@@ -10,3 +10,9 @@ add_test(NAME cli.outputs_and_provenance
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/outputs.sh $<TARGET_FILE:calib-ground> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.outputs_and_provenance PROPERTIES TIMEOUT 180 LABELS cli
   ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+
+# docs/analysis.md's gnuplot and Python examples on a fresh Monte Carlo and SIL demo (DDS domain 97).
+add_test(NAME tools.analysis_examples
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/analysis_examples.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(tools.analysis_examples PROPERTIES TIMEOUT 300 LABELS tools
+  ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
