@@ -15,10 +15,12 @@ struct ConvergencePoint {
   Vec3 sigma_arcsec{Vec3::Zero()};   // sqrt(diag P)
 };
 
-// Writes `csv_path` (one row per point) and renders `png_path` with gnuplot.
+// Writes `csv_path` (`csv_comments`, calib/ground/provenance.hpp, then one row
+// per point) and renders `png_path` with gnuplot.
 // Throws std::runtime_error if gnuplot is missing or fails.
 void write_convergence_plot(const std::vector<ConvergencePoint>& points, const std::string& title,
-                            const std::string& csv_path, const std::string& png_path);
+                            const std::string& csv_path, const std::string& png_path,
+                            const std::string& csv_comments);
 
 // Renders the residual CSV of calib-ground solve (columns image_ordinal,
 // image_id, marker_id, t_s, dx_um, dy_um, dx_arcsec, dy_arcsec, outlier) as

@@ -1,6 +1,8 @@
 #include "calib/ground/dds/monitor.hpp"
 
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -21,6 +23,8 @@
 #include "calib/dds/protocol.hpp"
 #include "calib/dds/signals.hpp"
 #include "calib/ground/plot.hpp"
+#include "calib/ground/provenance.hpp"
+#include "calib/ground/report.hpp"
 #include "calib/task/calibration_task.hpp"
 
 namespace calib::ground {
@@ -57,6 +61,12 @@ class File {
  private:
   std::FILE* f_;
 };
+
+// A bounded string of a sample (not necessarily terminated when full).
+template <std::size_t N>
+std::string bounded(const char (&s)[N]) {
+  return std::string(s, strnlen(s, N));
+}
 
 void put_d(std::FILE* f, double v) { std::fprintf(f, ",%.17g", v); }
 void put_u(std::FILE* f, unsigned long long v) { std::fprintf(f, ",%llu", v); }
@@ -187,8 +197,8 @@ class Monitor {
     write_headers();
     if (!create()) return 1;
     signals_.start(node_.guard().get());
-    const double start = wall_now();
-    last_sample_ = start;
+    started_ = wall_now();
+    last_sample_ = started_;
     std::string ended = "timeout";
     double end_seen_at = 0.0;
     for (;;) {
@@ -213,10 +223,15 @@ class Monitor {
       }
     }
     signals_.stop();
-    est_csv_->flush();
-    health_csv_->flush();
-    truth_csv_->flush();
-    if (foreign_csv_) foreign_csv_->flush();
+    // The record again at the end of each log: the wall time of the whole log
+    // and the scenario of the run summarised (unknown when the header was written).
+    const std::string trailer = csv_comments(provenance(run_source()));
+    for (const auto* f : {&est_csv_, &health_csv_, &truth_csv_, &foreign_csv_}) {
+      if (*f) {
+        std::fputs(trailer.c_str(), (*f)->get());
+        (*f)->flush();
+      }
+    }
     summarise(ended);
     if (ambiguous()) return 3;
     return ended == "timeout" ? 2 : 0;
@@ -239,18 +254,27 @@ class Monitor {
     return true;
   }
 
+  // The scenario of the run being summarised, as far as the sim's truth told it.
+  sim::ScenarioSource run_source() const {
+    const auto t = truth_.find(run_);
+    return sim::ScenarioSource{"", t != truth_.end() ? bounded(t->second.scenario_sha256) : ""};
+  }
+
   void write_headers() {
+    const std::string comments = csv_comments(provenance(run_source()));
+    for (const auto* f : {&est_csv_, &health_csv_, &truth_csv_}) std::fputs(comments.c_str(), (*f)->get());
     std::FILE* f = est_csv_->get();
     std::fprintf(f, "run_id,seq,tick_seq,t_s,tick_t_s,theta1_rad,theta2_rad,theta3_rad");
     for (int i = 0; i < 3; ++i) std::fprintf(f, ",theta%d_arcsec", i + 1);
     for (int i = 0; i < 3; ++i) std::fprintf(f, ",sigma%d_arcsec", i + 1);
-    for (int i = 0; i < 9; ++i) std::fprintf(f, ",P%d%d", i / 3 + 1, i % 3 + 1);
+    for (int i = 0; i < 9; ++i) std::fprintf(f, ",P%d%d_rad2", i / 3 + 1, i % 3 + 1);
     for (int i = 0; i < 9; ++i) std::fprintf(f, ",C_EK%d%d", i / 3 + 1, i % 3 + 1);
     std::fprintf(f, ",accepted,rejected,markers_processed\n");
 
     f = health_csv_->get();
-    std::fprintf(f, "run_id,seq,task_state,link_state,end_of_run,last_tick_seq,last_tick_t_s,seconds_since_tick,"
-                    "estimate_sequence,ticks,ticks_rejected,ticks_incomplete");
+    std::fputs(state_codes().c_str(), f);
+    std::fprintf(f, "monitor_time_s,run_id,seq,task_state_code,link_state_code,end_of_run,last_tick_seq,last_tick_t_s,"
+                    "wall_since_tick_s,estimate_sequence,ticks,ticks_rejected,ticks_incomplete");
     for_each_input([&]<class S>(std::type_identity<S>) {
       const char* kind = InputTraits<S>::name;
       std::fprintf(f, ",%s_received,%s_accepted,%s_rejected", kind, kind, kind);
@@ -267,10 +291,32 @@ class Monitor {
     std::fprintf(f, ",input_writers_matched,estimate_readers\n");
 
     f = truth_csv_->get();
-    std::fprintf(f, "run_id,scenario,seed,variant,n_trackers,theta1_rad,theta2_rad,theta3_rad,theta1_arcsec,"
+    std::fprintf(f, "run_id,scenario,scenario_sha256,seed,variant,n_trackers,theta1_rad,theta2_rad,theta3_rad,theta1_arcsec,"
                     "theta2_arcsec,theta3_arcsec,focal_length_true_m,focal_length_model_m,ticks");
     for (int i = 0; i < 9; ++i) std::fprintf(f, ",C_EK_true%d%d", i / 3 + 1, i % 3 + 1);
     std::fprintf(f, "\n");
+  }
+
+  // health.csv's state columns are the enums' numbers; their names, from the same to_string().
+  static std::string state_codes() {
+    std::string task = "# task_state_code:", link = "# link_state_code:";
+    for (int c = 0; c <= static_cast<int>(TaskState::kRunning); ++c) {
+      task += (c == 0 ? " " : ", ") + std::to_string(c) + " " + to_string(static_cast<TaskState>(c));
+    }
+    for (int c = 0; c < static_cast<int>(dds::LinkState::kCount); ++c) {
+      link += (c == 0 ? " " : ", ") + std::to_string(c) + " " + dds::to_string(static_cast<dds::LinkState>(c));
+    }
+    return task + "\n" + link + "\n";
+  }
+
+  // When a health sample arrived: seconds since the monitor started (monotonic
+  // clock), strictly increasing (a sample in the same clock reading as the
+  // previous one gets the next representable time).
+  double health_time() {
+    double t = wall_now() - started_;
+    if (t <= last_health_time_) t = std::nextafter(last_health_time_, HUGE_VAL);
+    last_health_time_ = t;
+    return t;
   }
 
   void adopt_run(std::uint32_t id) {
@@ -336,6 +382,7 @@ class Monitor {
   void write_foreign(const char* topic, dds_instance_handle_t writer, std::uint32_t run, std::uint32_t seq) {
     if (!foreign_csv_) {
       foreign_csv_ = std::make_unique<File>(out_ / "foreign.csv");
+      std::fputs(csv_comments(provenance(run_source())).c_str(), foreign_csv_->get());
       std::fprintf(foreign_csv_->get(), "topic,writer,run_id,seq\n");
     }
     std::fprintf(foreign_csv_->get(), "%s,%llu,%s,%u\n", topic, static_cast<unsigned long long>(writer),
@@ -350,9 +397,8 @@ class Monitor {
     last_sample_ = wall_now();
     truth_[m.run_id] = m;
     std::FILE* f = truth_csv_->get();
-    char name[sizeof m.scenario + 1];
-    std::snprintf(name, sizeof name, "%s", m.scenario);
-    std::fprintf(f, "%s,%s", run_hex(m.run_id).c_str(), name);
+    std::fprintf(f, "%s,%s,%s", run_hex(m.run_id).c_str(), bounded(m.scenario).c_str(),
+                 bounded(m.scenario_sha256).c_str());
     put_u(f, m.seed);
     put_u(f, m.variant);
     put_u(f, m.n_trackers);
@@ -413,9 +459,9 @@ class Monitor {
                    kStatusCount, dds::kLinkRejectReasonCount);
     }
     std::FILE* f = health_csv_->get();
-    std::fprintf(f, "%s", run_hex(m.run_id).c_str());
+    std::fprintf(f, "%.17g,%s", health_time(), run_hex(m.run_id).c_str());
     put_u(f, m.seq);
-    std::fprintf(f, ",%s,%s,%d", task_state_name(m.task_state), link_state_name(m.link_state), m.end_of_run ? 1 : 0);
+    std::fprintf(f, ",%u,%u,%d", m.task_state, m.link_state, m.end_of_run ? 1 : 0);
     put_u(f, m.last_tick_seq);
     put_d(f, m.last_tick_t);
     put_d(f, m.seconds_since_tick);
@@ -510,9 +556,8 @@ class Monitor {
       return;
     }
     const calib_msg_Truth& t = *truth;
-    char name[sizeof t.scenario + 1];
-    std::snprintf(name, sizeof name, "%s", t.scenario);
-    std::printf("scenario %s, seed %llu, variant %llu, %u star tracker(s), %u ticks\n", name,
+    const std::string name = bounded(t.scenario);
+    std::printf("scenario %s, seed %llu, variant %llu, %u star tracker(s), %u ticks\n", name.c_str(),
                 static_cast<unsigned long long>(t.seed), static_cast<unsigned long long>(t.variant), t.n_trackers,
                 t.ticks);
     j["scenario"] = name;
@@ -610,9 +655,10 @@ class Monitor {
     }
     try {
       const std::string title = "calib-task over DDS, run " + run_hex(run_) + ": theta_hat error, +-3 sigma from P";
-      write_convergence_plot(points, title, (out_ / "convergence.csv").string(), (out_ / "convergence.png").string());
-      std::printf("plot: %s/convergence.png\n", out_.c_str());
-      j["plot"] = (out_ / "convergence.png").string();
+      write_convergence_plot(points, title, (out_ / kConvergenceCsv).string(), (out_ / kConvergencePng).string(),
+                             csv_comments(provenance(run_source()), {{"run_id", run_hex(run_)}}));
+      std::printf("plot: %s\n", (out_ / kConvergencePng).c_str());
+      j["plot"] = (out_ / kConvergencePng).string();
     } catch (const std::exception& ex) {
       std::printf("plot not written: %s\n", ex.what());
     }
@@ -666,8 +712,9 @@ class Monitor {
     return ji;
   }
 
-  void write_json(const nlohmann::json& j) const {
-    std::ofstream f(out_ / "summary.json");
+  void write_json(nlohmann::json j) const {
+    j["provenance"] = to_json(provenance(run_source()));
+    std::ofstream f(out_ / kSummaryJson);
     f << j.dump(2) << "\n";
   }
 
@@ -694,7 +741,9 @@ class Monitor {
   bool have_health_{false};
   bool warned_counts_{false};
   std::size_t health_samples_{0};
+  double started_{0.0};          // wall_now() at the start of run()
   double last_sample_{0.0};
+  double last_health_time_{-1.0};
 };
 
 }  // namespace

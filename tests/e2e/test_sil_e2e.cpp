@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -53,7 +54,7 @@ class SilE2E : public ::testing::Test {
     return Process(a, log("task"));
   }
   Process monitor(int domain, const std::string& sub, double timeout_s) const {
-    return Process({CALIB_GROUND_EXE, "monitor", "--domain", std::to_string(domain), "--out-dir", (out_ / sub).string(),
+    return Process({CALIB_GROUND_EXE, "monitor", "--domain", std::to_string(domain), "--out", (out_ / sub).string(),
                     "--timeout", std::to_string(timeout_s), "--quiet"},
                    log(sub.c_str()));
   }
@@ -101,8 +102,10 @@ std::vector<std::pair<std::uint32_t, calib::Vec3>> read_estimates(const fs::path
   std::vector<std::pair<std::uint32_t, calib::Vec3>> rows;
   std::ifstream f(p);
   std::string line;
-  std::getline(f, line);  // header
+  while (std::getline(f, line) && line.rfind('#', 0) == 0) {
+  }  // the provenance comments, then the header
   while (std::getline(f, line)) {
+    if (line.rfind('#', 0) == 0) continue;  // the record again at the end
     std::vector<std::string> c;
     std::stringstream ss(line);
     std::string cell;
@@ -113,6 +116,44 @@ std::vector<std::pair<std::uint32_t, calib::Vec3>> read_estimates(const fs::path
                                   std::strtod(c[7].c_str(), nullptr)));
   }
   return rows;
+}
+
+// health.csv: a strictly increasing time column, numeric state codes named in
+// its comments, the run ending finished and at the end of the run.
+void expect_health_log(const fs::path& p) {
+  std::ifstream f(p);
+  std::string line, codes;
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(f, line)) {
+    if (line.rfind("# link_state_code: ", 0) == 0) codes = line;
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) c.push_back(cell);
+    (header.empty() ? header : rows.emplace_back()) = c;
+  }
+  using calib::dds::LinkState;
+  const int finished = static_cast<int>(LinkState::kFinished);
+  EXPECT_NE(codes.find(std::to_string(finished) + " " + calib::dds::to_string(LinkState::kFinished)), std::string::npos)
+      << codes;
+  ASSERT_GE(header.size(), 6u);
+  ASSERT_EQ(header[0], "monitor_time_s");
+  ASSERT_EQ(header[3], "task_state_code");
+  ASSERT_EQ(header[4], "link_state_code");
+  ASSERT_GT(rows.size(), 2u);
+  double last = -1.0;
+  for (const auto& r : rows) {
+    ASSERT_EQ(r.size(), header.size());
+    const double t = std::strtod(r[0].c_str(), nullptr);
+    EXPECT_GT(t, last);
+    last = t;
+    const long state = std::strtol(r[4].c_str(), nullptr, 10);
+    EXPECT_TRUE(state >= 0 && state < static_cast<long>(LinkState::kCount)) << r[4];
+  }
+  EXPECT_EQ(rows.back()[4], std::to_string(finished));
+  EXPECT_EQ(rows.back()[5], "1");  // end_of_run
 }
 
 void expect_final_matches_replay(const nlohmann::json& s, const calib::ground::ReplayResult& replay = reference().replay) {
@@ -157,6 +198,20 @@ TEST_F(SilE2E, TaskOverDdsIsBitIdenticalToInProcessReplay) {
   ASSERT_FALSE(summary.is_null()) << m.log();
   EXPECT_EQ(summary["ended"], "end_of_run");
   expect_final_matches_replay(summary);
+  // Provenance: the scenario the sim played, by the hash of its file, and who wrote the logs.
+  ASSERT_TRUE(summary.contains("provenance")) << summary.dump(2);
+  EXPECT_EQ(summary["provenance"]["scenario_sha256"], ref.run.cfg.source.sha256);
+  EXPECT_EQ(ref.run.cfg.source.sha256.size(), 64u);
+  EXPECT_NE(summary["provenance"]["command_line"].get<std::string>().find(" monitor --domain 151 "), std::string::npos);
+  {
+    std::ifstream f(out_ / "monitor" / "truth.csv");
+    const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(text.rfind("# program: calib-ground\n", 0), 0u) << text;
+    EXPECT_NE(text.find(",table3," + ref.run.cfg.source.sha256 + ","), std::string::npos) << text;
+    EXPECT_NE(text.find("\n# scenario_sha256: " + ref.run.cfg.source.sha256 + "\n"), std::string::npos) << text;
+  }
+
+  expect_health_log(out_ / "monitor" / "health.csv");
 
   // Every estimate the monitor logged equals the replay's history bit for bit.
   const auto rows = read_estimates(out_ / "monitor" / "estimates.csv");
