@@ -69,7 +69,7 @@ TEST(DataSetSolve, ExportedKnownMarkerVariantSolvesToTheMonteCarloEstimates) {
     ASSERT_TRUE(r.known_markers);
     for (const auto& e : kKnownMarkerEstimators) {
       if (std::string(e.name) != "lsq_iterated" && std::string(e.name) != "onboard") continue;
-      const Mat3 C = e.estimate(in);
+      const Mat3 C = e.estimate(in).C_EK;
       const MethodSolution& m = method(r.all, e.name);
       EXPECT_TRUE(same_bits(m.C_EK, C)) << e.name << " N_ST " << n_st;
       EXPECT_EQ(*m.error_arcsec, calibration_residual_arcsec(v.truth.C_EK, C)) << e.name;
@@ -89,7 +89,7 @@ TEST(DataSetSolve, ExportedUnknownMarkerVariantSolvesToTheMonteCarloBundleAdjust
   const UnknownMarkerVariant in{d, v.calibration_marker_ids, noise, uopt.observer, uopt.pairing, uopt.ba};
   const auto& ba = kUnknownMarkerEstimators[2];
   ASSERT_STREQ(ba.name, "bundle_adjustment");
-  const UnknownMarkerResult expected = ba.estimate(in);
+  const EstimatorResult expected = ba.estimate(in);
 
   const SolveResult r = solve_dataset(through_files(sim::simulate_dataset(cfg, seed, k), "unknown"));
   ASSERT_FALSE(r.known_markers);

@@ -48,8 +48,12 @@ TEST(KnownMarkers, NoiseFreeEstimatorsRecoverTheta) {
   EXPECT_TRUE(it.converged);
   EXPECT_LT(error_arcsec(v.truth.C_EK, it.C_EK).cwiseAbs().maxCoeff(), 1e-3);
   EXPECT_GT(error_arcsec(v.truth.C_EK, lsq_once(d).C_EK).cwiseAbs().maxCoeff(), 1.0);
-  // The flight task replayed in-process (sigmas zero: no nuisance states).
-  const OnboardConfig onboard = make_onboard_config(sensor_noise(cfg), v.camera_model, v.C_EK_model);
+  // The flight task replayed in-process (sigmas zero: no nuisance states). A
+  // noise-free specification has no innovation statistics (alpha is at its
+  // 1e-24 floor), so the chi-square gate of the flight defaults is off here.
+  OnboardTuning no_gate;
+  no_gate.gate_nis = 0.0;
+  const OnboardConfig onboard = make_onboard_config(sensor_noise(cfg), v.camera_model, v.C_EK_model, no_gate);
   const ReplayResult r = replay_task(v, task_config_for(v, onboard));
   EXPECT_EQ(r.estimate.accepted, 3u * 12u * 2u);
   EXPECT_LT(error_arcsec(v.truth.C_EK, r.estimate.C_EK).cwiseAbs().maxCoeff(), 1e-3);
