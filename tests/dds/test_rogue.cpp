@@ -550,8 +550,9 @@ TEST_F(MonitorWriters, TwoEstimateWritersMakeTheResultAmbiguous) {
   TaskSide second(kMonitorDomain);
   task.estimate(7, 1, 10.0);
   task.report(7, 1, false);
-  second.estimate(7, 1, 11.0);  // the same run from a second calib-task
-  task.estimate(7, 2, 12.0);
+  second.estimate(7, 1, 11.0);  // the same run from a second calib-task: held as a candidate
+  task.estimate(7, 2, 12.0);    // the first writer is alive: the candidate is a conflict
+  second.estimate(7, 3, 13.0);  // and so is all it writes from now on
   task.report(7, 2, true);
   EXPECT_EQ(monitor.join(), 3);
   const nlohmann::json s = monitor.summary();
