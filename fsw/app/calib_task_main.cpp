@@ -30,7 +30,7 @@ calib::app::TaskNode g_node;
 
 void usage(std::FILE* f) {
   std::fputs(
-      "usage: calib-task [options]       (each value as '--name value' or '--name=value')\n"
+      "Usage: calib-task [options]       (each value as '--name value' or '--name=value')\n"
       "  --domain N           DDS domain id (default 0)\n"
       "  --security DIR       DDS Security with the role 'task' of the PKI in DIR (docs/security.md);\n"
       "                       default $CALIB_DDS_SECURITY; unset or empty: plain (no security)\n"
