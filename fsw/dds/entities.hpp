@@ -8,6 +8,7 @@
 #include <cstdint>
 
 #include <dds/dds.h>
+#include "calib/dds/environment.hpp"
 #include "calib/dds/qos.hpp"
 #include "calib/dds/topics.hpp"
 
@@ -48,9 +49,20 @@ class Entity {
 class Participant : public Entity {
  public:
   Participant() = default;
-  explicit Participant(dds_domainid_t domain) : Entity(dds_create_participant(domain, nullptr, nullptr)) {}
+  explicit Participant(dds_domainid_t domain) : Participant(domain, nullptr) {}
   // With participant QoS (e.g. the DDS Security properties of security.hpp); Cyclone copies it.
-  Participant(dds_domainid_t domain, const dds_qos_t* qos) : Entity(dds_create_participant(domain, qos, nullptr)) {}
+  Participant(dds_domainid_t domain, const dds_qos_t* qos) : Entity(create(domain, qos)) {}
+
+ private:
+  // Every participant of the project is made here, so no process - program,
+  // test or benchmark - starts Cyclone on a configuration that
+  // cyclone_config_error() refuses: a missing or empty file, or the two-host
+  // rig's namespace-only profile outside its namespaces. The programs check
+  // first to name the file; this is the bound for everything else.
+  static dds_entity_t create(dds_domainid_t domain, const dds_qos_t* qos) {
+    if (cyclone_config_error() != nullptr) return DDS_RETCODE_PRECONDITION_NOT_MET;
+    return dds_create_participant(domain, qos, nullptr);
+  }
 };
 
 class Topic : public Entity {

@@ -302,6 +302,11 @@ void BM_DdsperfRoundTrip(benchmark::State& state) {
   state.SkipWithError("ddsperf not found at configure time");
   return;
 #else
+  // ddsperf is Cyclone's, not ours: it loads CYCLONEDDS_URI unchecked, so the check is made here.
+  if (const char* bad = dds::cyclone_config_error()) {
+    state.SkipWithError(bad);
+    return;
+  }
   const int seconds = static_cast<int>(state.range(0));
   std::map<std::string, std::vector<double>> stats;
   for (auto _ : state) {

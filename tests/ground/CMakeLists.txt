@@ -2,6 +2,8 @@
 file(GLOB GROUND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(test_ground ${GROUND_TEST_SOURCES})
 target_link_libraries(test_ground PRIVATE calib_ground GTest::gtest_main)
+# tests/e2e/process.hpp: child processes with an argument vector (no shell)
+target_include_directories(test_ground PRIVATE ${CMAKE_SOURCE_DIR}/tests/e2e)
 target_compile_options(test_ground PRIVATE ${CALIB_WARNINGS})
 target_compile_definitions(test_ground PRIVATE CALIB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/sim/scenarios"
                                                CALIB_EXAMPLE_DATA_DIR="${CMAKE_SOURCE_DIR}/data/example")

@@ -10,11 +10,14 @@
 #include <string>
 #include <thread>
 
+#include <unistd.h>
+
 #include "calib/common/build_info.hpp"
 #include "calib/ground/provenance.hpp"
 #include "calib/ground/report.hpp"
 #include "calib/sim/digest.hpp"
 #include "calib/sim/scenario.hpp"
+#include "process.hpp"
 
 using namespace calib;
 using namespace calib::ground;
@@ -23,14 +26,15 @@ namespace {
 
 const std::string kTable3 = std::string(CALIB_SCENARIO_DIR) + "/table3.toml";
 
-// `sha256sum FILE`'s digest: an implementation independent of the one under test.
+// `sha256sum FILE`'s digest: an implementation independent of the one under
+// test, run with an argument vector (no shell) by the tests' process helper.
 std::string coreutils_sha256(const std::string& path) {
-  std::FILE* p = popen(("sha256sum '" + path + "'").c_str(), "r");
-  if (p == nullptr) return "";
-  char b[128] = {};
-  const bool ok = std::fgets(b, sizeof b, p) != nullptr;
-  pclose(p);
-  return ok ? std::string(b).substr(0, 64) : "";
+  const std::string log = ::testing::TempDir() + "sha256sum-" + std::to_string(getpid()) + ".log";
+  test::Process p({"/usr/bin/sha256sum", path}, log);
+  const auto rc = p.wait_for(30.0);
+  const std::string out = p.log();
+  std::remove(log.c_str());
+  return rc == 0 && out.size() >= 64 ? out.substr(0, 64) : "";
 }
 
 }  // namespace

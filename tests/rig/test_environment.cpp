@@ -6,10 +6,12 @@
 
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
+#include "calib/dds/entities.hpp"
 #include "calib/dds/environment.hpp"
 
 namespace {
@@ -84,3 +86,21 @@ TEST_F(CycloneUriCheck, TheRigProfileIsRefusedOnThisMachinesNetwork) {
 }
 
 }  // namespace
+
+// Not only the programs: no participant of any process is created on the rig
+// profile in this (the machine's own) network namespace, nor on a missing file.
+TEST(ParticipantConfig, NoParticipantOnTheRigProfileOutsideItsNamespaces) {
+  const char* before = std::getenv("CYCLONEDDS_URI");
+  const std::string saved = before != nullptr ? before : "";
+  setenv("CYCLONEDDS_URI", (std::string("file://") + CALIB_RIG_PROFILE).c_str(), 1);
+  const calib::dds::Participant on_rig(0);
+  EXPECT_FALSE(on_rig.ok());
+  EXPECT_EQ(on_rig.get(), DDS_RETCODE_PRECONDITION_NOT_MET);
+  setenv("CYCLONEDDS_URI", "file:///nonexistent/calib/cyclonedds.xml", 1);
+  EXPECT_FALSE(calib::dds::Participant(0).ok());
+  if (before != nullptr) {
+    setenv("CYCLONEDDS_URI", saved.c_str(), 1);
+  } else {
+    unsetenv("CYCLONEDDS_URI");
+  }
+}
