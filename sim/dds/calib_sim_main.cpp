@@ -82,7 +82,9 @@ int wait_for_task(const Options& o, sil::LockStepPlayer& player, const dds::Sign
   switch (player.wait_ready(o.discovery_timeout_s, o.wait_monitors, &signals)) {
     case sil::LockStepPlayer::Wait::kOk: break;
     case sil::LockStepPlayer::Wait::kInterrupted: return 130;
-    case sil::LockStepPlayer::Wait::kResumed:  // only wait_ack resumes
+    case sil::LockStepPlayer::Wait::kResumed:  // only wait_ack resumes; not an outcome of wait_ready
+      std::fprintf(stderr, "calib-sim: unexpected resume before the run started\n");
+      return 1;
     case sil::LockStepPlayer::Wait::kSetupFailed:
       std::fprintf(stderr, "calib-sim: the operator process could not publish the run set-up (its reason above)\n");
       return 1;

@@ -1,16 +1,20 @@
 # Tests of the DDS adapter and of calib-task's node (label dds). In-process
 # Cyclone with the repository's loopback config, a domain per test and a
 # discovery tag per test process.
-add_executable(test_dds test_dds.cpp)
-target_link_libraries(test_dds PRIVATE calib_dds calib_sil calib_ground GTest::gtest_main)
-target_compile_options(test_dds PRIVATE ${CALIB_WARNINGS})
-gtest_discover_tests(test_dds
-  DISCOVERY_TIMEOUT 60
-  TEST_PREFIX "dds."
-  PROPERTIES
-    TIMEOUT 60
-    LABELS dds
-    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+set(CALIB_DDS_TEST_ENV "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+
+# One GoogleTest executable of this label: calib_dds_test(TARGET SOURCE LIBRARY...).
+function(calib_dds_test target source)
+  add_executable(${target} ${source})
+  target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest_main)
+  target_compile_options(${target} PRIVATE ${CALIB_WARNINGS})
+  gtest_discover_tests(${target}
+    DISCOVERY_TIMEOUT 60
+    TEST_PREFIX "dds."
+    PROPERTIES TIMEOUT 60 LABELS dds ENVIRONMENT "${CALIB_DDS_TEST_ENV}")
+endfunction()
+
+calib_dds_test(test_dds test_dds.cpp calib_dds calib_sil calib_ground)
 
 # Replaces the global allocation functions (and interposes malloc), so it is
 # its own executable; not in a sanitizer build, whose runtime owns them.
@@ -22,42 +26,15 @@ if(NOT CALIB_SANITIZE AND NOT CALIB_FUZZ)
   set_tests_properties(dds.task_node_no_heap_in_loop PROPERTIES
     TIMEOUT 120
     LABELS dds
-    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+    ENVIRONMENT "${CALIB_DDS_TEST_ENV}")
 endif()
 
-# The QoS, config, health and estimate tables checked whole (label dds).
-add_executable(test_dds_tables test_tables.cpp)
-target_link_libraries(test_dds_tables PRIVATE calib_dds GTest::gtest_main)
-target_compile_options(test_dds_tables PRIVATE ${CALIB_WARNINGS})
-gtest_discover_tests(test_dds_tables
-  DISCOVERY_TIMEOUT 60
-  TEST_PREFIX "dds."
-  PROPERTIES
-    TIMEOUT 60
-    LABELS dds
-    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+# The QoS, config, health and estimate tables checked whole.
+calib_dds_test(test_dds_tables test_tables.cpp calib_dds)
 
 # Every link rejection reason with its exact count, a whole run with a rogue
 # participant, and the monitor's writer checks (docs/dds.md "Rogue writers").
-add_executable(test_rogue test_rogue.cpp)
-target_link_libraries(test_rogue PRIVATE calib_task_node calib_sil calib_ground calib_ground_dds GTest::gtest_main)
-target_compile_options(test_rogue PRIVATE ${CALIB_WARNINGS})
-gtest_discover_tests(test_rogue
-  DISCOVERY_TIMEOUT 60
-  TEST_PREFIX "dds."
-  PROPERTIES
-    TIMEOUT 60
-    LABELS dds
-    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+calib_dds_test(test_rogue test_rogue.cpp calib_task_node calib_sil calib_ground calib_ground_dds)
 
-# calib-task's checkpoint file and the node's refusals (label dds).
-add_executable(test_checkpoint test_checkpoint.cpp)
-target_link_libraries(test_checkpoint PRIVATE calib_task_node GTest::gtest_main)
-target_compile_options(test_checkpoint PRIVATE ${CALIB_WARNINGS})
-gtest_discover_tests(test_checkpoint
-  DISCOVERY_TIMEOUT 60
-  TEST_PREFIX "dds."
-  PROPERTIES
-    TIMEOUT 60
-    LABELS dds
-    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+# calib-task's checkpoint file and the node's refusals.
+calib_dds_test(test_checkpoint test_checkpoint.cpp calib_task_node)

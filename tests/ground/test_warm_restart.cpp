@@ -59,9 +59,7 @@ std::string difference(const std::vector<std::uint8_t>& a, const std::vector<std
   return {};
 }
 
-// Plays ticks [from, to) of v into task; `cut_after` samples into tick `to`
-// (delivered, not stepped) when to < ticks.size(): the cut of a restart in the
-// middle of a tick's samples.
+// Plays ticks [from, to) of v into task, in the rig's order (ground::replay_task's loop).
 void play(CalibrationTask& task, const sim::VariantData& v, const std::vector<double>& ticks, std::size_t from,
           std::size_t to, sim::PlaybackCursor& cursor) {
   const TaskSink sink{task};
@@ -70,6 +68,14 @@ void play(CalibrationTask& task, const sim::VariantData& v, const std::vector<do
     sim::deliver_until(v, ticks[k], cursor, sink);
     task.step(ticks[k]);
   }
+}
+
+// The task after the whole run, never interrupted.
+std::unique_ptr<CalibrationTask> uninterrupted_run(const Table3Run& r) {
+  auto task = started_task(r.v, r.config);
+  sim::PlaybackCursor cursor;
+  play(*task, r.v, r.ticks, 0, r.ticks.size(), cursor);
+  return task;
 }
 
 TEST(WarmRestart, ImageSizeDependsOnlyOnTheCapacities) {
@@ -84,13 +90,11 @@ TEST(WarmRestart, ImageSizeDependsOnlyOnTheCapacities) {
   EXPECT_EQ(configured->save_state(small.data(), small.size()), 0u);
 }
 
-// Restarts at every tick of the run, each time into a task that was running
-// another variant: the final state image equals the uninterrupted run's.
+// Restarts at every 7th tick of the run, each time into a task that was
+// running another variant: the final state image equals the uninterrupted run's.
 TEST(WarmRestart, EveryTickOfATable3RunResumesBitIdentical) {
   const Table3Run& r = table3();
-  auto reference = started_task(r.v, r.config);
-  sim::PlaybackCursor cursor;
-  play(*reference, r.v, r.ticks, 0, r.ticks.size(), cursor);
+  const auto reference = uninterrupted_run(r);
   const std::vector<std::uint8_t> final_image = image_of(*reference);
   ASSERT_GT(reference->estimate().accepted, 50u);  // Table 3: 72 markers
 
@@ -123,9 +127,7 @@ TEST(WarmRestart, EveryTickOfATable3RunResumesBitIdentical) {
 // delivered, the image taken, the rest delivered to the restored task.
 TEST(WarmRestart, MidTickCutResumesBitIdentical) {
   const Table3Run& r = table3();
-  auto reference = started_task(r.v, r.config);
-  sim::PlaybackCursor cursor;
-  play(*reference, r.v, r.ticks, 0, r.ticks.size(), cursor);
+  const auto reference = uninterrupted_run(r);
   const std::vector<std::uint8_t> final_image = image_of(*reference);
 
   // The first tick that carries centroids.
