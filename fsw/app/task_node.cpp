@@ -135,6 +135,7 @@ void TaskNode::try_configure() {
   if (run == 0 || run == rejected_cfg_run_ || run == finished_run_) return;
   if (configured_) return;  // the run's config is fixed until it ends (refuse_control)
   if (try_resume()) return;
+  if (run == finished_run_) return;  // the checkpoint says this run has ended: it is not played again
 
   dds::RunSetup setup;
   const char* why = "";
@@ -387,6 +388,7 @@ bool TaskNode::try_resume() {
     why = "the sim plays another run";
   } else if (r.link.end_of_run) {
     why = "its run had ended";
+    finished_run_ = r.link.run_id;
   } else if (!dds::same_content(cfg_latest_, r.cfg) || !dds::same_content(cat_latest_, r.cat)) {
     why = "the run's configuration or catalogue differs";
   } else if (task_.restore_state(store_.payload() + sizeof(NodeResume), task_.state_size()) != Status::kOk) {

@@ -526,6 +526,26 @@ TEST_F(SilE2E, CheckpointOfAnotherRunIsNotResumed) {
   expect_final_matches_replay(read_json(out_ / "monitor" / "summary.json"));
 }
 
+// A task restarted after its run ended, while the sim still offers that run's
+// configuration (transient-local, --linger-s): it does not configure the run again.
+TEST_F(SilE2E, EndedRunIsNotConfiguredAgainAfterARestart) {
+  const int domain = 167;
+  const std::string checkpoint = (out_ / "task.checkpoint").string();
+  Process t1({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--checkpoint", checkpoint}, log("task1"));
+  Process s = sim(domain, {"--discovery-timeout-s", "30", "--linger-s", "20"});
+  const auto r1 = t1.wait_for(90.0);
+  ASSERT_TRUE(r1.has_value() && *r1 == 0) << t1.log();
+  Process t2({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--checkpoint", checkpoint, "--idle-timeout-s", "3"},
+             log("task2"));
+  const auto r2 = t2.wait_for(30.0);
+  ASSERT_TRUE(r2.has_value()) << t2.log();
+  EXPECT_EQ(*r2, 3) << t2.log();  // idle timeout: no run to play
+  EXPECT_NE(t2.log().find("not resumed: its run had ended"), std::string::npos) << t2.log();
+  EXPECT_EQ(t2.log().find("configured:"), std::string::npos) << t2.log();
+  s.signal(SIGTERM);
+  ASSERT_TRUE(s.wait_for(30.0).has_value()) << s.log();
+}
+
 INSTANTIATE_TEST_SUITE_P(CrashPoints, SilRestart, ::testing::Values(0, 1, 2),
                          [](const ::testing::TestParamInfo<int>& i) {
                            return std::string(i.param == 0 ? "MidImage" : i.param == 1 ? "SteppedNotSaved"
