@@ -10,13 +10,14 @@
 // tests/sim/test_orbit.cpp checks the default against a 0.5 s step.
 #include <vector>
 
+#include "calib/core/earth_orientation.hpp"
 #include "calib/core/types.hpp"
 #include "calib/sim/config.hpp"
 
 namespace calib::sim {
 
 // WGS-84 / EGM2008 constants.
-inline constexpr double kEarthMu = 3.986004418e14;       // m^3/s^2
+using calib::kEarthMu;  // m^3/s^2 (calib/core/earth_orientation.hpp)
 inline constexpr double kEarthRadius = 6378137.0;        // m, equatorial (also the J2 reference)
 inline constexpr double kEarthJ2 = 1.0826267e-3;
 

@@ -18,4 +18,11 @@ Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s) {
   return C;
 }
 
+Vec3 predict_earth_fixed_position(const Vec3& R_J, const Vec3& V_J, double dt_s) {
+  const Vec3 omega(0.0, 0.0, kEarthRotationRate);
+  const double r = R_J.norm();
+  const Vec3 a = -kEarthMu / (r * r * r) * R_J - 2.0 * omega.cross(V_J) - omega.cross(omega.cross(R_J));
+  return R_J + dt_s * V_J + 0.5 * dt_s * dt_s * a;
+}
+
 }  // namespace calib

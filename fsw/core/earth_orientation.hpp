@@ -27,5 +27,14 @@ Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s);
 
 // Earth's rotation rate used to map inertial to Earth-fixed velocity, rad/s.
 inline constexpr double kEarthRotationRate = 7.292115146706979e-5;
+// Earth's gravitational parameter GM (WGS-84 / EGM96), m^3/s^2.
+inline constexpr double kEarthMu = 3.986004418e14;
+
+// Where a spacecraft at R_J with Earth-fixed velocity V_J (ITRS) is dt_s later:
+// second order in dt, with point-mass gravity and the rotating frame's Coriolis
+// and centrifugal terms (about the ITRS z axis). J2 and drag are left out: at
+// 700 km they move the prediction by about 1 cm after 1 s and 20 cm after 5 s.
+// The GPS plausibility check of the task (TaskConfig::gps_max_jump_m).
+Vec3 predict_earth_fixed_position(const Vec3& R_J, const Vec3& V_J, double dt_s);
 
 }  // namespace calib

@@ -29,10 +29,11 @@ bool finite_eop(const EarthOrientationParams& e) {
 Status TaskConfig::validate() const {
   Status s = onboard.validate();
   if (s != Status::kOk) return s;
-  if (!finite_eop(eop) || !std::isfinite(max_wait_s) || !std::isfinite(max_lead_s)) {
+  if (!finite_eop(eop) || !std::isfinite(max_wait_s) || !std::isfinite(max_lead_s) || !std::isfinite(gps_max_jump_m)) {
     return Status::kNonFinite;
   }
-  if (num_trackers < 1 || num_trackers > kMaxTrackers || max_wait_s < 0.0 || !(max_lead_s > 0.0)) {
+  if (num_trackers < 1 || num_trackers > kMaxTrackers || max_wait_s < 0.0 || !(max_lead_s > 0.0) ||
+      gps_max_jump_m < 0.0) {
     return Status::kBadParameter;
   }
   return interpolation.validate();
@@ -84,6 +85,7 @@ Status CalibrationTask::init(const TaskConfig& config) {
   order_ = PerInput<InputOrder>{};
   for (auto& tracker : trackers_) tracker.clear();
   gps_.clear();
+  have_gps_anchor_ = false;
   n_pending_ = 0;
   last_resolved_ = MarkerCentroid{};
   have_resolved_ = false;
@@ -179,7 +181,19 @@ TaskRejectReason CalibrationTask::check(const GpsFix& g) const {
   return TaskRejectReason::kNone;
 }
 
+bool CalibrationTask::gps_plausible(const GpsFix& g) const {
+  if (!have_gps_anchor_ || config_.gps_max_jump_m <= 0.0) return true;
+  const double dt = g.t_s - gps_anchor_.t_s;  // >= 0: the stream's order is checked first
+  if (dt > config_.interpolation.max_gps_gap_s) return true;
+  const Vec3 predicted = predict_earth_fixed_position(gps_anchor_.R_J, gps_anchor_.V_J, dt);
+  return (g.R_J - predicted).norm() <= config_.gps_max_jump_m;  // false for NaN too
+}
+
 TaskRejectReason CalibrationTask::store(const GpsFix& g) {
+  const bool plausible = gps_plausible(g);
+  gps_anchor_ = g;
+  have_gps_anchor_ = true;
+  if (!plausible) return TaskRejectReason::kImplausible;
   if (!gps_.push_back(g)) return TaskRejectReason::kBufferFull;
   health_.gps_buffer_fill = gps_.size();
   return TaskRejectReason::kNone;

@@ -50,12 +50,21 @@ struct TaskConfig {
   // T is stamped at or before T (sim/playback.hpp), so the bound only has to
   // cover clock offsets between the sensors and the task.
   double max_lead_s{1.0};
+  // A GPS fix farther than this from the previous fix (accepted or not)
+  // propagated to its time (predict_earth_fixed_position) is refused
+  // (kImplausible); fixes further apart than interpolation.max_gps_gap_s are
+  // not compared. Comparing with the previous fix received, not the last
+  // accepted one, means one wild fix costs itself and the fix after it, and
+  // cannot block the stream. 100 m: far above GPS noise (meters) and the
+  // prediction's error (under 1 m over 5 s), far below a jump that matters
+  // (1 km moves theta by about 5 arcsec). 0 = no check.
+  double gps_max_jump_m{100.0};
 
   [[nodiscard]] Status validate() const;
   // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
-    io(s.onboard, s.eop, s.num_trackers, s.interpolation, s.max_wait_s, s.max_lead_s);
+    io(s.onboard, s.eop, s.num_trackers, s.interpolation, s.max_wait_s, s.max_lead_s, s.gps_max_jump_m);
   }
 };
 
@@ -201,7 +210,8 @@ class CalibrationTask {
 
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
-    io(s.config_, s.calibrator_, s.initialised_, s.order_, s.trackers_, s.gps_, s.pending_, s.n_pending_,
+    io(s.config_, s.calibrator_, s.initialised_, s.order_, s.trackers_, s.gps_, s.gps_anchor_, s.have_gps_anchor_,
+       s.pending_, s.n_pending_,
        s.last_resolved_, s.have_resolved_, s.catalogue_, s.n_catalogue_, s.cji_, s.cji_t_, s.have_cji_, s.have_tick_,
        s.next_tick_s_, s.have_next_tick_, s.new_estimate_, s.estimate_, s.health_);
     io.require(s.n_pending_ >= 0 && s.n_pending_ <= kMaxPendingCentroids && s.n_catalogue_ >= 0 &&
@@ -219,6 +229,7 @@ class CalibrationTask {
   [[nodiscard]] TaskRejectReason check(const MarkerCentroid& m) const;
   TaskRejectReason store(const StarTrackerSample& s);
   TaskRejectReason store(const GpsFix& g);
+  [[nodiscard]] bool gps_plausible(const GpsFix& g) const;
   TaskRejectReason store(const MarkerCentroid& m);
   void reject_pending(TaskRejectReason r, const MarkerCentroid& c);
   void mark_resolved(const MarkerCentroid& c);
@@ -235,6 +246,8 @@ class CalibrationTask {
   PerInput<InputOrder> order_{};  // last accepted time of every input stream
   std::array<RingBuffer<StarTrackerSample, kTrackerBufferCapacity>, kMaxTrackers> trackers_{};
   RingBuffer<GpsFix, kGpsBufferCapacity> gps_{};
+  GpsFix gps_anchor_{};  // the previous fix that reached store(): what the next one is compared with
+  bool have_gps_anchor_{false};
 
   // Pending centroids, kept sorted by CentroidKey (exposure, image, marker).
   std::array<MarkerCentroid, kMaxPendingCentroids> pending_{};

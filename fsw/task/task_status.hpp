@@ -36,6 +36,7 @@ enum class TaskRejectReason : std::uint8_t {
   kTimedOut,             // centroid still unresolved max_wait_s after its exposure
   kCoreRejected,         // OnboardCalibrator::update returned an error (see core_rejected)
   kBadArgument,          // null pointer, negative count, inconsistent arrays
+  kImplausible,          // a GPS fix farther than gps_max_jump_m from the previous one propagated
   kCount                 // number of codes; keep last
 };
 
@@ -61,6 +62,7 @@ constexpr const char* to_string(TaskRejectReason r) {
     case TaskRejectReason::kTimedOut: return "timed_out";
     case TaskRejectReason::kCoreRejected: return "core_rejected";
     case TaskRejectReason::kBadArgument: return "bad_argument";
+    case TaskRejectReason::kImplausible: return "implausible";
     case TaskRejectReason::kCount: break;
   }
   return "unknown";

@@ -1,10 +1,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
+#include <cstdio>
+#include <algorithm>
 
 #include "calib/core/earth_orientation.hpp"
 #include "calib/sim/earth.hpp"
 #include "calib/sim/orbit.hpp"
+#include "calib/sim/simulator.hpp"
+#include "calib/sim/scenario.hpp"
 
 using namespace calib;
 using namespace calib::sim;
@@ -125,4 +130,42 @@ TEST(EarthFixed, VelocityMatchesTheDerivativeOfPosition) {
     // approximation is far smaller.
     EXPECT_LT((earth_fixed_state(kEop, orbit, t).V_J - fd).norm(), 2e-3);
   }
+}
+
+// predict_earth_fixed_position (calib/core/earth_orientation.hpp), the task's
+// GPS plausibility model, against the simulator's noise-free GPS states
+// (J2 orbit, IAU 2006/2000A Earth rotation): within 5 cm after 1 s and 1 m
+// after 5 s; a straight line (no gravity, no rotating frame) is metres off.
+TEST(EarthFixedPrediction, FollowsTheSimulatedOrbit) {
+  const calib::sim::ScenarioConfig cfg =
+      calib::sim::noise_free(calib::sim::load_scenario(std::string(CALIB_SIM_SCENARIO_DIR) + "/table3.toml"));
+  const calib::sim::Simulator simulator(cfg);
+  const calib::sim::VariantData v = simulator.run_variant(0);
+  const auto& gps = v.gps;
+  ASSERT_GT(gps.size(), 20u);
+  // Offsets of 1 s and 5 s at the scenario's GPS rate.
+  const double period = gps[1].t_s - gps[0].t_s;
+  ASSERT_GT(period, 0.0);
+  const auto k1 = static_cast<std::size_t>(std::lround(1.0 / period));
+  const auto k5 = static_cast<std::size_t>(std::lround(5.0 / period));
+  ASSERT_GE(k1, 1u);
+  double worst1 = 0.0, worst5 = 0.0, line1 = 1e300;
+  int pairs = 0;
+  for (std::size_t i = 0; i + k5 < gps.size(); ++i) {
+    const double dt1 = gps[i + k1].t_s - gps[i].t_s, dt5 = gps[i + k5].t_s - gps[i].t_s;
+    if (std::abs(dt1 - 1.0) > 1e-6 || std::abs(dt5 - 5.0) > 1e-6) continue;  // across a gap between passes
+    const auto error = [&](std::size_t j, double dt) {
+      return (calib::predict_earth_fixed_position(gps[i].R_J, gps[i].V_J, dt) - gps[j].R_J).norm();
+    };
+    worst1 = std::max(worst1, error(i + k1, dt1));
+    worst5 = std::max(worst5, error(i + k5, dt5));
+    line1 = std::min(line1, (gps[i].R_J + dt1 * gps[i].V_J - gps[i + k1].R_J).norm());
+    ++pairs;
+  }
+  ASSERT_GT(pairs, 10);
+  EXPECT_LT(worst1, 0.05);
+  EXPECT_LT(worst5, 1.0);
+  EXPECT_GT(line1, 2.0);
+  std::printf("[ info ] prediction error: %.3g m after 1 s, %.3g m after 5 s (straight line: >= %.3g m)\n", worst1,
+              worst5, line1);
 }
