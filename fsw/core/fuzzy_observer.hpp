@@ -18,6 +18,14 @@
 // to the factors exactly: U <- Gamma U Gamma^-1 (still unit upper triangular),
 // D <- Gamma^2 D. A state with exactly zero variance (a nuisance switched off)
 // is allowed: its D entry stays zero and it takes no part in the updates.
+//
+// Cost follows the states in use, not the capacity N: the states [0, used())
+// are the only ones with a variance, a mean or a correlation; beyond them U
+// is the identity, D and x are zero (the invariant every member keeps), so a
+// measurement cannot move them and they cannot move it. The scalar update,
+// the copy (operator=) and the projected covariance work on that prefix, and
+// a block renewed past it joins it in O(M). A capacity of 58 with 28 states
+// in use costs what a 28-state filter costs.
 #include <cmath>
 
 #include "calib/core/status.hpp"
@@ -93,8 +101,25 @@ class FuzzyObserverN {
     x_ = x0;
     U_ = U;
     D_ = D;
+    used_ = N;
+    while (used_ > 0 && D_(used_ - 1) == 0.0 && x_(used_ - 1) == 0.0) --used_;
     initialised_ = true;
     return Status::kOk;
+  }
+
+  FuzzyObserverN() = default;
+  FuzzyObserverN(const FuzzyObserverN&) = default;
+  // Copies the states in use only: O(used^2), not O(N^2).
+  FuzzyObserverN& operator=(const FuzzyObserverN& o) {
+    if (this == &o) return *this;
+    const int n = o.used_;
+    if (used_ > n) release(n, used_);
+    x_.head(n) = o.x_.head(n);
+    D_.head(n) = o.D_.head(n);
+    for (int j = 1; j < n; ++j) U_.col(j).head(j) = o.U_.col(j).head(j);
+    used_ = n;
+    initialised_ = o.initialised_;
+    return *this;
   }
 
   // One step of eq. (9) for the measurement y of h^T x. On error the state is
@@ -104,17 +129,23 @@ class FuzzyObserverN {
     if (!h.allFinite() || !std::isfinite(y)) return Status::kNonFinite;
     const Status ps = params.validate();
     if (ps != Status::kOk) return ps;
-    const double z = y - h.dot(x_);  // innovation, the z of eqs. (8), (9)
+    // The states past the prefix have no variance, no mean and no correlation:
+    // whatever h says of them changes nothing (K is zero there, and they add
+    // nothing to h^T x or h^T P h).
+    const int n = used_;
+    const double z = y - h.head(n).dot(x_.head(n));  // innovation, the z of eqs. (8), (9)
 
     // Bierman's scalar measurement update of U and D for variance alpha. D and
     // the running sums a_j depend only on f = U^T h and v = D f, so they are
     // computed and checked first; U is then updated in place (no N x N copy).
-    const VecN f = U_.transpose() * h;
-    const VecN v = D_.cwiseProduct(f);
+    VecN f;
+    unit_upper_transpose_times(h, n, f);
+    VecN v;
     VecN D;
     VecN a_before;  // a_{j-1}
     double a = params.alpha;
-    for (int j = 0; j < N; ++j) {
+    for (int j = 0; j < n; ++j) {
+      v(j) = D_(j) * f(j);
       a_before(j) = a;
       a += f(j) * v(j);
       D(j) = D_(j) * a_before(j) / a;
@@ -122,12 +153,13 @@ class FuzzyObserverN {
     // a = alpha + h^T P- h.
     const double hPh = a - params.alpha;
     const Vec3 g = Vec3::Ones() + params.W * (z * z / (params.beta + hPh));
-    if (!D.allFinite() || (D.array() < 0.0).any() || !std::isfinite(a) || !g.allFinite()) {
+    if (!D.head(n).allFinite() || (D.head(n).array() < 0.0).any() || !std::isfinite(a) || !g.allFinite()) {
       return Status::kSingularGeometry;
     }
+    if (n == 0) return Status::kOk;  // nothing in use: nothing to update
     VecN b;  // ends as P- h
     b(0) = v(0);
-    for (int j = 1; j < N; ++j) {
+    for (int j = 1; j < n; ++j) {
       const double lambda = -f(j) / a_before(j);
       for (int i = 0; i < j; ++i) {
         const double u_old = U_(i, j);
@@ -136,78 +168,147 @@ class FuzzyObserverN {
       }
       b(j) = v(j);
     }
-    const VecN K = b / a;
-    D_ = D;
+    D_.head(n) = D.head(n);
 
     // Inflation of eq. (9), theta only, applied to the factors: only the rows
     // and columns of theta change.
     if ((g.array() != 1.0).any()) {
       VecN gamma = VecN::Ones();
       gamma.template segment<3>(T0) = g;
-      for (int j = 0; j < N; ++j) {
+      for (int j = 0; j < used_; ++j) {
         for (int i = 0; i < j; ++i) U_(i, j) *= gamma(i) / gamma(j);
       }
-      D_ = D_.cwiseProduct(gamma.cwiseProduct(gamma));
+      D_.head(used_) = D_.head(used_).cwiseProduct(gamma.head(used_).cwiseProduct(gamma.head(used_)));
     }
-    x_ += K * z;
+    x_.head(n) += (b.head(n) / a) * z;  // K z, K = P- h / a
     return Status::kOk;
   }
 
   // Replaces the block [i0, i0 + M) by an independent state with mean zero and
   // covariance `prior` (diagonal): the old block is marginalised out. Used for
   // nuisances that are renewed (a new image's tracker error, a new marker).
-  // A leading block (i0 == 0) costs O(N M): the trailing part of U D U^T
-  // depends only on the trailing part of U and D, so the factors are edited in
-  // place. Elsewhere P is rebuilt and refactorised, O(N^3).
+  // O(N M) for a leading block (the trailing part of U D U^T depends only on
+  // the trailing part of U and D) and for a block past the states in use (it
+  // is uncorrelated with all of them); O(used^2 M) in the middle (marginalise).
   template <int M>
   Status renew_block(int i0, const Eigen::Matrix<double, M, 1>& prior_variance) {
     if (!initialised_) return Status::kNotInitialised;
     if (i0 < 0 || i0 + M > N) return Status::kBadParameter;
     if (!prior_variance.allFinite() || (prior_variance.array() < 0.0).any()) return Status::kBadParameter;
+    const bool in_use = i0 < used_;
+    if (used_ < i0 + M) used_ = i0 + M;  // the states joining the prefix are unused: identity, zero
     if (i0 == 0) {
-      U_.template topRows<M>().setZero();
+      U_.template topRows<M>().leftCols(used_).setZero();
       U_.template topLeftCorner<M, M>().setIdentity();
-      D_.template head<M>() = prior_variance;
-      x_.template head<M>().setZero();
-      return Status::kOk;
+    } else if (in_use) {
+      marginalise(i0, i0 + M);
     }
-    MatN P = covariance();
-    P.template middleRows<M>(i0).setZero();
-    P.template middleCols<M>(i0).setZero();
-    P.template block<M, M>(i0, i0) = prior_variance.asDiagonal();
-    MatN U;
-    VecN D;
-    const Status s = ud_factorize<N>(P, U, D);
-    if (s != Status::kOk) return s;
-    U_ = U;
-    D_ = D;
+    D_.template segment<M>(i0) = prior_variance;
     x_.template segment<M>(i0).setZero();
     return Status::kOk;
   }
 
   [[nodiscard]] const VecN& state() const { return x_; }
   [[nodiscard]] Vec3 theta() const { return x_.template segment<3>(T0); }
-  void set_state(const VecN& x) { x_ = x; }
+  void set_state(const VecN& x) {
+    x_ = x;
+    for (int j = N - 1; j >= used_; --j) {
+      if (x(j) != 0.0) {
+        used_ = j + 1;
+        break;
+      }
+    }
+  }
   [[nodiscard]] MatN covariance() const { return U_ * D_.asDiagonal() * U_.transpose(); }
   [[nodiscard]] Mat3 theta_covariance() const {
-    // Rows T0..T0+2 of U D^1/2: no full N x N product.
-    const Eigen::Matrix<double, 3, N> L = U_.template middleRows<3>(T0) * D_.cwiseSqrt().asDiagonal();
+    // Rows T0..T0+2 of U D^1/2 over the states in use: no N x N product.
+    const Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, N> L =
+        U_.template middleRows<3>(T0).leftCols(used_) * D_.head(used_).cwiseSqrt().asDiagonal();
     return L * L.transpose();
+  }
+  // A P A^T as (A U) D (A U)^T over the states in use: O(R used^2), no N x N product.
+  template <int R>
+  [[nodiscard]] Eigen::Matrix<double, R, R> projected_covariance(const Eigen::Matrix<double, R, N>& A) const {
+    const int n = used_;
+    Eigen::Matrix<double, N, R> G;  // (A U)^T, rows [0, n)
+    for (int r = 0; r < R; ++r) {
+      const VecN a = A.row(r).transpose();
+      VecN g;
+      unit_upper_transpose_times(a, n, g);
+      G.col(r).head(n) = g.head(n);
+    }
+    Eigen::Matrix<double, R, R> S;
+    for (int r = 0; r < R; ++r) {
+      for (int c = 0; c <= r; ++c) {
+        S(r, c) = S(c, r) = G.col(r).head(n).cwiseProduct(G.col(c).head(n)).dot(D_.head(n));
+      }
+    }
+    return S;
   }
   [[nodiscard]] const MatN& U() const { return U_; }
   [[nodiscard]] const VecN& D() const { return D_; }
+  [[nodiscard]] int used() const { return used_; }  // states [0, used) take part
   [[nodiscard]] bool initialised() const { return initialised_; }
 
   // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
-    io(s.x_, s.U_, s.D_, s.initialised_);
+    io(s.x_, s.U_, s.D_, s.used_, s.initialised_);
   }
 
  private:
+  // f = U^T h on the states [0, n): U is unit upper triangular.
+  void unit_upper_transpose_times(const VecN& h, int n, VecN& f) const {
+    for (int j = 0; j < n; ++j) f(j) = h(j) + U_.col(j).head(j).dot(h.head(j));
+  }
+
+  // States [from, to) back to unused: identity columns of U, zero D and x.
+  void release(int from, int to) {
+    for (int j = from; j < to; ++j) {
+      U_.col(j).head(j).setZero();
+      D_(j) = 0.0;
+      x_(j) = 0.0;
+    }
+  }
+
+  // Removes the block [b0, b1) (0 < b0 < b1 <= used) from P without touching
+  // the marginal of the other states, leaving the block's states with zero
+  // variance. P = sum_j d_j u_j u_j^T over the columns u_j of U. The columns
+  // after the block lose their block rows (those carry only the block's
+  // correlations); the block's own columns are dropped, but their part above
+  // the block, d_j w_j w_j^T, is part of the leading states' covariance and is
+  // folded into the leading factor by rank-one updates (Agee-Turner), which
+  // leave every other entry of U and D as they are.
+  void marginalise(int b0, int b1) {
+    U_.block(b0, b1, b1 - b0, used_ - b1).setZero();
+    for (int j = b0; j < b1; ++j) {
+      VecN w;
+      w.head(b0) = U_.col(j).head(b0);
+      agee_turner(b0, D_(j), w);
+    }
+    release(b0, b1);
+  }
+
+  // U D U^T + c w w^T on the leading m states, w supported there (Bierman 1977, Agee-Turner).
+  void agee_turner(int m, double c, VecN& w) {
+    for (int j = m - 1; j >= 0 && c > 0.0; --j) {
+      const double s = w(j);
+      if (s == 0.0) continue;  // column j unchanged, w above unchanged
+      const double d = D_(j) + c * s * s;
+      const double beta = c * s / d;
+      c = c * D_(j) / d;
+      D_(j) = d;
+      for (int i = 0; i < j; ++i) {
+        w(i) -= s * U_(i, j);
+        U_(i, j) += beta * w(i);
+      }
+    }
+  }
+
   VecN x_{VecN::Zero()};
   MatN U_{MatN::Identity()};
   VecN D_{VecN::Ones()};
+  int used_{N};
   bool initialised_{false};
 };
 

@@ -10,7 +10,6 @@ namespace calib {
 namespace {
 using VecS = OnboardCalibrator::Observer::VecN;
 using MatS = OnboardCalibrator::Observer::MatN;
-using Mat3S = Eigen::Matrix<double, 3, kOnboardStates>;
 using Slots = std::array<std::uint32_t, kMaxMarkerSlots>;
 
 // The checks of one observation before any state is touched; e_K is its line of sight.
@@ -45,24 +44,62 @@ int least_recently_used(const Slots& last_use) {
   return slot;
 }
 
-// The nuisance columns of the three rows (their meaning and signs: measurement.hpp).
-void add_nuisance_columns(const KnownMarkerSensitivities<3>& sens, int slot, Mat3S& H) {
-  H.middleCols<3>(kTrackerIndex) = sens.tracker;
-  H.middleCols<3>(kGpsIndex) = sens.spacecraft;
-  H.col(kFocalIndex) = sens.focal_scale;
-  if (slot >= 0) H.middleCols<3>(kMarkerIndex + 3 * slot) = sens.marker;
+// The rows y = H x + noise of one marker, projected on the columns of B
+// (E3: the three rows of (11); tangent_basis(e*): the two in the plane
+// orthogonal to e*). H is stored transposed, one contiguous column per row.
+template <int R>
+struct StateRows {
+  Eigen::Matrix<double, kOnboardStates, R> Ht;
+  Eigen::Matrix<double, R, 1> y;
+};
+
+// The linearisation of one pass: the rows of (11) at C_lin and what the
+// nuisance columns need (their meaning and signs: measurement.hpp).
+struct Linearisation {
+  const MarkerObservation& obs;
+  const Vec3& e_K;
+  Mat3 C_lin;
+  KnownMarkerRows rows;
+  Vec3 y;                  // z + H delta: the rows of (11) as measurements of the state
+  double focal_length_m;
+  bool nuisances;
+  int slot;                // the marker's catalogue-error slot, -1 = none
+};
+
+template <int R>
+Status state_rows(const Eigen::Matrix<double, 3, R>& B, const Linearisation& l, StateRows<R>& out) {
+  out.Ht.setZero();
+  out.Ht.template middleRows<3>(kThetaIndex) = (B.transpose() * l.rows.H).transpose();
+  out.y = B.transpose() * l.y;
+  if (!l.nuisances) return Status::kOk;
+  const Vec3 p_K(l.obs.x_m, l.obs.y_m, l.focal_length_m);
+  const Result<KnownMarkerSensitivities<R>> sens =
+      known_marker_sensitivities<R>(B, l.obs.C_JE, l.C_lin, l.e_K, p_K, l.obs.R_J, l.obs.r_J);
+  if (!sens.ok()) return sens.status;
+  out.Ht.template middleRows<3>(kTrackerIndex) = sens.value.tracker.transpose();
+  out.Ht.template middleRows<3>(kGpsIndex) = sens.value.spacecraft.transpose();
+  out.Ht.row(kFocalIndex) = sens.value.focal_scale.transpose();
+  if (l.slot >= 0) out.Ht.template middleRows<3>(kMarkerIndex + 3 * l.slot) = sens.value.marker.transpose();
+  return Status::kOk;
 }
 
-// Normalised innovation squared of the rows y = H x + noise against the prior,
-// in the plane orthogonal to e*: along e* the residual of two unit vectors is
-// -|z|^2/2, second order, and H has no component there (2 degrees of freedom).
-double normalised_innovation(const OnboardCalibrator::Observer& prior, const Mat3S& H, const Vec3& y,
-                             const Vec3& e_model_J, double alpha) {
-  const Eigen::Matrix<double, 3, 2> B = tangent_basis(e_model_J.normalized());
-  const Vec2 innovation = B.transpose() * (y - H * prior.state());
-  const Eigen::Matrix<double, 2, kOnboardStates> HB = B.transpose() * H;
-  const Eigen::Matrix2d S = HB * prior.covariance() * HB.transpose() + alpha * Eigen::Matrix2d::Identity();
+// Normalised innovation squared of the tangent rows against the prior. Along
+// e* the residual of two unit vectors is -|z|^2/2, second order, and H has no
+// component there: the tangent rows carry all of it (2 degrees of freedom).
+double normalised_innovation(const OnboardCalibrator::Observer& prior, const StateRows<2>& t, double alpha) {
+  const Vec2 innovation = t.y - t.Ht.transpose() * prior.state();
+  const Eigen::Matrix2d S = prior.projected_covariance<2>(t.Ht.transpose()) + alpha * Eigen::Matrix2d::Identity();
   return innovation.dot(S.ldlt().solve(innovation));
+}
+
+// Processes the rows one scalar at a time (eq. 9).
+template <int R>
+Status process_rows(const StateRows<R>& rows, const FuzzyObserverParams& params, OnboardCalibrator::Observer& trial) {
+  for (int r = 0; r < R; ++r) {
+    const Status s = trial.update(rows.Ht.col(r), rows.y(r), params);
+    if (s != Status::kOk) return s;
+  }
+  return Status::kOk;
 }
 }  // namespace
 
@@ -139,15 +176,21 @@ Status OnboardCalibrator::update(const MarkerObservation& obs) {
   Vec3 e_K;
   Status s = check_observation(obs, config_.camera, e_K);
   if (s != Status::kOk) return reject(s);
-  // Everything below works on copies; the calibrator changes only on success.
-  Draft draft{observer_, slot_marker_, slot_last_use_, use_clock_};
+  // Everything below works on copies (the scratch members, so that no 27 kB
+  // observer is constructed per update); the calibrator changes only on success.
+  Draft& draft = scratch_draft_;
+  draft.prior = observer_;
+  draft.slot_marker = slot_marker_;
+  draft.slot_last_use = slot_last_use_;
+  draft.use_clock = use_clock_;
+  draft.slot = -1;
+  draft.recycled = false;
   s = renew_nuisances(obs, draft);
   if (s != Status::kOk) return reject(s);
-  Observer trial;
   Passes passes;
-  s = iterate(obs, e_K, draft, trial, passes);
+  s = iterate(obs, e_K, draft, scratch_trial_, passes);
   if (s != Status::kOk) return reject(s);
-  commit(obs, draft, trial, passes);
+  commit(obs, draft, scratch_trial_, passes);
   return Status::kOk;
 }
 
@@ -206,28 +249,25 @@ Status OnboardCalibrator::pass(const MarkerObservation& obs, const Vec3& e_K, co
   const Mat3 C_lin = rot_exp(delta) * C_EK_;
   const Result<KnownMarkerRows> rows = known_marker_rows(obs.C_JE, C_lin, e_K, obs.R_J, obs.r_J);
   if (!rows.ok()) return rows.status;
-  Mat3S H = Mat3S::Zero();
-  H.middleCols<3>(kThetaIndex) = rows.value.H;
-  if (config_.nuisance.any()) {
-    const Vec3 p_K(obs.x_m, obs.y_m, config_.camera.focal_length_m);
-    const Result<KnownMarkerSensitivities<3>> sens =
-        known_marker_sensitivities<3>(Mat3::Identity(), obs.C_JE, C_lin, e_K, p_K, obs.R_J, obs.r_J);
-    if (!sens.ok()) return sens.status;
-    add_nuisance_columns(sens.value, d.slot, H);
-  }
-  // y = H x + noise: the rows as measurements of the state, whose theta part
-  // has its prior centred at zero (the current C_EK_).
-  const Vec3 y = rows.value.z + rows.value.H * delta;
+  // The theta part of the state has its prior centred at zero (the current C_EK_).
+  const Linearisation l{obs,  e_K, C_lin, rows.value, rows.value.z + rows.value.H * delta, config_.camera.focal_length_m,
+                        config_.nuisance.any(), d.slot};
+  StateRows<2> tangent;
+  Status s = state_rows<2>(tangent_basis(rows.value.e_model_J.normalized()), l, tangent);
+  if (s != Status::kOk) return s;
   if (first && config_.gate_nis > 0.0 &&
-      !(normalised_innovation(d.prior, H, y, rows.value.e_model_J, config_.observer.alpha) <= config_.gate_nis)) {
+      !(normalised_innovation(d.prior, tangent, config_.observer.alpha) <= config_.gate_nis)) {
     return Status::kInnovationGate;
   }
   trial = d.prior;
-  for (int r = 0; r < 3; ++r) {
-    const Status s = trial.update(H.row(r).transpose(), y(r), config_.observer);
-    if (s != Status::kOk) return s;
-  }
-  return Status::kOk;
+  // With W = 0 the two tangent rows give the same update as the three rows of
+  // (11) (the noise alpha I is isotropic) for two thirds of the work. The
+  // paper's inflation acts row by row, so with W > 0 its three rows are kept.
+  if ((config_.observer.W.array() == 0.0).all()) return process_rows<2>(tangent, config_.observer, trial);
+  StateRows<3> three;
+  s = state_rows<3>(Mat3::Identity(), l, three);
+  if (s != Status::kOk) return s;
+  return process_rows<3>(three, config_.observer, trial);
 }
 
 void OnboardCalibrator::commit(const MarkerObservation& obs, const Draft& d, Observer& trial, const Passes& p) {

@@ -131,9 +131,9 @@ class OnboardCalibrator {
   // What one update changes, built on copies: committed only on success.
   struct Draft {
     Observer prior;  // the observer with this observation's nuisance blocks renewed
-    std::array<std::uint32_t, kMaxMarkerSlots> slot_marker;
-    std::array<std::uint32_t, kMaxMarkerSlots> slot_last_use;
-    std::uint32_t use_clock;
+    std::array<std::uint32_t, kMaxMarkerSlots> slot_marker{};
+    std::array<std::uint32_t, kMaxMarkerSlots> slot_last_use{};
+    std::uint32_t use_clock{0};
     int slot{-1};           // the marker's catalogue-error slot, -1 = none
     bool recycled{false};   // the slot was taken from another marker
   };
@@ -163,6 +163,9 @@ class OnboardCalibrator {
   std::array<std::uint32_t, kMaxMarkerSlots> slot_marker_{};
   std::array<std::uint32_t, kMaxMarkerSlots> slot_last_use_{};  // 0 = free
   bool initialised_{false};
+  // Working copies of one update (not state: update() overwrites them first).
+  Draft scratch_draft_{};
+  Observer scratch_trial_{};
 };
 
 }  // namespace calib

@@ -1,7 +1,7 @@
 # Google Benchmark: speed is measured here, never asserted in unit tests.
 find_package(benchmark REQUIRED)
 add_executable(bench_core bench_core.cpp)
-target_link_libraries(bench_core PRIVATE calib_core calib_sim benchmark::benchmark)
+target_link_libraries(bench_core PRIVATE calib_core calib_task calib_sim benchmark::benchmark)
 target_include_directories(bench_core PRIVATE ${CMAKE_SOURCE_DIR}/tests/core)
 
 # Latency over loopback DDS: calib-task spawned, the sim side in-process, and

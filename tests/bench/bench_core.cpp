@@ -2,10 +2,12 @@
 //   ./build/tests/bench/bench_core --benchmark_repetitions=5
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <vector>
 
 #include "calib/core/fuzzy_observer.hpp"
 #include "calib/core/onboard_calibrator.hpp"
+#include "calib/task/onboard_tuning.hpp"
 #include "synthetic.hpp"
 
 using namespace calib;
@@ -38,6 +40,48 @@ void BM_OnboardUpdate(benchmark::State& state) {
   state.counters["iterations_last"] = cal.counters().last_iterations;
 }
 BENCHMARK(BM_OnboardUpdate)->Arg(1)->Arg(6);
+
+// The flight filter as calib-task runs it on Table 3 (make_onboard_config:
+// tracker, GPS, focal and catalogue nuisances, 6 iterations, the innovation
+// gate), with range(0) markers in view, each in its own catalogue-error slot.
+// The slots are filled by a first pass over the scene; the timed updates then
+// cycle through the images with every slot in use (the markers' centroids
+// are exact, so the iteration count is the converged one, 2).
+void BM_OnboardUpdateFlight(benchmark::State& state) {
+  const int markers = static_cast<int>(state.range(0));
+  const auto s = synth::make_scene(Vec3(1.0, -0.7, 1.5) * 10.0 * kRadPerArcmin, 12, 50e3, 5e3, 16);
+  std::vector<MarkerObservation> obs;
+  for (int i = 0; i < static_cast<int>(s.images.size()); ++i) {
+    for (int m = 0; m < markers; ++m) {
+      MarkerObservation o = synth::observation(s, i, m);
+      o.image_id = static_cast<std::uint32_t>(i + 1);
+      o.marker_id = static_cast<std::uint32_t>(m + 1);
+      obs.push_back(o);
+    }
+  }
+  SensorNoise noise;  // Table 3 (sim/scenarios/table3.toml)
+  noise.star_tracker_sigma_rad = Vec3(5.0, 5.0, 12.0) * kRadPerArcsec;
+  noise.gps_sigma_m = 3.0;
+  noise.catalogue_sigma_m = 1.0 / std::sqrt(3.0);
+  noise.image_sigma_m = 9e-6 / std::sqrt(3.0);
+  noise.focal_rel_sigma = 0.0025;
+  const OnboardConfig c = make_onboard_config(noise, s.camera, Mat3::Identity());
+  OnboardCalibrator cal;
+  cal.init(c);
+  for (const MarkerObservation& o : obs) cal.update(o);
+  std::uint32_t image_offset = 100;  // later rounds are new images of the same markers
+  size_t k = 0;
+  for (auto _ : state) {
+    MarkerObservation o = obs[k % obs.size()];
+    o.image_id += image_offset;
+    benchmark::DoNotOptimize(cal.update(o));
+    if (++k % obs.size() == 0) image_offset += 100;
+  }
+  state.counters["accepted"] = cal.counters().accepted;
+  state.counters["rejected"] = cal.counters().rejected_total;
+  state.counters["iterations_last"] = cal.counters().last_iterations;
+}
+BENCHMARK(BM_OnboardUpdateFlight)->Arg(2)->Arg(4)->Arg(8)->Arg(16);
 
 void BM_ObserverScalarStep(benchmark::State& state) {
   FuzzyObserver obs;

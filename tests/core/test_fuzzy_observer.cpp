@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "calib/core/fuzzy_observer.hpp"
+#include "calib/core/measurement.hpp"
 #include "calib/sim/random.hpp"
 
 using namespace calib;
@@ -248,4 +249,150 @@ TEST(FuzzyObserver, LeadingBlockRenewalEqualsTheGeneralFormula) {
   EXPECT_EQ(Vec3(obs.state().head<3>()), Vec3::Zero());
   const Mat3 dth = obs.theta_covariance() - Mat3(before.bottomRightCorner<3, 3>());
   EXPECT_LT(dth.cwiseAbs().maxCoeff(), 1e-12);
+}
+
+namespace {
+
+template <int N>
+Eigen::Matrix<double, N, N> random_spd_n(sim::Rng& rng) {
+  Eigen::Matrix<double, N, N> A;
+  for (int k = 0; k < N * N; ++k) A.data()[k] = rng.normal();
+  return A * A.transpose() + Eigen::Matrix<double, N, N>::Identity();
+}
+
+template <int N>
+Eigen::Matrix<double, N, 1> random_vector(sim::Rng& rng) {
+  Eigen::Matrix<double, N, 1> v;
+  for (int k = 0; k < N; ++k) v(k) = rng.normal();
+  return v;
+}
+
+template <int N, int T0>
+double max_rel(const FuzzyObserverN<N, T0>& o, const Eigen::Matrix<double, N, N>& P) {
+  return (o.covariance() - P).cwiseAbs().maxCoeff() / P.cwiseAbs().maxCoeff();
+}
+
+}  // namespace
+
+TEST(FuzzyObserver, MiddleBlockRenewalEqualsTheGeneralFormula) {
+  // A block in the middle of the states in use: marginalised by rank-one
+  // updates of the leading factor, against the covariance edited and refactorised.
+  sim::Rng rng(17);
+  constexpr int N = 12;
+  FuzzyObserverN<N, 0> obs;
+  ASSERT_EQ(obs.reset(random_vector<N>(rng), random_spd_n<N>(rng)), Status::kOk);
+  for (int i = 0; i < 8; ++i) {
+    ASSERT_EQ(obs.update(random_vector<N>(rng), rng.normal(), FuzzyObserverParams{0.1, 1.0, Vec3::Zero()}), Status::kOk);
+  }
+  const Eigen::Matrix<double, N, N> before = obs.covariance();
+  const Eigen::Matrix<double, N, 1> x_before = obs.state();
+  ASSERT_EQ(obs.used(), N);
+  ASSERT_EQ(obs.renew_block<3>(5, Vec3(0.5, 0.0, 2.0)), Status::kOk);
+  Eigen::Matrix<double, N, N> expect = before;
+  expect.middleRows<3>(5).setZero();
+  expect.middleCols<3>(5).setZero();
+  expect.block<3, 3>(5, 5) = Vec3(0.5, 0.0, 2.0).asDiagonal();
+  EXPECT_LT(max_rel(obs, expect), 1e-13);
+  Eigen::Matrix<double, N, 1> x_expect = x_before;
+  x_expect.segment<3>(5).setZero();
+  EXPECT_EQ(obs.state(), x_expect);
+  // Still a U-D factor: unit upper triangular U, D >= 0.
+  EXPECT_EQ(obs.U().diagonal(), (Eigen::Matrix<double, N, 1>::Ones()));
+  EXPECT_TRUE(obs.U().template triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0));
+  EXPECT_GE(obs.D().minCoeff(), 0.0);
+  EXPECT_EQ(obs.used(), N);
+}
+
+TEST(FuzzyObserver, StatesPastThoseInUseCostNothingAndChangeNothing) {
+  // 5 of 12 states in use: the filter is the 5-state filter, bit for bit,
+  // whatever h says of the other 7; a block renewed past them joins exactly.
+  sim::Rng rng(18);
+  FuzzyObserverN<12, 0> big;
+  FuzzyObserverN<5, 0> small;
+  const Eigen::Matrix<double, 5, 5> P5 = random_spd_n<5>(rng);
+  Eigen::Matrix<double, 12, 12> P12 = Eigen::Matrix<double, 12, 12>::Zero();
+  P12.topLeftCorner<5, 5>() = P5;
+  const Eigen::Matrix<double, 5, 1> x5 = random_vector<5>(rng);
+  Eigen::Matrix<double, 12, 1> x12 = Eigen::Matrix<double, 12, 1>::Zero();
+  x12.head<5>() = x5;
+  ASSERT_EQ(big.reset(x12, P12), Status::kOk);
+  ASSERT_EQ(small.reset(x5, P5), Status::kOk);
+  EXPECT_EQ(big.used(), 5);
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Matrix<double, 12, 1> h = random_vector<12>(rng);
+    const double y = rng.normal();
+    ASSERT_EQ(big.update(h, y, FuzzyObserverParams{0.1, 1.0, Vec3::Zero()}), Status::kOk);
+    ASSERT_EQ(small.update(h.head<5>(), y, FuzzyObserverParams{0.1, 1.0, Vec3::Zero()}), Status::kOk);
+  }
+  EXPECT_EQ(big.used(), 5);
+  using V5 = Eigen::Matrix<double, 5, 1>;
+  using M5 = Eigen::Matrix<double, 5, 5>;
+  EXPECT_EQ(V5(big.state().head<5>()), small.state());
+  EXPECT_EQ(M5(big.covariance().topLeftCorner<5, 5>()), small.covariance());
+  EXPECT_TRUE(big.covariance().rightCols<7>().isZero(0.0));
+  const Eigen::Matrix<double, 12, 12> before = big.covariance();
+  ASSERT_EQ(big.renew_block<3>(8, Vec3(1.0, 2.0, 3.0)), Status::kOk);
+  EXPECT_EQ(big.used(), 11);
+  Eigen::Matrix<double, 12, 12> expect = before;
+  expect.block<3, 3>(8, 8) = Vec3(1.0, 2.0, 3.0).asDiagonal();
+  EXPECT_EQ(big.covariance(), expect);
+}
+
+TEST(FuzzyObserver, CopyCarriesTheStatesInUseAndClearsTheRest) {
+  sim::Rng rng(19);
+  constexpr int N = 10;
+  FuzzyObserverN<N, 0> wide;
+  FuzzyObserverN<N, 0> narrow;
+  ASSERT_EQ(wide.reset(random_vector<N>(rng), random_spd_n<N>(rng)), Status::kOk);
+  Eigen::Matrix<double, N, N> P = Eigen::Matrix<double, N, N>::Zero();
+  P.topLeftCorner<4, 4>() = random_spd_n<4>(rng);
+  Eigen::Matrix<double, N, 1> x = Eigen::Matrix<double, N, 1>::Zero();
+  x.head<4>() = random_vector<4>(rng);
+  ASSERT_EQ(narrow.reset(x, P), Status::kOk);
+  ASSERT_EQ(narrow.used(), 4);
+  FuzzyObserverN<N, 0> copy = wide;  // all N in use
+  copy = narrow;                     // back to 4: the other 6 cleared
+  EXPECT_EQ(copy.used(), 4);
+  EXPECT_EQ(copy.U(), narrow.U());
+  EXPECT_EQ(copy.D(), narrow.D());
+  EXPECT_EQ(copy.state(), narrow.state());
+  EXPECT_EQ(copy.covariance(), narrow.covariance());
+}
+
+TEST(FuzzyObserver, ProjectedCovarianceIsAPAt) {
+  sim::Rng rng(20);
+  constexpr int N = 9;
+  FuzzyObserverN<N, 0> obs;
+  Eigen::Matrix<double, N, N> P = Eigen::Matrix<double, N, N>::Zero();
+  P.topLeftCorner<7, 7>() = random_spd_n<7>(rng);  // two unused states
+  ASSERT_EQ(obs.reset(Eigen::Matrix<double, N, 1>::Zero(), P), Status::kOk);
+  Eigen::Matrix<double, 2, N> A;
+  for (int k = 0; k < 2 * N; ++k) A.data()[k] = rng.normal();
+  const Eigen::Matrix2d expect = A * obs.covariance() * A.transpose();
+  EXPECT_LT((obs.projected_covariance<2>(A) - expect).cwiseAbs().maxCoeff(), 1e-13 * expect.cwiseAbs().maxCoeff());
+}
+
+TEST(FuzzyObserver, TwoTangentRowsEqualTheThreeRowsOfAUnitVectorResidual) {
+  // The onboard filter (W = 0) processes a marker's rows projected on the plane
+  // orthogonal to e*: with isotropic noise alpha this is the same update as the
+  // three rows of (11), since H has no component along e*.
+  sim::Rng rng(21);
+  constexpr int N = 8;
+  FuzzyObserverN<N, 0> three;
+  ASSERT_EQ(three.reset(Eigen::Matrix<double, N, 1>::Zero(), random_spd_n<N>(rng) * 1e-6), Status::kOk);
+  FuzzyObserverN<N, 0> two = three;
+  const FuzzyObserverParams p{1e-10, 1e-10, Vec3::Zero()};
+  for (int m = 0; m < 30; ++m) {
+    const Vec3 e = random_vector<3>(rng).normalized();
+    const Eigen::Matrix<double, 3, 2> B = tangent_basis(e);
+    Eigen::Matrix<double, 2, N> Ht;
+    for (int k = 0; k < 2 * N; ++k) Ht.data()[k] = rng.normal();
+    const Eigen::Matrix<double, 3, N> H3 = B * Ht;  // no component along e
+    const Vec2 yt = random_vector<2>(rng) * 1e-5;
+    const Vec3 y3 = B * yt - 0.5 * yt.squaredNorm() * e;  // the second-order residual along e*
+    for (int r = 0; r < 3; ++r) ASSERT_EQ(three.update(H3.row(r).transpose(), y3(r), p), Status::kOk);
+    for (int r = 0; r < 2; ++r) ASSERT_EQ(two.update(Ht.row(r).transpose(), yt(r), p), Status::kOk);
+  }
+  EXPECT_LT((two.state() - three.state()).norm(), 1e-12 * three.state().norm());
+  EXPECT_LT(max_rel(two, three.covariance()), 1e-12);
 }
