@@ -5,6 +5,7 @@
 //   export       one simulated variant written as a data set (docs/data-format.md)
 //   solve        calibration from a data set: estimates, covariance, chi-square, residuals, outliers
 //   monitor      the DDS monitor/logger of the SIL rig (ground/dds)
+//   record       a rig run recorded from DDS as a data set (ground/dds)
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
@@ -28,6 +29,7 @@
 #include "calib/sim/scenario.hpp"
 #ifdef CALIB_HAVE_MONITOR
 #include "calib/ground/dds/monitor_command.hpp"
+#include "calib/ground/dds/recorder_command.hpp"
 #endif
 
 
@@ -355,7 +357,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.footer(
       "Exit codes (the same convention as calib-sim and calib-task): 0 success, 1 error (a bad scenario file\n"
-      "or data set, I/O, a failed plot), 2 bad arguments; 'monitor --help' lists the monitor's own.");
+      "or data set, I/O, a failed plot), 2 bad arguments; 'monitor --help' and 'record --help' list their own.");
   PaperCommand paper;
   add_paper_command(app, paper);
   MonteCarloCommand montecarlo;
@@ -369,6 +371,8 @@ int main(int argc, char** argv) {
 #ifdef CALIB_HAVE_MONITOR
   // calib-ground monitor: subscribes to the calibration topics (ground/dds).
   MonitorCommand monitor(app);
+  // calib-ground record: a rig run from DDS as a data set (ground/dds).
+  RecordCommand record(app);
 #endif
 
   try {
@@ -380,6 +384,7 @@ int main(int argc, char** argv) {
     if (*paper.command) return run_paper(paper);
 #ifdef CALIB_HAVE_MONITOR
     if (monitor.parsed()) return monitor.run();
+    if (record.parsed()) return record.run();
 #endif
     if (*convergence.command) return run_convergence_command(convergence);
     if (*montecarlo.command) return run_montecarlo(montecarlo);

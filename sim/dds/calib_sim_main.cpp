@@ -48,6 +48,7 @@ struct Options {
   double ack_timeout_s{10.0};
   double discovery_timeout_s{30.0};
   int wait_monitors{0};
+  int wait_recorders{0};
   double linger_s{0.0};
   int progress_every{200};
   bool quiet{false};
@@ -176,6 +177,7 @@ int play_ticks(const Options& o, const sil::SilRun& run, sil::LockStepPlayer& pl
 
 int play(const Options& o, const sil::SilRun& run) {
   sil::LockStepPlayer player(o.domain, o.security_dir, self_exe());
+  player.set_wait_recorders(o.wait_recorders);
   dds::SignalWatcher signals;
   signals.start(player.guard());
   const std::uint32_t run_id = player.start_run(run);
@@ -237,6 +239,10 @@ int main(int argc, char** argv) {
       ->check(sim::finite_in(0.1, 3600.0))->capture_default_str();
   app.add_option("--wait-monitors", o.wait_monitors,
                  "Also wait until calib-task's estimate writer has matched this many readers")
+      ->check(CLI::Range(0, 64))->capture_default_str();
+  app.add_option("--wait-recorders", o.wait_recorders,
+                 "Also wait until every sensor and tick writer has matched this many readers besides calib-task's "
+                 "(calib-ground record: a recorder must not miss the first samples)")
       ->check(CLI::Range(0, 64))->capture_default_str();
   app.add_option("--linger-s", o.linger_s, "Keep the transient-local truth available this long after the run")
       ->check(sim::finite_in(0.0, 3600.0))->capture_default_str();

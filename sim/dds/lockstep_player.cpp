@@ -61,6 +61,7 @@ struct LockStepPlayer::Impl {
   std::uint32_t resume_seq{0};
   std::size_t resumes{0};
   std::uint32_t estimate_readers{0};
+  int recorders{0};  // readers of every sensor and tick writer besides calib-task's
 
   int domain;
   std::string security_dir;
@@ -144,8 +145,8 @@ struct LockStepPlayer::Impl {
   }
 
   bool writers_matched() const {
-    return w_tick.writer.matched() > 0 && all_inputs([&]<class S>(std::type_identity<S>) {
-      return std::get<Output<S>>(outputs).port.writer.matched() > 0;
+    return w_tick.writer.matched() > recorders && all_inputs([&]<class S>(std::type_identity<S>) {
+      return std::get<Output<S>>(outputs).port.writer.matched() > recorders;
     });
   }
 
@@ -248,8 +249,12 @@ LockStepPlayer::Wait LockStepPlayer::wait_ready(double timeout_s, int monitors, 
 std::string LockStepPlayer::readiness() const {
   const Impl& d = *d_;
   return std::string("ready ack: ") + (d.ready ? "yes" : "no") + ", writers matched: " +
-         (d.writers_matched() ? "yes" : "no") + ", monitors seen by the task: " + std::to_string(d.estimate_readers);
+         (d.writers_matched() ? "yes" : "no") + " (readers wanted per writer: " + std::to_string(1 + d.recorders) +
+         ", the task's and " + std::to_string(d.recorders) + " recorder(s)), monitors seen by the task: " +
+         std::to_string(d.estimate_readers);
 }
+
+void LockStepPlayer::set_wait_recorders(int recorders) { d_->recorders = recorders; }
 
 bool LockStepPlayer::publish_samples(std::size_t k) {
   Impl& d = *d_;

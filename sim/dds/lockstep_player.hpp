@@ -52,6 +52,10 @@ class LockStepPlayer {
   // that many readers (from its health).
   Wait wait_ready(double timeout_s, int monitors = 0, const dds::SignalWatcher* signals = nullptr);
   [[nodiscard]] std::string readiness() const;  // for error messages
+  // wait_ready and wait_matched also wait until every sensor and tick writer
+  // has matched this many readers besides calib-task's: recorders
+  // (calib-ground record), which must not miss the first samples of a run.
+  void set_wait_recorders(int recorders);
 
   [[nodiscard]] std::size_t tick_count() const;
   // The samples sim::deliver_until gives for tick k (0-based), in its order.

@@ -21,3 +21,23 @@ gtest_discover_tests(test_e2e
     TIMEOUT 120
     LABELS e2e
     ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+
+# calib-ground record: the recorder's logic in-process, and record -> replay over
+# DDS bit-identical to the live run (docs/data-format.md "Recording a rig run").
+add_executable(test_record test_record.cpp)
+target_link_libraries(test_record PRIVATE calib_ground_dds calib_sil calib_ground calib_dds GTest::gtest_main)
+target_include_directories(test_record PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(test_record PRIVATE
+  CALIB_TASK_EXE="$<TARGET_FILE:calib-task>"
+  CALIB_SIM_EXE="$<TARGET_FILE:calib-sim>"
+  CALIB_GROUND_EXE="$<TARGET_FILE:calib-ground>"
+  CALIB_E2E_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/out")
+target_compile_options(test_record PRIVATE ${CALIB_WARNINGS})
+add_dependencies(test_record calib-task calib-sim calib-ground)
+gtest_discover_tests(test_record
+  DISCOVERY_TIMEOUT 60
+  TEST_PREFIX "e2e."
+  PROPERTIES
+    TIMEOUT 120
+    LABELS e2e
+    ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
