@@ -40,6 +40,7 @@ calib_man_page(calib-ground-montecarlo calib-ground montecarlo "Monte Carlo of a
 calib_man_page(calib-ground-convergence calib-ground convergence "one variant's onboard convergence with +-3 sigma from P")
 if(TARGET calib_ground_dds)
   calib_man_page(calib-ground-monitor calib-ground monitor "the DDS monitor and logger of the calibration rig")
+  calib_man_page(calib-ground-record calib-ground record "record a rig run from DDS as a data set that replays it bit for bit")
 endif()
 add_custom_target(calib_man_pages ALL DEPENDS ${CALIB_MAN_PAGES})
 install(FILES ${CALIB_MAN_PAGES} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)

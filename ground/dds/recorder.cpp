@@ -34,9 +34,10 @@ class Recorder {
     const std::string ended = wait_for_the_end();
     signals_.stop();
     if (ended != "end_of_run") {
+      std::printf("samples per topic:\n%s", rec_.report(false).c_str());
+      std::fflush(stdout);
       std::fprintf(stderr, "calib-ground record: no complete run (%s); still missing: %s; nothing written\n",
                    ended.c_str(), rec_.missing().c_str());
-      std::printf("samples per topic:\n%s", rec_.report(false).c_str());
       return 2;
     }
     return write();
@@ -113,8 +114,9 @@ class Recorder {
     char run[16];
     std::snprintf(run, sizeof run, "0x%08x", rec_.run_id());
     if (!refused.empty()) {
-      std::fprintf(stderr, "calib-ground record: run %s refused, not written as a data set:\n%s", run, refused.c_str());
       std::printf("samples per topic:\n%s", rec_.report(false).c_str());
+      std::fflush(stdout);
+      std::fprintf(stderr, "calib-ground record: run %s refused, not written as a data set:\n%s", run, refused.c_str());
       return 3;
     }
     std::printf("calib-ground record: run %s recorded in %s: %s; %zu ticks, the ones calib-sim --replay plays\n", run,

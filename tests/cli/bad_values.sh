@@ -26,6 +26,7 @@ for v in nan inf -inf 1e400; do
   expect_refused --linger-s "$SIM" --linger-s "$v"
   expect_refused --realtime-factor "$SIM" --realtime-factor "$v"
   expect_refused --timeout "$GROUND" monitor --timeout "$v"
+  expect_refused --timeout "$GROUND" record --out "$OUT/rec" --timeout "$v"
   for o in --idle-timeout-s --stall-s --sample-wait-s --health-period-s --linger-s; do
     expect_refused "$o" "$TASK" "$o" "$v"
   done
@@ -45,6 +46,9 @@ expect_refused --runs "$GROUND" paper --table 3 --runs 0
 expect_refused --domain "$TASK" --domain -1
 expect_refused --domain "$SIM" --domain 231
 expect_refused --domain "$GROUND" monitor --domain 231
+expect_refused --domain "$GROUND" record --out "$OUT/rec" --domain 231
+expect_refused --out "$GROUND" record --domain 7
+expect_refused --wait-recorders "$SIM" --wait-recorders -1
 # The same options as --name=value are taken: idle timeout, exit 3.
 timeout 20 "$TASK" --domain=7 --idle-timeout-s=0.3 --quiet >"$OUT/out" 2>"$OUT/err"
 rc=$?
