@@ -84,7 +84,8 @@ void record_invocation(int argc, const char* const* argv) {
   for (int i = 0; i < argc; ++i) {
     const std::string a = argv[i] != nullptr ? argv[i] : "";
     if (i == 0) inv.program = a.substr(a.find_last_of('/') + 1);
-    inv.command_line += (i == 0 ? "" : " ") + shell_quoted(a);
+    if (i > 0) inv.command_line += ' ';
+    inv.command_line += shell_quoted(a);  // (not " " + ...: GCC 12 -O3 warns, -Wrestrict, a known false positive)
   }
 }
 

@@ -2,20 +2,57 @@
 
 #include <erfa.h>
 
+#include <cmath>
+
 namespace calib {
 
-Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s) {
-  constexpr double kSecPerDay = 86400.0;
-  const double utc2 = t_s / kSecPerDay;
-  const double tt2 = utc2 + (eop.tai_minus_utc_s + 32.184) / kSecPerDay;
-  const double ut12 = utc2 + eop.ut1_minus_utc_s / kSecPerDay;
-  double r[3][3];
-  eraC2t06a(eop.epoch_jd_utc, tt2, eop.epoch_jd_utc, ut12, eop.xp_rad, eop.yp_rad, r);
+namespace {
+constexpr double kSecPerDay = 86400.0;
+
+// The two-part dates ERFA takes: the epoch's JD and the day fraction since it.
+double tt_fraction(const EarthOrientationParams& eop, double t_s) {
+  return t_s / kSecPerDay + (eop.tai_minus_utc_s + 32.184) / kSecPerDay;
+}
+double ut1_fraction(const EarthOrientationParams& eop, double t_s) {
+  return t_s / kSecPerDay + eop.ut1_minus_utc_s / kSecPerDay;
+}
+
+Mat3 from_erfa(const double r[3][3]) {
   Mat3 C;
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) C(i, j) = r[i][j];
   }
   return C;
+}
+}  // namespace
+
+Mat3 celestial_to_intermediate(const EarthOrientationParams& eop, double t_s) {
+  double q[3][3];
+  eraC2i06a(eop.epoch_jd_utc, tt_fraction(eop, t_s), q);
+  return from_erfa(q);
+}
+
+// The steps of eraC2t06a after its eraC2i06a, in its order.
+Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s, const Mat3& Q) {
+  double q[3][3];
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) q[i][j] = Q(i, j);
+  }
+  const double era = eraEra00(eop.epoch_jd_utc, ut1_fraction(eop, t_s));
+  const double sp = eraSp00(eop.epoch_jd_utc, tt_fraction(eop, t_s));
+  double rpom[3][3];
+  eraPom00(eop.xp_rad, eop.yp_rad, sp, rpom);
+  double r[3][3];
+  eraC2tcio(q, era, rpom, r);
+  return from_erfa(r);
+}
+
+Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s) {
+  return itrs_from_gcrs(eop, t_s, celestial_to_intermediate(eop, t_s));
+}
+
+double precession_nutation_grid_time(double t_s) {
+  return std::floor(t_s / kPrecessionNutationStepS) * kPrecessionNutationStepS;
 }
 
 Vec3 predict_earth_fixed_position(const Vec3& R_J, const Vec3& V_J, double dt_s) {

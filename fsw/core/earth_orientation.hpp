@@ -22,8 +22,25 @@ struct EarthOrientationParams {
   }
 };
 
-// C_JI at sim time t_s (seconds since the epoch).
+// C_JI at sim time t_s (seconds since the epoch): ERFA's eraC2t06a, bit for bit.
 Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s);
+
+// The two parts of C_JI = W R3(ERA) Q: Q, GCRS to the celestial intermediate
+// system (precession-nutation, IAU 2006/2000A: the 1365-term nutation series,
+// ~95 % of the cost), and the rest at t_s (Earth rotation angle, polar motion).
+// itrs_from_gcrs(eop, t, celestial_to_intermediate(eop, t)) equals itrs_from_gcrs(eop, t).
+Mat3 celestial_to_intermediate(const EarthOrientationParams& eop, double t_s);
+Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s, const Mat3& Q);
+
+// Onboard, Q is evaluated on a grid of this step and held between grid points
+// (precession_nutation_grid_time): Q moves by at most ~0.02 mas/s (precession
+// ~0.0016 mas/s, the 13.7-day nutation term ~0.001 mas/s, and the short-period terms),
+// so a 60 s hold errs by well under 1 mas against the tracker's 5 arcsec; the test
+// EarthOrientation.HeldPrecessionNutationErrsBelowAMilliarcsecond measures it over a day.
+inline constexpr double kPrecessionNutationStepS = 60.0;
+// The grid point whose Q serves time t_s: a function of t_s alone, so the
+// result does not depend on what was evaluated before (replay, restart).
+double precession_nutation_grid_time(double t_s);
 
 // Earth's rotation rate used to map inertial to Earth-fixed velocity, rad/s.
 inline constexpr double kEarthRotationRate = 7.292115146706979e-5;

@@ -107,6 +107,31 @@ class FuzzyObserverN {
     return Status::kOk;
   }
 
+  // Starts with no state in use (every variance and mean zero); add_block()
+  // then gives the states their priors. Unlike reset(), no N x N temporary.
+  void clear() {
+    release(0, used_);
+    used_ = 0;
+    initialised_ = true;
+  }
+
+  // Gives the states [i0, i0 + M), past those in use, the prior covariance P
+  // (symmetric positive semidefinite, see ud_factorize), independent of the
+  // others, mean zero. The same factor as reset() with P in that block.
+  template <int M>
+  Status add_block(int i0, const Eigen::Matrix<double, M, M>& P) {
+    if (!initialised_) return Status::kNotInitialised;
+    if (i0 < used_ || i0 + M > N) return Status::kBadParameter;
+    Eigen::Matrix<double, M, M> U;
+    Eigen::Matrix<double, M, 1> D;
+    const Status s = ud_factorize<M>(P, U, D);
+    if (s != Status::kOk) return s;
+    U_.template block<M, M>(i0, i0) = U;
+    D_.template segment<M>(i0) = D;
+    used_ = i0 + M;
+    return Status::kOk;
+  }
+
   FuzzyObserverN() = default;
   FuzzyObserverN(const FuzzyObserverN&) = default;
   // Copies the states in use only: O(used^2), not O(N^2).

@@ -143,16 +143,18 @@ Status OnboardConfig::validate() const {
 Status OnboardCalibrator::init(const OnboardConfig& config) {
   const Status s = config.validate();
   if (s != Status::kOk) return s;
-  MatS P = MatS::Zero();
-  P.block<3, 3>(kThetaIndex, kThetaIndex) = config.P0;
-  P(kFocalIndex, kFocalIndex) = config.nuisance.focal_rel_sigma * config.nuisance.focal_rel_sigma;
-  // Tracker, GPS and marker states start switched off; an image or a marker renews them.
-  Observer obs;
-  const Status r = obs.reset(VecS::Zero(), P);
-  if (r != Status::kOk) return r;
+  // Tracker, GPS and marker states start switched off; an image or a marker
+  // renews them. Built in place (validate() has checked P0): no 58 x 58 temporary
+  // on the stack.
+  observer_.clear();
+  Status r = observer_.add_block<3>(kThetaIndex, config.P0);
+  if (r == Status::kOk && config.nuisance.focal_rel_sigma > 0.0) {
+    const double var = config.nuisance.focal_rel_sigma * config.nuisance.focal_rel_sigma;
+    r = observer_.add_block<1>(kFocalIndex, Eigen::Matrix<double, 1, 1>::Constant(var));
+  }
+  if (r != Status::kOk) return r;  // not reached: validate() accepted P0 and the sigmas
   config_ = config;
   C_EK_ = config.C_EK_model;
-  observer_ = obs;
   counters_ = OnboardCounters{};
   have_image_ = false;
   image_id_ = 0;

@@ -76,12 +76,12 @@ void CalibrationTask::forget_state() {
 Status CalibrationTask::init(const TaskConfig& config) {
   const Status s = config.validate();
   if (s != Status::kOk) return s;
-  OnboardCalibrator fresh{};
-  const Status cs = fresh.init(config.onboard);
+  // In place (no 80 kB calibrator on the stack): init() validates before it
+  // changes anything, so a refused configuration leaves the task as it was.
+  const Status cs = calibrator_.init(config.onboard);
   if (cs != Status::kOk) return cs;
 
   config_ = config;
-  calibrator_ = fresh;
   order_ = PerInput<InputOrder>{};
   for (auto& tracker : trackers_) tracker.clear();
   gps_.clear();
@@ -91,6 +91,7 @@ Status CalibrationTask::init(const TaskConfig& config) {
   have_resolved_ = false;
   n_catalogue_ = 0;
   have_cji_ = false;
+  have_q_ = false;
   have_tick_ = false;
   have_next_tick_ = false;
   new_estimate_ = false;
@@ -239,7 +240,15 @@ void CalibrationTask::reject_pending(TaskRejectReason r, const MarkerCentroid& c
 
 const Mat3& CalibrationTask::C_JI_at(double t) {
   if (!have_cji_ || cji_t_ != t) {
-    cji_ = itrs_from_gcrs(config_.eop, t);
+    // Precession-nutation held on its grid (earth_orientation.hpp): the
+    // IAU 2006/2000A series once a minute instead of once an exposure.
+    const double t_q = precession_nutation_grid_time(t);
+    if (!have_q_ || q_t_ != t_q) {
+      q_ = celestial_to_intermediate(config_.eop, t_q);
+      q_t_ = t_q;
+      have_q_ = true;
+    }
+    cji_ = itrs_from_gcrs(config_.eop, t, q_);
     cji_t_ = t;
     have_cji_ = true;
   }

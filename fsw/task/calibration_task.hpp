@@ -212,7 +212,7 @@ class CalibrationTask {
   static void state_fields(Io& io, Self& s) {
     io(s.config_, s.calibrator_, s.initialised_, s.order_, s.trackers_, s.gps_, s.gps_anchor_, s.have_gps_anchor_,
        s.pending_, s.n_pending_,
-       s.last_resolved_, s.have_resolved_, s.catalogue_, s.n_catalogue_, s.cji_, s.cji_t_, s.have_cji_, s.have_tick_,
+       s.last_resolved_, s.have_resolved_, s.catalogue_, s.n_catalogue_, s.cji_, s.cji_t_, s.have_cji_, s.q_, s.q_t_, s.have_q_, s.have_tick_,
        s.next_tick_s_, s.have_next_tick_, s.new_estimate_, s.estimate_, s.health_);
     io.require(s.n_pending_ >= 0 && s.n_pending_ <= kMaxPendingCentroids && s.n_catalogue_ >= 0 &&
                s.n_catalogue_ <= kMaxCatalogueEntries);
@@ -262,6 +262,10 @@ class CalibrationTask {
   Mat3 cji_{Mat3::Identity()};
   double cji_t_{0.0};
   bool have_cji_{false};
+  // celestial_to_intermediate at the grid time q_t_ (the part of C_JI held a minute).
+  Mat3 q_{Mat3::Identity()};
+  double q_t_{0.0};
+  bool have_q_{false};
 
   bool have_tick_{false};
   double next_tick_s_{0.0};  // begin_tick's announcement, valid while have_next_tick_

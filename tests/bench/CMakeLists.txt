@@ -17,3 +17,17 @@ if(CALIB_DDSPERF)
   target_compile_definitions(bench_dds_latency PRIVATE CALIB_DDSPERF_EXE="${CALIB_DDSPERF}")
 endif()
 add_dependencies(bench_dds_latency calib-task calib-sim)
+
+# The task in-process: tick times by kind with their tails, sizeof and the
+# stack high-water mark of a whole run (docs/performance.md).
+add_executable(bench_task bench_task.cpp)
+target_link_libraries(bench_task PRIVATE calib_sil calib_ground benchmark::benchmark)
+
+# CI runs each benchmark once as a smoke test (no thresholds). The DDS latency
+# benchmark needs minutes: label bench_long, which .ci/test leaves out.
+add_test(NAME bench.core COMMAND bench_core --benchmark_min_time=0.01)
+add_test(NAME bench.task COMMAND bench_task --benchmark_min_time=0.01)
+set_tests_properties(bench.core bench.task PROPERTIES LABELS bench)
+add_test(NAME bench.dds_latency COMMAND bench_dds_latency)
+set_tests_properties(bench.dds_latency PROPERTIES LABELS bench_long ENVIRONMENT
+  "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")

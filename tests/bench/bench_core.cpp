@@ -2,6 +2,8 @@
 //   ./build/tests/bench/bench_core --benchmark_repetitions=5
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <vector>
 
@@ -46,9 +48,15 @@ BENCHMARK(BM_OnboardUpdate)->Arg(1)->Arg(6);
 // gate), with range(0) markers in view, each in its own catalogue-error slot.
 // The slots are filled by a first pass over the scene; the timed updates then
 // cycle through the images with every slot in use (the markers' centroids
-// are exact, so the iteration count is the converged one, 2).
+// are exact, so the iteration count is the converged one). range(1) = 1: every
+// round of images sees the markers under new ids, so once the 16 slots are
+// full each update first recycles the least recently used one (a block in the
+// middle of the state marginalised): the worst case. Each update is timed
+// alone, for the median and the tails.
 void BM_OnboardUpdateFlight(benchmark::State& state) {
+  using Clock = std::chrono::steady_clock;
   const int markers = static_cast<int>(state.range(0));
+  const bool new_ids = state.range(1) == 1;
   const auto s = synth::make_scene(Vec3(1.0, -0.7, 1.5) * 10.0 * kRadPerArcmin, 12, 50e3, 5e3, 16);
   std::vector<MarkerObservation> obs;
   for (int i = 0; i < static_cast<int>(s.images.size()); ++i) {
@@ -69,19 +77,33 @@ void BM_OnboardUpdateFlight(benchmark::State& state) {
   OnboardCalibrator cal;
   cal.init(c);
   for (const MarkerObservation& o : obs) cal.update(o);
-  std::uint32_t image_offset = 100;  // later rounds are new images of the same markers
+  std::uint32_t round = 1;  // later rounds are new images of the same markers
   size_t k = 0;
+  std::vector<double> ns;
+  ns.reserve(1 << 20);
   for (auto _ : state) {
     MarkerObservation o = obs[k % obs.size()];
-    o.image_id += image_offset;
+    o.image_id += 100 * round;
+    if (new_ids) o.marker_id += 100 * round;
+    const auto t0 = Clock::now();
     benchmark::DoNotOptimize(cal.update(o));
-    if (++k % obs.size() == 0) image_offset += 100;
+    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.SetIterationTime(dt);
+    if (ns.size() < ns.capacity()) ns.push_back(dt * 1e9);
+    if (++k % obs.size() == 0) ++round;
   }
-  state.counters["accepted"] = cal.counters().accepted;
+  std::sort(ns.begin(), ns.end());
+  const auto at = [&](double q) { return ns[std::min(ns.size() - 1, static_cast<size_t>(q * static_cast<double>(ns.size())))]; };
+  state.counters["p50_ns"] = at(0.5);
+  state.counters["p999_ns"] = at(0.999);
+  state.counters["max_ns"] = ns.back();
   state.counters["rejected"] = cal.counters().rejected_total;
+  state.counters["recycled"] = cal.counters().marker_slots_recycled;
   state.counters["iterations_last"] = cal.counters().last_iterations;
 }
-BENCHMARK(BM_OnboardUpdateFlight)->Arg(2)->Arg(4)->Arg(8)->Arg(16);
+BENCHMARK(BM_OnboardUpdateFlight)
+    ->Args({2, 0})->Args({4, 0})->Args({8, 0})->Args({16, 0})->Args({16, 1})
+    ->UseManualTime();
 
 void BM_ObserverScalarStep(benchmark::State& state) {
   FuzzyObserver obs;

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "calib/core/earth_orientation.hpp"
 #include "calib/core/rotations.hpp"
@@ -34,4 +36,30 @@ TEST(EarthOrientation, Ut1OffsetRotatesAboutThePole) {
   b.ut1_minus_utc_s = 0.5;
   const Vec3 d = rot_log(itrs_from_gcrs(b, 0.0) * itrs_from_gcrs(a, 0.0).transpose());
   EXPECT_NEAR(d.norm(), 0.5 * kEarthRotationRate, 1e-10);  // ERA advances at the sidereal rate per UT1 second
+}
+
+TEST(EarthOrientation, TheTwoPartsComposeToTheFullModelBitForBit) {
+  const EarthOrientationParams eop{2461213.0, 37.0, -0.1234, 1e-6, -2e-6};
+  for (double t : {0.0, 1234.567, 86400.0 * 10.5}) {
+    EXPECT_EQ(itrs_from_gcrs(eop, t, celestial_to_intermediate(eop, t)), itrs_from_gcrs(eop, t)) << t;
+  }
+}
+
+TEST(EarthOrientation, HeldPrecessionNutationErrsBelowAMilliarcsecond) {
+  // The onboard model (precession-nutation held on its 60 s grid) against
+  // IAU 2006/2000A at every exposure time, over two days every 7 s: the angle
+  // of C_JI(held) C_JI(full)^T. The bound is the documented one; the star
+  // tracker's noise is 5 arcsec.
+  const EarthOrientationParams eop{2461213.0, 37.0, 0.05, 1e-6, 2e-6};
+  double worst = 0.0;
+  for (double t = 0.0; t < 2 * 86400.0; t += 7.0) {
+    const double t_q = precession_nutation_grid_time(t);
+    ASSERT_LE(t_q, t);
+    ASSERT_GT(t_q, t - kPrecessionNutationStepS);
+    const Mat3 held = itrs_from_gcrs(eop, t, celestial_to_intermediate(eop, t_q));
+    worst = std::max(worst, rot_log(held * itrs_from_gcrs(eop, t).transpose()).norm());
+  }
+  EXPECT_LT(worst, 1e-3 * kRadPerArcsec);
+  EXPECT_GT(worst, 0.0);  // the held model is an approximation: it does differ
+  std::printf("held precession-nutation, worst error over two days: %.3g mas\n", worst / kRadPerArcsec * 1e3);
 }
