@@ -20,6 +20,7 @@ add_library(calib_ground STATIC
   unknown_experiment.cpp
   dataset_solve.cpp
   provenance.cpp
+  fault_campaign.cpp
 )
 calib_public_headers(calib_ground ground)
 target_link_libraries(calib_ground PUBLIC calib_core calib_task calib_sim calib_common nlohmann_json::nlohmann_json Threads::Threads)

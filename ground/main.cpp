@@ -4,6 +4,7 @@
 //   convergence  one variant's onboard convergence, plotted with +-3 sigma from P
 //   export       one simulated variant written as a data set (docs/data-format.md)
 //   solve        calibration from a data set: estimates, covariance, chi-square, residuals, outliers
+//   faults       fault campaign: each fault of a scenario's [faults] section through the flight task
 //   monitor      the DDS monitor/logger of the SIL rig (ground/dds)
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -17,6 +18,7 @@
 #include "calib/ground/dataset_solve.hpp"
 #include "calib/ground/estimators.hpp"
 #include "calib/ground/experiment.hpp"
+#include "calib/ground/fault_campaign.hpp"
 #include "calib/ground/onboard_replay.hpp"
 #include "calib/ground/plot.hpp"
 #include "calib/ground/provenance.hpp"
@@ -366,6 +368,7 @@ int main(int argc, char** argv) {
   add_export_command(app, export_command);
   SolveCommand solve;
   add_solve_command(app, solve);
+  FaultCampaignCommand faults(app);
 #ifdef CALIB_HAVE_MONITOR
   // calib-ground monitor: subscribes to the calibration topics (ground/dds).
   MonitorCommand monitor(app);
@@ -385,6 +388,7 @@ int main(int argc, char** argv) {
     if (*montecarlo.command) return run_montecarlo(montecarlo);
     if (*export_command.command) return run_export(export_command);
     if (*solve.command) return run_solve(solve);
+    if (faults.parsed()) return faults.run();
   } catch (const std::exception& e) {
     std::cerr << "calib-ground: " << e.what() << "\n";
     return 1;

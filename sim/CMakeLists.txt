@@ -22,6 +22,7 @@ add_library(calib_sim STATIC
   cli_checks.cpp
   dataset.cpp
   digest.cpp
+  faults.cpp
 )
 calib_public_headers(calib_sim sim)
 target_include_directories(calib_sim SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})

@@ -10,6 +10,7 @@
 
 #include "calib/core/earth_orientation.hpp"
 #include "calib/core/types.hpp"
+#include "calib/sim/fault_config.hpp"
 
 namespace calib::sim {
 
@@ -111,6 +112,7 @@ struct ScenarioConfig {
   GpsConfig gps{};
   CatalogueConfig catalogue{};
   ReferencingConfig referencing{};
+  FaultConfig faults{};     // [faults], optional: all off when absent (sim/fault_config.hpp)
   ScenarioSource source{};  // set by load_scenario; not a simulation setting
 
   ScenarioConfig();  // fills markers.reported with 1..16

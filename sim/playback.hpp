@@ -11,6 +11,12 @@
 // At a tick every not-yet-delivered sample with time <= tick is delivered,
 // the inputs in the order of calib/task/input_channels.hpp (star tracker
 // first, then GPS, then centroids), each in the variant's order.
+//
+// Each input is a first-in first-out link: a sample leaves at the first tick
+// at or after its stamp, and never before the samples ahead of it in the
+// variant's vector. A generated variant is time-sorted, so that is simply "at
+// its stamp"; the delivery faults of sim/faults.hpp (duplicated, reordered,
+// late samples) are written as the vectors' order and played by this rule.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -24,12 +30,16 @@
 
 namespace calib::sim {
 
-// Where a variant records each input (time-sorted).
+// Where a variant records each input (time-sorted as generated; in delivery order after faults).
 inline constexpr auto kRecordedInputs =
     std::make_tuple(&VariantData::star_tracker, &VariantData::gps, &VariantData::centroids);
 
 template <InputSample S>
 const std::vector<S>& recorded(const VariantData& v) {
+  return v.*std::get<std::vector<S> VariantData::*>(kRecordedInputs);
+}
+template <InputSample S>
+std::vector<S>& recorded(VariantData& v) {
   return v.*std::get<std::vector<S> VariantData::*>(kRecordedInputs);
 }
 

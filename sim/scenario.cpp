@@ -147,6 +147,34 @@ ReferencingConfig read_referencing(TableReader t) {
   return r;
 }
 
+// Every key optional: a campaign names only the faults it injects.
+FaultConfig read_faults(TableReader t) {
+  FaultConfig f;
+  const auto key = [&](const char* name, double& field) {
+    if (const std::optional<double> x = t.optional_number(name)) field = *x;
+  };
+  key("centroid_outlier_fraction", f.centroid_outlier_fraction);
+  key("centroid_outlier_sigma", f.centroid_outlier_sigma);
+  key("misidentified_fraction", f.misidentified_fraction);
+  key("tracker_dropout_fraction", f.tracker_dropout_fraction);
+  key("tracker_dropout_s", f.tracker_dropout_s);
+  key("tracker_stuck_fraction", f.tracker_stuck_fraction);
+  key("tracker_stuck_s", f.tracker_stuck_s);
+  key("gps_outage_fraction", f.gps_outage_fraction);
+  key("gps_outage_s", f.gps_outage_s);
+  key("gps_jump_fraction", f.gps_jump_fraction);
+  key("gps_jump_m", f.gps_jump_m);
+  key("duplicate_fraction", f.duplicate_fraction);
+  key("reorder_fraction", f.reorder_fraction);
+  key("late_fraction", f.late_fraction);
+  key("late_by_s", f.late_by_s);
+  key("timestamp_jitter_s", f.timestamp_jitter_s);
+  key("nan_fraction", f.nan_fraction);
+  key("start_s", f.start_s);
+  t.finish();
+  return f;
+}
+
 ScenarioConfig read(const toml::table& root, const std::string& file) {
   ScenarioConfig c;
   TableReader top(root, TomlMessages{file, "sim/README.md", false}, "");
@@ -167,6 +195,7 @@ ScenarioConfig read(const toml::table& root, const std::string& file) {
   c.gps = read_gps(top.table("gps"));
   c.catalogue = read_catalogue(top.table("catalogue"));
   c.referencing = read_referencing(top.table("referencing"));
+  if (top.find("faults") != nullptr) c.faults = read_faults(top.table("faults"));
   top.finish();
   return c;
 }
@@ -198,6 +227,7 @@ ScenarioConfig parse_scenario(std::string_view toml_text, const std::string& sou
   ScenarioConfig c = read(root, source_name);
   try {
     c.validate();
+    c.faults.validate();
   } catch (const std::invalid_argument& e) {
     rethrow_invalid(e, root, source_name);
   }

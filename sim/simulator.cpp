@@ -62,6 +62,7 @@ VariantData Simulator::start_variant(std::uint64_t seed, std::uint64_t k, bool r
                                      PassSeeds& calib_seeds, PassSeeds& ref_seeds,
                                      std::uint64_t& catalogue_seed) const {
   // Fixed order of the root's draws: never reorder (it would change every result).
+  // The ninth output is the faults' (sim/faults.cpp, kSimulatorRootDraws).
   Rng root = Rng::for_variant(seed, k);
   const std::uint64_t theta_seed = root.next_u64();
   const std::uint64_t focal_seed = root.next_u64();

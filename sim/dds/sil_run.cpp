@@ -5,6 +5,7 @@
 #include "calib/common/build_info.hpp"
 #include "calib/dds/inputs.hpp"
 #include "calib/task/calibration_task.hpp"
+#include "calib/sim/faults.hpp"
 #include "calib/sim/sensor_noise.hpp"
 #include "calib/sim/playback.hpp"
 #include "calib/sim/scenario.hpp"
@@ -27,6 +28,7 @@ SilRun make_sil_run(const SilOptions& opt) {
   r.cfg.seed = r.seed;  // as ground::run_known_marker_experiment does
   const sim::Simulator simulator(r.cfg);
   r.v = simulator.run_variant(r.seed, opt.variant);
+  (void)sim::apply_faults(r.cfg, r.v);  // the scenario's [faults], if any: what ground::replay_task plays too
   r.setup = run_setup(r.v, sim::sensor_noise(r.cfg));
   r.ticks = sil_tick_times(r.v);
   return r;
