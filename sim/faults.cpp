@@ -298,7 +298,7 @@ struct Injector {
       for (const S& s : samples) {
         out.push_back(s);
         const bool hit = pick(r, f.duplicate_fraction);
-        if (!hit || stamp(s) < f.start_s) continue;
+        if (!hit || InputTraits<S>::time_of(s) < f.start_s) continue;
         record(FaultKind::kDuplicate, id_of(s));
         out.push_back(s);
       }

@@ -88,7 +88,7 @@ std::uint32_t catalogued_centroids_of_hit_images(const Case& c, FaultKind kind) 
 
 // The first exposure of the second area: the filter has converged on the first.
 double second_area_start(const sim::VariantData& v) {
-  for (const ExposureTruth& e : v.truth.exposures) {
+  for (const sim::ExposureTruth& e : v.truth.exposures) {
     if (e.area_index == 2) return e.t_s;
   }
   return 0.0;
@@ -201,23 +201,32 @@ TEST(FaultCampaign, LateSensorSamplesAreRefusedAsOutOfOrderLateCentroidsAreTaken
   }
 }
 
-// Each wild fix costs itself and the fix after it (docs/reliability.md), when that one is within max_gps_gap_s.
+// Each wild fix costs itself and the fix after it (docs/reliability.md): a
+// fix is compared with the previous one when that is within max_gps_gap_s.
+// So a wild fix that opens a stream (the first of a pass) is taken, and only
+// the good fix after it is refused (docs/reliability.md "Fault campaigns").
 TEST(FaultCampaign, GpsJumpsAreRefusedAsImplausibleWithTheFixAfter) {
   FaultConfig f;
   f.gps_jump_fraction = 0.03;
   const double max_gap = TaskConfig{}.interpolation.max_gps_gap_s;
+  std::uint32_t openers = 0;
   for (std::uint64_t k = 0; k < kVariants; ++k) {
     const Case c = run_case(f, k);
+    const std::vector<GpsFix>& g = c.clean.gps;
     std::uint32_t expected = 0;
     for (const sim::FaultRecord& r : c.log.records) {
-      ++expected;
-      for (std::size_t i = 0; i + 1 < c.clean.gps.size(); ++i) {
-        if (c.clean.gps[i].t_s == r.sample.t_s && c.clean.gps[i + 1].t_s - r.sample.t_s <= max_gap) ++expected;
+      for (std::size_t i = 0; i < g.size(); ++i) {
+        if (g[i].t_s != r.sample.t_s) continue;
+        const bool compared = i > 0 && g[i].t_s - g[i - 1].t_s <= max_gap;
+        expected += compared ? 1 : 0;
+        openers += compared ? 0 : 1;
+        expected += (i + 1 < g.size() && g[i + 1].t_s - g[i].t_s <= max_gap) ? 1 : 0;
       }
     }
     EXPECT_GT(expected, 0u);
     EXPECT_EQ(refused(c.faulted_run.health, kGps, TaskRejectReason::kImplausible), expected) << "variant " << k;
   }
+  EXPECT_GT(openers, 0u);  // the case is exercised
 }
 
 // A dropout longer than max_tracker_gap_s (1 s), an outage longer than

@@ -43,11 +43,25 @@ bool contains(const std::string& s, const std::string& part) { return s.find(par
 // Table 3 with a [faults] section of these lines.
 std::string with_faults(const std::string& lines) { return read_text(kDir + "/table3.toml") + "\n[faults]\n" + lines + "\n"; }
 
+// Bit for bit, field by field (a struct's padding is not a value).
+bool same(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool same(const StarTrackerSample& a, const StarTrackerSample& b) {
+  return same(a.t_s, b.t_s) && a.tracker_id == b.tracker_id && same(a.q_IE.w(), b.q_IE.w()) &&
+         same(a.q_IE.x(), b.q_IE.x()) && same(a.q_IE.y(), b.q_IE.y()) && same(a.q_IE.z(), b.q_IE.z());
+}
+bool same(const Vec3& a, const Vec3& b) { return same(a(0), b(0)) && same(a(1), b(1)) && same(a(2), b(2)); }
+bool same(const GpsFix& a, const GpsFix& b) { return same(a.t_s, b.t_s) && same(a.R_J, b.R_J) && same(a.V_J, b.V_J); }
+bool same(const MarkerCentroid& a, const MarkerCentroid& b) {
+  return a.image_id == b.image_id && a.marker_id == b.marker_id && same(a.t_exposure_s, b.t_exposure_s) &&
+         same(a.x_m, b.x_m) && same(a.y_m, b.y_m);
+}
+bool same(const CatalogueEntry& a, const CatalogueEntry& b) { return a.marker_id == b.marker_id && same(a.r_J, b.r_J); }
+
 template <class T>
 bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
   if (a.size() != b.size()) return false;
   for (std::size_t i = 0; i < a.size(); ++i) {
-    if (std::memcmp(&a[i], &b[i], sizeof(T)) != 0) return false;
+    if (!same(a[i], b[i])) return false;
   }
   return true;
 }
@@ -132,7 +146,7 @@ TEST(FaultsScenario, EveryKeyIsBoundedWithFileLineAndKey) {
   const std::string base = read_text(kDir + "/table3.toml");
   const int section_line = static_cast<int>(std::count(base.begin(), base.end(), '\n')) + 2;  // "[faults]"
   for (const Case& c : cases) {
-    const std::string e = error_of(with_faults(std::string("duplicate_fraction = 0.0\n") + c.line));
+    const std::string e = error_of(with_faults(std::string("# one line before the key\n") + c.line));
     EXPECT_TRUE(contains(e, "bad.toml:" + std::to_string(section_line + 2) + ": ")) << e;
     EXPECT_TRUE(contains(e, std::string(c.key) + ": expected " + c.bound)) << c.line << ": " << e;
   }
@@ -285,7 +299,9 @@ TEST(Faults, AStuckTrackerRepeatsTheAttitudeBeforeItsWindow) {
   std::set<double> stuck;
   for (const FaultRecord& r : log.records) stuck.insert(r.sample.t_s);
   for (std::size_t i = 0; i < v.star_tracker.size(); ++i) {
-    if (stuck.count(v.star_tracker[i].t_s) == 0) EXPECT_EQ(v.star_tracker[i].q_IE.coeffs(), fx.clean.star_tracker[i].q_IE.coeffs());
+    if (stuck.count(v.star_tracker[i].t_s) == 0) {
+      EXPECT_EQ(v.star_tracker[i].q_IE.coeffs(), fx.clean.star_tracker[i].q_IE.coeffs());
+    }
   }
 }
 
@@ -300,7 +316,9 @@ TEST(Faults, GpsJumpsAreSingleWildFixesOfTheirSize) {
   for (std::size_t i = 0; i < v.gps.size(); ++i) {
     const double d = (v.gps[i].R_J - fx.clean.gps[i].R_J).norm();
     const bool jumped = d > 0.0;
-    if (jumped) EXPECT_NEAR(d, 1000.0, 1e-6);
+    if (jumped) {
+      EXPECT_NEAR(d, 1000.0, 1e-6);
+    }
     EXPECT_FALSE(jumped && previous) << "two wild fixes in a row at " << i;
     previous = jumped;
     moved += jumped ? 1 : 0;
@@ -334,8 +352,8 @@ TEST(Faults, JitterMovesEveryStampAndAnImagesCentroidsTogether) {
             fx.clean.star_tracker.size() + fx.clean.gps.size() + fx.clean.centroids.size());
   double sum2 = 0.0;
   for (std::size_t i = 0; i < v.star_tracker.size(); ++i) {
-    const double dt = v.star_tracker[i].t_s - fx.clean.star_tracker[i].t_s;
-    EXPECT_EQ(dt, log.records[i].value);
+    const double dt = log.records[i].value;
+    EXPECT_EQ(v.star_tracker[i].t_s, fx.clean.star_tracker[i].t_s + dt);
     sum2 += dt * dt;
   }
   EXPECT_NEAR(std::sqrt(sum2 / static_cast<double>(v.star_tracker.size())), 0.001, 0.0002);
@@ -343,7 +361,9 @@ TEST(Faults, JitterMovesEveryStampAndAnImagesCentroidsTogether) {
   for (std::size_t i = 0; i < v.centroids.size(); ++i) {
     const double dt = v.centroids[i].t_exposure_s - fx.clean.centroids[i].t_exposure_s;
     const auto [it, fresh] = per_image.try_emplace(v.centroids[i].image_id, dt);
-    if (!fresh) EXPECT_EQ(dt, it->second);
+    if (!fresh) {
+      EXPECT_EQ(dt, it->second);
+    }
   }
 }
 
@@ -358,7 +378,7 @@ TEST(Faults, DuplicatesFollowTheirOriginal) {
   EXPECT_EQ(v.centroids.size(), fx.clean.centroids.size() + log.count(FaultKind::kDuplicate, 2));
   std::size_t twins = 0;
   for (std::size_t i = 1; i < v.gps.size(); ++i) {
-    twins += std::memcmp(&v.gps[i], &v.gps[i - 1], sizeof(GpsFix)) == 0 ? 1 : 0;
+    twins += same(v.gps[i], v.gps[i - 1]) ? 1 : 0;
   }
   EXPECT_EQ(twins, log.count(FaultKind::kDuplicate, 1));
 }
@@ -380,13 +400,18 @@ TEST(Faults, ReorderedAndLateSamplesArriveAfterLaterStampedOnes) {
     }
     double latest = -1.0;
     std::size_t overtaken = 0;
-    for (const StarTrackerSample& s : v.star_tracker) {
-      if (s.t_s < latest) {
+    const std::vector<StarTrackerSample>& st = v.star_tracker;
+    for (std::size_t p = 0; p < st.size(); ++p) {
+      if (st[p].t_s < latest) {
         ++overtaken;
-        EXPECT_EQ(moved.count(s.t_s), 1u) << s.t_s;
-        if (kind == FaultKind::kLate) EXPECT_GE(latest, s.t_s + f.late_by_s - 1e-9);
+        EXPECT_EQ(moved.count(st[p].t_s), 1u) << st[p].t_s;
+        // Late: behind every sample stamped up to late_by_s after it, before the first one stamped later.
+        if (kind == FaultKind::kLate) {
+          EXPECT_LE(st[p - 1].t_s, st[p].t_s + f.late_by_s);
+          EXPECT_TRUE(p + 1 == st.size() || st[p + 1].t_s > st[p].t_s + f.late_by_s) << st[p].t_s;
+        }
       }
-      latest = std::max(latest, s.t_s);
+      latest = std::max(latest, st[p].t_s);
     }
     EXPECT_EQ(overtaken, moved.size()) << to_string(kind);
   }
