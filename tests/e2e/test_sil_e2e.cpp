@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "calib/common/build_info.hpp"
 #include "calib/dds/entities.hpp"
 #include "calib/dds/environment.hpp"
 #include "calib/dds/protocol.hpp"
@@ -270,6 +271,47 @@ TEST_F(SilE2E, DataSetReplayOverDdsIsBitIdenticalToInProcessReplay) {
     for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(theta(i)), bits(ref.history[seq - 1].theta_hat(i))) << seq;
   }
   EXPECT_EQ(summary["health"]["centroid"]["received"].get<std::uint32_t>(), ref.health.centroid.received);
+}
+
+// (a'') A scenario with a [faults] section (sim/faults.hpp): calib-sim plays
+// the faulted stream - NaN, duplicated, reordered and late samples, jumps,
+// dropouts - exactly as the in-process replay plays it, so calib-task refuses
+// the same samples and ends on the same estimate bit for bit.
+TEST_F(SilE2E, FaultedScenarioOverDdsIsBitIdenticalToInProcessReplay) {
+  const int domain = 198;
+  calib::sil::SilOptions opt;
+  opt.scenario_path = std::string(calib::scenario_dir()) + "/faults_table3.toml";
+  const calib::sil::SilRun run = calib::sil::make_sil_run(opt);
+  const calib::sim::VariantData& v = run.v;
+  const calib::ground::ReplayResult ref = calib::ground::replay_task(
+      v, calib::ground::task_config_for(
+             v, calib::make_onboard_config(calib::sim::sensor_noise(run.cfg), v.camera_model, v.C_EK_model)));
+  ASSERT_GT(ref.health.star_tracker.rejected_total, 0u);  // the faults are there
+  Process t = task(domain, {"--idle-timeout-s", "60"});
+  Process m = monitor(domain, "monitor", 60.0);
+  Process s = sim(domain, {"--scenario", opt.scenario_path, "--wait-monitors", "1", "--discovery-timeout-s", "30"});
+  ASSERT_TRUE(t.started() && m.started() && s.started());
+  const auto rs = s.wait_for(90.0);
+  ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
+  EXPECT_EQ(*rs, 0) << s.log();
+  const auto rt = t.wait_for(15.0);
+  ASSERT_TRUE(rt.has_value()) << t.log();
+  EXPECT_EQ(*rt, 0) << t.log();
+  const auto rm = m.wait_for(15.0);
+  ASSERT_TRUE(rm.has_value()) << m.log();
+
+  const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
+  ASSERT_FALSE(summary.is_null()) << m.log();
+  expect_final_matches_replay(summary, ref);
+  const auto& h = summary["health"];
+  for (const char* input : {"star_tracker", "gps", "centroid"}) {
+    const calib::InputCounters& c = std::string(input) == "star_tracker" ? ref.health.star_tracker
+                                    : std::string(input) == "gps"        ? ref.health.gps
+                                                                         : ref.health.centroid;
+    EXPECT_EQ(h[input]["received"].get<std::uint32_t>(), c.received) << input;
+    EXPECT_EQ(h[input]["rejected"].get<std::uint32_t>(), c.rejected_total) << input;
+  }
+  EXPECT_EQ(h["centroids_applied"].get<std::uint32_t>(), ref.health.centroids_applied);
 }
 
 // (b) A monitor that joins after the run still gets the latest estimate
