@@ -1,6 +1,5 @@
 #include "calib/ground/dataset_solve.hpp"
 
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -52,9 +51,8 @@ std::vector<ObservationResidual> residuals(const CalibrationData& d, const Mat3&
 
 // z^T R^-1 z of the rows of (10) at C_EK with the full sensor covariance.
 std::pair<double, int> known_marker_chi_square(const CalibrationData& d, const Mat3& C_EK, const SensorNoise& noise) {
-  const LinearSystem s = linearise_known_markers(d, C_EK, noise, true);
-  const Eigen::LDLT<Eigen::MatrixXd> R(s.R);
-  return {s.z.dot(R.solve(s.z)), static_cast<int>(s.z.size()) - 3};
+  const WeightedNormalEquations w = weighted_normal_equations(linearise_known_markers(d, C_EK, noise));
+  return {w.chi_square, w.rows - 3};
 }
 
 void finish(MethodSolution& m, const sim::DataSet& set) {

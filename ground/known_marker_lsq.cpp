@@ -1,6 +1,8 @@
 #include "calib/ground/known_marker_lsq.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Householder>
+#include <algorithm>
 #include <map>
 #include <stdexcept>
 #include <vector>
@@ -12,23 +14,8 @@ namespace calib::ground {
 
 namespace {
 
-// One catalogued sighting: its two rows and their sensitivities to the shared errors.
-struct Row {
-  int image;
-  int marker;
-  Eigen::Matrix<double, 2, 1> z;
-  Eigen::Matrix<double, 2, 3> H;
-  KnownMarkerSensitivities<2> sens;
-};
-
-struct Rows {
-  std::vector<Row> rows;
-  int n_images{0};   // images with at least one catalogued sighting
-  int n_markers{0};  // catalogued markers seen
-};
-
-Row sighting_rows(const ImageData& im, const Sighting& s, const Vec3& r_J, const Mat3& C_EK,
-                  const CameraModel& camera) {
+SightingRows sighting_rows(const ImageData& im, const Sighting& s, const Vec3& r_J, const Mat3& C_EK,
+                           const CameraModel& camera, const SensorNoise& noise) {
   const auto r = known_marker_rows(im.C_JE, C_EK, s.e_K, im.R_J, r_J);
   if (!r.ok()) throw std::runtime_error(std::string("known_marker_rows: ") + to_string(r.status));
   // The basis is taken from the measured direction e_J, which does not move
@@ -39,22 +26,111 @@ Row sighting_rows(const ImageData& im, const Sighting& s, const Vec3& r_J, const
   const Vec3 p_K(s.x_m, s.y_m, camera.focal_length_m);
   const auto sens = known_marker_sensitivities<2>(B, im.C_JE, C_EK, s.e_K, p_K, im.R_J, r_J);
   if (!sens.ok()) throw std::runtime_error(std::string("known_marker_sensitivities: ") + to_string(sens.status));
-  Row row;
+  const KnownMarkerSensitivities<2>& e = sens.value;
+  SightingRows row;
   row.z = B.transpose() * r.value.z;
   row.H = B.transpose() * r.value.H;
-  row.sens = sens.value;
+  row.image_errors << e.tracker * noise.star_tracker_sigma_rad.asDiagonal(), e.spacecraft * noise.gps_sigma_m;
+  row.marker_error = e.marker * noise.catalogue_sigma_m;
+  row.focal_error = e.focal_scale * noise.focal_rel_sigma;
+  // A floor of (1e-12 rad)^2 keeps R invertible in noise-free test scenarios;
+  // real sensor variances are ~1e-11 and above.
+  row.reading = e.centroid * e.centroid.transpose() * (noise.image_sigma_m * noise.image_sigma_m) +
+                1e-24 * Eigen::Matrix2d::Identity();
   return row;
 }
 
-Rows catalogued_rows(const CalibrationData& d, const Mat3& C_EK) {
-  Rows out;
+// The shared errors are parameters of unit prior. One image's rows, whitened
+// by their reading covariance, go into a least-squares system over its 6
+// errors, theta, the focal scale, then 3 per marker it sees (in slot order),
+// and the residual; the image's errors are eliminated from it by Householder
+// reflections (its rows being a few dozen). Normal equations would do the same
+// at twice the condition number: theta and the tracker error have opposite
+// columns in every row, and only the prior tells them apart, which costs 10^4
+// in the condition of theta's block (1e-12 relative error in the covariance,
+// against 1e-14). What is left is theta, the focal scale and 3 per marker: the
+// layout of the reduced system of all images, whose normal equations are
+// accumulated image by image.
+constexpr Eigen::Index kImageErrors = 6;
+constexpr Eigen::Index kCommon = 4;  // theta and the focal scale
+
+// Offset of marker slot j in a system whose theta starts at `common`.
+Eigen::Index marker_offset(Eigen::Index common, std::size_t j) {
+  return common + kCommon + 3 * static_cast<Eigen::Index>(j);
+}
+
+struct InformationSystem {
+  Eigen::MatrixXd J;  // information of theta, the focal scale and the markers
+  Eigen::VectorXd g;  // information vector
+  double chi_square{0.0};
+};
+
+// Sighting `r`, its marker at slot j, as rows `row`, `row + 1` of an image's system M.
+void put_sighting(const SightingRows& r, std::size_t j, Eigen::Index row, Eigen::MatrixXd& M) {
+  const Eigen::LLT<Eigen::Matrix2d> reading(r.reading);
+  if (reading.info() != Eigen::Success) throw std::runtime_error("reading covariance is not positive definite");
+  const auto L = reading.matrixL();
+  M.block<2, kImageErrors>(row, 0) = L.solve(r.image_errors);
+  M.block<2, 3>(row, kImageErrors) = L.solve(r.H);
+  M.block<2, 1>(row, kImageErrors + 3) = L.solve(r.focal_error);
+  M.block<2, 3>(row, marker_offset(kImageErrors, j)) = L.solve(r.marker_error);
+  M.block<2, 1>(row, M.cols() - 1) = L.solve(r.z);
+}
+
+// Sightings [first, last) (one image) added to `all` with the image's errors eliminated.
+void add_image(const std::vector<SightingRows>& rows, std::size_t first, std::size_t last, InformationSystem& all) {
+  std::vector<int> markers;  // marker of each slot
+  std::vector<std::size_t> slot(last - first);
+  for (std::size_t k = first; k < last; ++k) {
+    const auto it = std::find(markers.begin(), markers.end(), rows[k].marker);
+    slot[k - first] = static_cast<std::size_t>(it - markers.begin());
+    if (it == markers.end()) markers.push_back(rows[k].marker);
+  }
+  // The unit priors of the image's errors, then two rows per sighting; the last column is the residual.
+  const auto m = static_cast<Eigen::Index>(2 * (last - first));
+  const Eigen::Index ny = marker_offset(0, markers.size());
+  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(kImageErrors + m, kImageErrors + ny + 1);
+  M.topLeftCorner<kImageErrors, kImageErrors>().setIdentity();
+  for (std::size_t k = first; k < last; ++k) put_sighting(rows[k], slot[k - first], kImageErrors + 2 * static_cast<Eigen::Index>(k - first), M);
+  Eigen::VectorXd work(M.cols());
+  for (Eigen::Index c = 0; c < kImageErrors; ++c) {
+    Eigen::VectorXd essential(M.rows() - c - 1);
+    double tau = 0.0;
+    double beta = 0.0;
+    M.col(c).tail(M.rows() - c).makeHouseholder(essential, tau, beta);
+    M.bottomRightCorner(M.rows() - c, M.cols() - c - 1).applyHouseholderOnTheLeft(essential, tau, work.data());
+  }
+  // Rows below the image's errors: whitened rows of theta, the focal scale and the markers alone.
+  const auto Y = M.bottomRightCorner(M.rows() - kImageErrors, ny + 1);
+  const Eigen::MatrixXd S = Y.leftCols(ny).transpose() * Y.leftCols(ny);
+  const Eigen::VectorXd s = Y.leftCols(ny).transpose() * Y.col(ny);
+  all.chi_square += Y.col(ny).squaredNorm();
+  // Scatter: the common block and each marker's 3 go to their places in `all`.
+  std::vector<Eigen::Index> local{0}, global{0}, size{kCommon};
+  for (std::size_t j = 0; j < markers.size(); ++j) {
+    local.push_back(marker_offset(0, j));
+    global.push_back(marker_offset(0, static_cast<std::size_t>(markers[j])));
+    size.push_back(3);
+  }
+  for (std::size_t a = 0; a < local.size(); ++a) {
+    all.g.segment(global[a], size[a]) += s.segment(local[a], size[a]);
+    for (std::size_t b = 0; b < local.size(); ++b) {
+      all.J.block(global[a], global[b], size[a], size[b]) += S.block(local[a], local[b], size[a], size[b]);
+    }
+  }
+}
+
+}  // namespace
+
+KnownMarkerRows linearise_known_markers(const CalibrationData& d, const Mat3& C_EK, const SensorNoise& noise) {
+  KnownMarkerRows out;
   std::map<std::uint32_t, int> marker_index;
   for (const auto& im : d.images) {
     bool used = false;
     for (const auto& s : im.sightings) {
       const auto cat = d.catalogue.find(s.marker_id);
       if (cat == d.catalogue.end()) continue;
-      Row row = sighting_rows(im, s, cat->second, C_EK, d.camera);
+      SightingRows row = sighting_rows(im, s, cat->second, C_EK, d.camera, noise);
       row.image = out.n_images;
       row.marker = marker_index.emplace(s.marker_id, static_cast<int>(marker_index.size())).first->second;
       out.rows.push_back(row);
@@ -67,47 +143,28 @@ Rows catalogued_rows(const CalibrationData& d, const Mat3& C_EK) {
   return out;
 }
 
-// R = A A^T + block-diagonal reading error, A holding the sigma-scaled
-// sensitivities to the errors shared between rows.
-Eigen::MatrixXd sensor_covariance(const Rows& rs, const SensorNoise& noise) {
-  const auto n = static_cast<Eigen::Index>(2 * rs.rows.size());
-  const Eigen::Index n_images = rs.n_images;
-  const Eigen::Index cols = 6 * n_images + 3 * Eigen::Index{rs.n_markers} + 1;
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, cols);
-  Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, n);
-  for (std::size_t k = 0; k < rs.rows.size(); ++k) {
-    const KnownMarkerSensitivities<2>& s = rs.rows[k].sens;
-    const auto i = static_cast<Eigen::Index>(2 * k);
-    const Eigen::Index image = 6 * Eigen::Index{rs.rows[k].image};
-    A.block<2, 3>(i, image) = s.tracker * noise.star_tracker_sigma_rad.asDiagonal();
-    A.block<2, 3>(i, image + 3) = s.spacecraft * noise.gps_sigma_m;
-    A.block<2, 3>(i, 6 * n_images + 3 * rs.rows[k].marker) = s.marker * noise.catalogue_sigma_m;
-    A.block<2, 1>(i, cols - 1) = s.focal_scale * noise.focal_rel_sigma;
-    R.block<2, 2>(i, i) = s.centroid * s.centroid.transpose() * (noise.image_sigma_m * noise.image_sigma_m);
+WeightedNormalEquations weighted_normal_equations(const KnownMarkerRows& rs) {
+  const Eigen::Index n = marker_offset(0, static_cast<std::size_t>(rs.n_markers));
+  InformationSystem all{Eigen::MatrixXd::Zero(n, n), Eigen::VectorXd::Zero(n), 0.0};
+  for (std::size_t first = 0; first < rs.rows.size();) {
+    std::size_t last = first + 1;
+    while (last < rs.rows.size() && rs.rows[last].image == rs.rows[first].image) ++last;
+    add_image(rs.rows, first, last, all);
+    first = last;
   }
-  R.noalias() += A * A.transpose();
-  // A floor of (1e-12 rad)^2 keeps R invertible in noise-free test scenarios;
-  // real sensor variances are ~1e-11 and above.
-  R.diagonal().array() += 1e-24;
-  return R;
-}
-
-}  // namespace
-
-LinearSystem linearise_known_markers(const CalibrationData& d, const Mat3& C_EK, const SensorNoise& noise,
-                                     bool with_covariance) {
-  const Rows rs = catalogued_rows(d, C_EK);
-  const auto n = static_cast<Eigen::Index>(2 * rs.rows.size());
-  LinearSystem sys;
-  sys.z.resize(n);
-  sys.H.resize(n, 3);
-  for (std::size_t k = 0; k < rs.rows.size(); ++k) {
-    const auto i = static_cast<Eigen::Index>(2 * k);
-    sys.z.segment<2>(i) = rs.rows[k].z;
-    sys.H.middleRows<2>(i) = rs.rows[k].H;
-  }
-  if (with_covariance) sys.R = sensor_covariance(rs, noise);
-  return sys;
+  // The markers' and the focal scale's unit priors, then their elimination.
+  const Eigen::Index nv = n - 3;
+  all.J.bottomRightCorner(nv, nv).diagonal().array() += 1.0;
+  const Eigen::LLT<Eigen::MatrixXd> L(all.J.bottomRightCorner(nv, nv));
+  if (L.info() != Eigen::Success) throw std::runtime_error("marker information is not positive definite");
+  const Eigen::MatrixXd X = L.matrixL().solve(all.J.bottomLeftCorner(nv, 3));
+  const Eigen::VectorXd x = L.matrixL().solve(all.g.tail(nv));
+  WeightedNormalEquations out;
+  out.information = all.J.topLeftCorner<3, 3>() - X.transpose() * X;
+  out.b = all.g.head<3>() - X.transpose() * x;
+  out.chi_square = all.chi_square - x.squaredNorm();
+  out.rows = static_cast<int>(2 * rs.rows.size());
+  return out;
 }
 
 BatchEstimate lsq_once(const CalibrationData& d) {
@@ -141,15 +198,10 @@ BatchEstimate lsq_iterated(const CalibrationData& d, const SensorNoise& noise, i
     // The weights are re-evaluated at each iterate: at a 1-deg start the
     // covariance of the tracker errors as seen through C*_EK differs enough from
     // the one at the solution to move theta3 by a third of its sigma.
-    const LinearSystem sys = linearise_known_markers(d, out.C_EK, noise, true);
-    const Eigen::LLT<Eigen::MatrixXd> llt(sys.R);
-    if (llt.info() != Eigen::Success) throw std::runtime_error("sensor covariance is not positive definite");
-    const Eigen::MatrixXd Hw = llt.matrixL().solve(sys.H);
-    const Eigen::VectorXd zw = llt.matrixL().solve(sys.z);
-    const Mat3 N = Hw.transpose() * Hw;
-    const Vec3 step = N.ldlt().solve(Hw.transpose() * zw);
+    const WeightedNormalEquations w = weighted_normal_equations(linearise_known_markers(d, out.C_EK, noise));
+    const Vec3 step = w.information.ldlt().solve(w.b);
     out.C_EK = orthonormalize(rot_exp(step) * out.C_EK);
-    out.covariance = N.inverse();
+    out.covariance = w.information.inverse();
     out.iterations = it + 1;
     if (step.norm() < tolerance_rad) {
       out.converged = true;
@@ -161,11 +213,7 @@ BatchEstimate lsq_iterated(const CalibrationData& d, const SensorNoise& noise, i
 }
 
 Mat3 known_marker_bound(const CalibrationData& truth, const Mat3& C_EK_true, const SensorNoise& noise) {
-  const LinearSystem sys = linearise_known_markers(truth, C_EK_true, noise, true);
-  const Eigen::LLT<Eigen::MatrixXd> llt(sys.R);
-  if (llt.info() != Eigen::Success) throw std::runtime_error("sensor covariance is not positive definite");
-  const Eigen::MatrixXd Hw = llt.matrixL().solve(sys.H);
-  return Mat3(Hw.transpose() * Hw).inverse();
+  return weighted_normal_equations(linearise_known_markers(truth, C_EK_true, noise)).information.inverse();
 }
 
 }  // namespace calib::ground

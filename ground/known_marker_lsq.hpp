@@ -16,6 +16,7 @@
 // Each marker sighting contributes two rows: the components of e_J - e*_J on
 // two unit vectors orthogonal to e_J (the third row of (10) is the dependent one).
 #include <Eigen/Core>
+#include <vector>
 
 #include "calib/core/types.hpp"
 #include "calib/ground/calibration_data.hpp"
@@ -23,15 +24,47 @@
 
 namespace calib::ground {
 
-struct LinearSystem {
-  Eigen::VectorXd z;  // residuals at the linearisation point
-  Eigen::MatrixXd H;  // d(e*)/d(theta) rows: z = H dtheta + noise
-  Eigen::MatrixXd R;  // covariance of the noise of z
+// One catalogued sighting linearised at some C_EK: its two rows z = H dtheta +
+// noise, and the noise as unit-variance errors through sigma-scaled
+// sensitivities: the errors of its image (tracker attitude, GPS position), of
+// its marker (catalogue position), the focal-length scale common to all
+// images, and the reading error of this sighting alone.
+struct SightingRows {
+  int image{0};   // 0.. over the images with a catalogued sighting, in data order
+  int marker{0};  // 0.. over the catalogued markers seen, in order of first sighting
+  Eigen::Vector2d z{Eigen::Vector2d::Zero()};
+  Eigen::Matrix<double, 2, 3> H{Eigen::Matrix<double, 2, 3>::Zero()};
+  Eigen::Matrix<double, 2, 6> image_errors{Eigen::Matrix<double, 2, 6>::Zero()};  // tracker (3), then GPS (3)
+  Eigen::Matrix<double, 2, 3> marker_error{Eigen::Matrix<double, 2, 3>::Zero()};
+  Eigen::Vector2d focal_error{Eigen::Vector2d::Zero()};
+  Eigen::Matrix2d reading{Eigen::Matrix2d::Zero()};  // covariance of the reading error
 };
 
-// Rows of every catalogued sighting at C_EK (R filled only when `with_covariance`).
-LinearSystem linearise_known_markers(const CalibrationData& d, const Mat3& C_EK, const SensorNoise& noise,
-                                     bool with_covariance);
+// Every catalogued sighting at C_EK, image by image. Its covariance is
+//   R = A A^T + blockdiag(reading),
+// A the sensitivities to the shared errors laid side by side (6 columns per
+// image, 3 per marker, 1 focal).
+struct KnownMarkerRows {
+  std::vector<SightingRows> rows;  // grouped by image, images in increasing order
+  int n_images{0};
+  int n_markers{0};
+};
+KnownMarkerRows linearise_known_markers(const CalibrationData& d, const Mat3& C_EK, const SensorNoise& noise);
+
+// The weighted normal equations of theta with every shared error marginalised:
+//   information = H^T R^-1 H,  b = H^T R^-1 z,  chi_square = z^T R^-1 z.
+// R is never formed. The shared errors are estimated jointly with theta under
+// their unit priors (the same thing: Woodbury), and eliminated by Schur
+// complements: each image's 6 errors in a 6x6 block of its own, then the
+// markers' and the focal error (3 n_markers + 1) together. The cost is linear
+// in the images (not cubic in the rows, as a dense R is).
+struct WeightedNormalEquations {
+  Mat3 information{Mat3::Zero()};
+  Vec3 b{Vec3::Zero()};
+  double chi_square{0.0};
+  int rows{0};  // scalar rows (2 per sighting)
+};
+WeightedNormalEquations weighted_normal_equations(const KnownMarkerRows& rows);
 
 struct BatchEstimate {
   Mat3 C_EK{Mat3::Identity()};
