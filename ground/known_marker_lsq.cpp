@@ -102,7 +102,9 @@ void add_image(const std::vector<SightingRows>& rows, std::size_t first, std::si
   }
   // Rows below the image's errors: whitened rows of theta, the focal scale and the markers alone.
   const auto Y = M.bottomRightCorner(M.rows() - kImageErrors, ny + 1);
-  const Eigen::MatrixXd S = Y.leftCols(ny).transpose() * Y.leftCols(ny);
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(ny, ny);
+  S.selfadjointView<Eigen::Lower>().rankUpdate(Y.leftCols(ny).transpose());
+  S.triangularView<Eigen::StrictlyUpper>() = S.transpose();
   const Eigen::VectorXd s = Y.leftCols(ny).transpose() * Y.col(ny);
   all.chi_square += Y.col(ny).squaredNorm();
   // Scatter: the common block and each marker's 3 go to their places in `all`.
@@ -124,6 +126,7 @@ void add_image(const std::vector<SightingRows>& rows, std::size_t first, std::si
 
 KnownMarkerRows linearise_known_markers(const CalibrationData& d, const Mat3& C_EK, const SensorNoise& noise) {
   KnownMarkerRows out;
+  out.rows.reserve(d.sighting_count());
   std::map<std::uint32_t, int> marker_index;
   for (const auto& im : d.images) {
     bool used = false;

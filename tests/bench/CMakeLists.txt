@@ -17,3 +17,12 @@ if(CALIB_DDSPERF)
   target_compile_definitions(bench_dds_latency PRIVATE CALIB_DDSPERF_EXE="${CALIB_DDSPERF}")
 endif()
 add_dependencies(bench_dds_latency calib-task calib-sim)
+
+# The weighted batch of known markers (docs/performance.md, "Campaigns"); CTest
+# runs it once, briefly, as a smoke test (no thresholds).
+add_executable(bench_batch bench_batch.cpp)
+target_link_libraries(bench_batch PRIVATE calib_ground calib_sim benchmark::benchmark)
+target_compile_options(bench_batch PRIVATE ${CALIB_WARNINGS})
+target_compile_definitions(bench_batch PRIVATE CALIB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/sim/scenarios")
+add_test(NAME bench.batch_smoke COMMAND bench_batch --benchmark_min_time=0.01)
+set_tests_properties(bench.batch_smoke PROPERTIES LABELS bench TIMEOUT 120)
