@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "calib/core/rotations.hpp"
@@ -58,39 +60,110 @@ WeightedNormalEquations dense_normal_equations(const KnownMarkerRows& rs) {
   return out;
 }
 
-double max_rel(const Mat3& a, const Mat3& ref) {
-  double m = 0;
+// A matrix against its reference, entry by entry relative to the reference's
+// scale there: |a_ij - r_ij| / sqrt(r_ii r_jj).
+double relative_difference(const Mat3& a, const Mat3& ref) {
+  double worst = 0.0;
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) m = std::max(m, std::abs(a(i, j) - ref(i, j)) / std::sqrt(ref(i, i) * ref(j, j)));
-  return m;
+    for (int j = 0; j < 3; ++j)
+      worst = std::max(worst, std::abs(a(i, j) - ref(i, j)) / std::sqrt(ref(i, i) * ref(j, j)));
+  return worst;
 }
+
+// Gauss-Newton as lsq_iterated runs it, on the dense normal equations.
+BatchEstimate dense_lsq_iterated(const CalibrationData& d, const SensorNoise& noise) {
+  BatchEstimate out;
+  out.C_EK = d.C_EK_model;
+  for (int it = 0; it < 20; ++it) {
+    const WeightedNormalEquations w = dense_normal_equations<double>(linearise_known_markers(d, out.C_EK, noise));
+    const Vec3 step = w.information.ldlt().solve(w.b);
+    out.C_EK = orthonormalize(rot_exp(step) * out.C_EK);
+    out.covariance = w.information.inverse();
+    out.iterations = it + 1;
+    if (step.norm() < 1e-12) {
+      out.converged = true;
+      break;
+    }
+  }
+  out.theta = rot_log(out.C_EK * d.C_EK_model.transpose());
+  return out;
+}
+
+struct Case {
+  const char* file;
+  int n_st;
+};
+// All 16 markers (the campaign of the timing target), and Table 5's 1-deg theta.
+constexpr Case kCases[] = {{"table3_all16.toml", 1}, {"table3_all16.toml", 3}, {"table5.toml", 1}};
+constexpr double kTolerance = 1e-12;
 
 }  // namespace
 
-TEST(WeightedBatch, Explore) {
-  for (const char* file : {"table3_all16.toml", "table3.toml", "table5.toml"}) {
-    for (int n_st : {1, 3}) {
-      const sim::ScenarioConfig cfg = scenario(file, n_st);
-      const sim::Simulator simulator(cfg);
-      const SensorNoise noise = sensor_noise(cfg);
-      for (std::uint64_t k = 0; k < 3; ++k) {
-        const sim::VariantData v = simulator.run_variant(cfg.seed, k);
-        const CalibrationData d = assemble(v);
-        for (const Mat3& C : {v.C_EK_model, v.truth.C_EK}) {
-          const KnownMarkerRows rs = linearise_known_markers(d, C, noise);
-          const WeightedNormalEquations s = weighted_normal_equations(rs);
-          const WeightedNormalEquations dd = dense_normal_equations<double>(rs);
-          const WeightedNormalEquations dl = dense_normal_equations<long double>(rs);
-          const Mat3 Ps = s.information.inverse(), Pd = dd.information.inverse(), Pl = dl.information.inverse();
-          const Vec3 ts = s.information.ldlt().solve(s.b), td = dd.information.ldlt().solve(dd.b),
-                     tl = dl.information.ldlt().solve(dl.b);
-          std::printf("%s %d %lu  N s-l %.2e d-l %.2e s-d %.2e | P s-l %.2e d-l %.2e | step s-l %.2e d-l %.2e | chi %.3e %.3e\n",
-                      file, n_st, k, max_rel(s.information, dl.information), max_rel(dd.information, dl.information),
-                      max_rel(s.information, dd.information), max_rel(Ps, Pl), max_rel(Pd, Pl),
-                      (ts - tl).norm() / tl.norm(), (td - tl).norm() / tl.norm(),
-                      (s.chi_square - dl.chi_square) / dl.chi_square, (dd.chi_square - dl.chi_square) / dl.chi_square);
+TEST(WeightedBatch, StructuredNormalEquationsEqualTheDenseOnes) {
+  for (const Case& c : kCases) {
+    const sim::ScenarioConfig cfg = scenario(c.file, c.n_st);
+    const sim::Simulator simulator(cfg);
+    const SensorNoise noise = sensor_noise(cfg);
+    for (std::uint64_t k = 0; k < 2; ++k) {
+      const sim::VariantData v = simulator.run_variant(cfg.seed, k);
+      const CalibrationData d = assemble(v);
+      // At the model (the first iteration) and at the truth (the bound).
+      for (const Mat3& C_EK : {v.C_EK_model, v.truth.C_EK}) {
+        const KnownMarkerRows rows = linearise_known_markers(d, C_EK, noise);
+        ASSERT_GT(rows.n_images, 1);
+        ASSERT_GT(rows.n_markers, 1);
+        const WeightedNormalEquations s = weighted_normal_equations(rows);
+        const WeightedNormalEquations r = dense_normal_equations<double>(rows);
+        const std::string where = std::string(c.file) + " N_ST " + std::to_string(c.n_st) + " variant " +
+                                  std::to_string(k);
+        EXPECT_EQ(s.rows, r.rows);
+        EXPECT_LT(relative_difference(s.information, r.information), kTolerance) << where;
+        EXPECT_LT(relative_difference(s.information.inverse(), r.information.inverse()), kTolerance) << where;
+        EXPECT_NEAR(s.chi_square, r.chi_square, kTolerance * r.chi_square) << where;
+        // |b_i| <= sqrt(N_ii chi^2) (Cauchy-Schwarz in the metric R^-1): b's scale.
+        for (int i = 0; i < 3; ++i) {
+          EXPECT_NEAR(s.b(i), r.b(i), kTolerance * std::sqrt(r.information(i, i) * r.chi_square)) << where;
         }
       }
     }
   }
+}
+
+TEST(WeightedBatch, GaussNewtonEqualsTheDenseSolve) {
+  for (const Case& c : kCases) {
+    const sim::ScenarioConfig cfg = scenario(c.file, c.n_st);
+    const sim::Simulator simulator(cfg);
+    const SensorNoise noise = sensor_noise(cfg);
+    const sim::VariantData v = simulator.run_variant(cfg.seed, 1);
+    const CalibrationData d = assemble(v);
+    const BatchEstimate s = lsq_iterated(d, noise);
+    const BatchEstimate r = dense_lsq_iterated(d, noise);
+    ASSERT_TRUE(s.converged);
+    ASSERT_TRUE(r.converged);
+    EXPECT_EQ(s.iterations, r.iterations) << c.file;
+    EXPECT_LT((s.theta - r.theta).norm(), kTolerance * r.theta.norm()) << c.file;
+    EXPECT_LT(relative_difference(s.covariance, r.covariance), kTolerance) << c.file;
+  }
+}
+
+TEST(WeightedBatch, ChiSquareIsTheWhitenedResidual) {
+  // One sighting alone: R is its 2x2 block plus the shared errors' outer
+  // products, written out here by hand.
+  const sim::ScenarioConfig cfg = scenario("table3.toml", 1);
+  const sim::VariantData v = sim::Simulator(cfg).run_variant(cfg.seed, 0);
+  const SensorNoise noise = sensor_noise(cfg);
+  KnownMarkerRows rows = linearise_known_markers(assemble(v), v.C_EK_model, noise);
+  rows.rows.resize(1);
+  rows.n_images = 1;
+  rows.n_markers = 1;
+  const SightingRows& r = rows.rows[0];
+  const Eigen::Matrix2d R = r.reading + r.image_errors * r.image_errors.transpose() +
+                            r.marker_error * r.marker_error.transpose() + r.focal_error * r.focal_error.transpose();
+  const WeightedNormalEquations w = weighted_normal_equations(rows);
+  const Eigen::Matrix2d Ri = R.inverse();
+  EXPECT_NEAR(w.chi_square, r.z.dot(Ri * r.z), 1e-9 * r.z.dot(Ri * r.z));
+  const Mat3 N = r.H.transpose() * Ri * r.H;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) EXPECT_NEAR(w.information(i, j), N(i, j), 1e-9 * std::sqrt(N(i, i) * N(j, j)));
+  EXPECT_EQ(w.rows, 2);
 }
