@@ -44,11 +44,11 @@ SightingRows sighting_rows(const ImageData& im, const Sighting& s, const Vec3& r
 // by their reading covariance, go into a least-squares system over its 6
 // errors, theta, the focal scale, then 3 per marker it sees (in slot order),
 // and the residual; the image's errors are eliminated from it by Householder
-// reflections (its rows being a few dozen). Normal equations would do the same
-// at twice the condition number: theta and the tracker error have opposite
-// columns in every row, and only the prior tells them apart, which costs 10^4
-// in the condition of theta's block (1e-12 relative error in the covariance,
-// against 1e-14). What is left is theta, the focal scale and 3 per marker: the
+// reflections (its rows being a few dozen). Normal equations would square the
+// condition number: theta and the tracker error have opposite columns in every
+// row, and only the prior tells them apart, so the Schur complement subtracts
+// numbers 10^4 times larger than the result (1e-12 relative error in the
+// covariance, against 1e-14 here and for the dense solve). What is left is theta, the focal scale and 3 per marker: the
 // layout of the reduced system of all images, whose normal equations are
 // accumulated image by image.
 constexpr Eigen::Index kImageErrors = 6;
@@ -91,7 +91,9 @@ void add_image(const std::vector<SightingRows>& rows, std::size_t first, std::si
   const Eigen::Index ny = marker_offset(0, markers.size());
   Eigen::MatrixXd M = Eigen::MatrixXd::Zero(kImageErrors + m, kImageErrors + ny + 1);
   M.topLeftCorner<kImageErrors, kImageErrors>().setIdentity();
-  for (std::size_t k = first; k < last; ++k) put_sighting(rows[k], slot[k - first], kImageErrors + 2 * static_cast<Eigen::Index>(k - first), M);
+  for (std::size_t k = first; k < last; ++k) {
+    put_sighting(rows[k], slot[k - first], kImageErrors + 2 * static_cast<Eigen::Index>(k - first), M);
+  }
   Eigen::VectorXd work(M.cols());
   for (Eigen::Index c = 0; c < kImageErrors; ++c) {
     Eigen::VectorXd essential(M.rows() - c - 1);
