@@ -151,11 +151,19 @@ int footprint() {
 
 }  // namespace
 
+// Under AddressSanitizer (CALIB_SANITIZE) frames are padded and a hand-made
+// thread stack is not one the sanitizer knows: no footprint there.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kMeasureStack = false;
+#else
+constexpr bool kMeasureStack = true;
+#endif
+
 int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--footprint") == 0) return footprint();
+    if (std::strcmp(argv[i], "--footprint") == 0) return kMeasureStack ? footprint() : 0;
   }
-  if (footprint() != 0) return 1;
+  if (kMeasureStack && footprint() != 0) return 1;
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();
