@@ -51,8 +51,8 @@ Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s) {
   return itrs_from_gcrs(eop, t_s, celestial_to_intermediate(eop, t_s));
 }
 
-double precession_nutation_grid_time(double t_s) {
-  return std::floor(t_s / kPrecessionNutationStepS) * kPrecessionNutationStepS;
+double precession_nutation_grid_time(double t_s, double step_s) {
+  return step_s > 0.0 ? std::floor(t_s / step_s) * step_s : t_s;
 }
 
 Vec3 predict_earth_fixed_position(const Vec3& R_J, const Vec3& V_J, double dt_s) {

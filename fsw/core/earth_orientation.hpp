@@ -33,14 +33,16 @@ Mat3 celestial_to_intermediate(const EarthOrientationParams& eop, double t_s);
 Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s, const Mat3& Q);
 
 // Onboard, Q is evaluated on a grid of this step and held between grid points
-// (precession_nutation_grid_time): Q moves by at most ~0.02 mas/s (precession
+// (precession_nutation_grid_time; the flight default of TaskConfig's
+// precession_nutation_hold_s): Q moves by at most ~0.02 mas/s (precession
 // ~0.0016 mas/s, the 13.7-day nutation term ~0.001 mas/s, and the short-period terms),
 // so a 60 s hold errs by well under 1 mas against the tracker's 5 arcsec; the test
 // EarthOrientation.HeldPrecessionNutationErrsBelowAMilliarcsecond measures it over a day.
 inline constexpr double kPrecessionNutationStepS = 60.0;
-// The grid point whose Q serves time t_s: a function of t_s alone, so the
-// result does not depend on what was evaluated before (replay, restart).
-double precession_nutation_grid_time(double t_s);
+// The grid point of step step_s whose Q serves time t_s (t_s itself for a step
+// of 0: the full model): a function of t_s alone, so the result does not
+// depend on what was evaluated before (replay, restart).
+double precession_nutation_grid_time(double t_s, double step_s);
 
 // Earth's rotation rate used to map inertial to Earth-fixed velocity, rad/s.
 inline constexpr double kEarthRotationRate = 7.292115146706979e-5;

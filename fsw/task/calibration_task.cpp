@@ -29,11 +29,12 @@ bool finite_eop(const EarthOrientationParams& e) {
 Status TaskConfig::validate() const {
   Status s = onboard.validate();
   if (s != Status::kOk) return s;
-  if (!finite_eop(eop) || !std::isfinite(max_wait_s) || !std::isfinite(max_lead_s) || !std::isfinite(gps_max_jump_m)) {
+  if (!finite_eop(eop) || !std::isfinite(max_wait_s) || !std::isfinite(max_lead_s) || !std::isfinite(gps_max_jump_m) ||
+      !std::isfinite(precession_nutation_hold_s)) {
     return Status::kNonFinite;
   }
   if (num_trackers < 1 || num_trackers > kMaxTrackers || max_wait_s < 0.0 || !(max_lead_s > 0.0) ||
-      gps_max_jump_m < 0.0) {
+      gps_max_jump_m < 0.0 || precession_nutation_hold_s < 0.0 || precession_nutation_hold_s > 3600.0) {
     return Status::kBadParameter;
   }
   return interpolation.validate();
@@ -242,7 +243,7 @@ const Mat3& CalibrationTask::C_JI_at(double t) {
   if (!have_cji_ || cji_t_ != t) {
     // Precession-nutation held on its grid (earth_orientation.hpp): the
     // IAU 2006/2000A series once a minute instead of once an exposure.
-    const double t_q = precession_nutation_grid_time(t);
+    const double t_q = precession_nutation_grid_time(t, config_.precession_nutation_hold_s);
     if (!have_q_ || q_t_ != t_q) {
       q_ = celestial_to_intermediate(config_.eop, t_q);
       q_t_ = t_q;

@@ -59,12 +59,16 @@ struct TaskConfig {
   // prediction's error (under 1 m over 5 s), far below a jump that matters
   // (1 km moves theta by about 5 arcsec). 0 = no check.
   double gps_max_jump_m{100.0};
+  // Precession-nutation held this long on a fixed grid (earth_orientation.hpp,
+  // 0.038 mas at 60 s); 0 = the full IAU 2006/2000A model at every exposure.
+  // 0 .. 3600 s.
+  double precession_nutation_hold_s{kPrecessionNutationStepS};
 
   [[nodiscard]] Status validate() const;
   // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
-    io(s.onboard, s.eop, s.num_trackers, s.interpolation, s.max_wait_s, s.max_lead_s, s.gps_max_jump_m);
+    io(s.onboard, s.eop, s.num_trackers, s.interpolation, s.max_wait_s, s.max_lead_s, s.gps_max_jump_m, s.precession_nutation_hold_s);
   }
 };
 

@@ -53,7 +53,7 @@ TEST(EarthOrientation, HeldPrecessionNutationErrsBelowAMilliarcsecond) {
   const EarthOrientationParams eop{2461213.0, 37.0, 0.05, 1e-6, 2e-6};
   double worst = 0.0;
   for (double t = 0.0; t < 2 * 86400.0; t += 7.0) {
-    const double t_q = precession_nutation_grid_time(t);
+    const double t_q = precession_nutation_grid_time(t, kPrecessionNutationStepS);
     ASSERT_LE(t_q, t);
     ASSERT_GT(t_q, t - kPrecessionNutationStepS);
     const Mat3 held = itrs_from_gcrs(eop, t, celestial_to_intermediate(eop, t_q));
@@ -61,5 +61,6 @@ TEST(EarthOrientation, HeldPrecessionNutationErrsBelowAMilliarcsecond) {
   }
   EXPECT_LT(worst, 1e-3 * kRadPerArcsec);
   EXPECT_GT(worst, 0.0);  // the held model is an approximation: it does differ
+  EXPECT_EQ(precession_nutation_grid_time(1234.5, 0.0), 1234.5);  // 0: the full model
   std::printf("held precession-nutation, worst error over two days: %.3g mas\n", worst / kRadPerArcsec * 1e3);
 }

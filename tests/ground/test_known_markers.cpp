@@ -269,7 +269,12 @@ TEST(KnownMarkers, OnboardEqualsWeightedBatchToFirstOrderSoEveryNuisanceColumnCo
     for (std::uint64_t k = 0; k < 8; ++k) {
       const sim::VariantData v = simulator.run_variant(cfg.seed, k);
       const OnboardConfig onboard = make_onboard_config(noise, v.camera_model, v.C_EK_model);
-      const ReplayResult r = replay_task(v, task_config_for(v, onboard));
+      // Both with the full Earth orientation model: at sensor errors / 100 the
+      // onboard default's held precession-nutation (0.038 mas, its own test)
+      // would show as 7e-4 sigma, which is not what this test is about.
+      TaskConfig tc = task_config_for(v, onboard);
+      tc.precession_nutation_hold_s = 0.0;
+      const ReplayResult r = replay_task(v, tc);
       ASSERT_EQ(r.estimate.accepted, 3u * 12u * c.catalogue.size());
       const Estimate batch = batch_with_prior(lsq_iterated(assemble(v), noise), onboard.P0);
       const Vec3 sigma = batch.P.diagonal().cwiseSqrt();
