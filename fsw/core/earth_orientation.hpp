@@ -25,9 +25,10 @@ struct EarthOrientationParams {
 // C_JI at sim time t_s (seconds since the epoch): ERFA's eraC2t06a, bit for bit.
 Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s);
 
-// The two parts of C_JI = W R3(ERA) Q: Q, GCRS to the celestial intermediate
-// system (precession-nutation, IAU 2006/2000A: the 1365-term nutation series,
-// ~95 % of the cost), and the rest at t_s (Earth rotation angle, polar motion).
+// The two parts of C_JI = W R3(ERA) Q: Q, GCRS to CIRS, the celestial
+// intermediate frame: precession-nutation, IAU 2006/2000A, whose 1365-term
+// nutation series is ~95 % of the cost; and the rest at t_s (Earth rotation
+// angle, polar motion).
 // itrs_from_gcrs(eop, t, celestial_to_intermediate(eop, t)) equals itrs_from_gcrs(eop, t).
 Mat3 celestial_to_intermediate(const EarthOrientationParams& eop, double t_s);
 Mat3 itrs_from_gcrs(const EarthOrientationParams& eop, double t_s, const Mat3& Q);

@@ -247,6 +247,7 @@ class FuzzyObserverN {
   [[nodiscard]] MatN covariance() const { return U_ * D_.asDiagonal() * U_.transpose(); }
   [[nodiscard]] Mat3 theta_covariance() const {
     // Rows T0..T0+2 of U D^1/2 over the states in use: no N x N product.
+    // Runtime width, fixed capacity (MaxCols N): static storage, never the heap.
     const Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, N> L =
         U_.template middleRows<3>(T0).leftCols(used_) * D_.head(used_).cwiseSqrt().asDiagonal();
     return L * L.transpose();
