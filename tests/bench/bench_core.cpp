@@ -7,6 +7,7 @@
 #include <cmath>
 #include <vector>
 
+#include "tails.hpp"
 #include "calib/core/fuzzy_observer.hpp"
 #include "calib/core/onboard_calibrator.hpp"
 #include "calib/task/onboard_tuning.hpp"
@@ -92,11 +93,7 @@ void BM_OnboardUpdateFlight(benchmark::State& state) {
     if (ns.size() < ns.capacity()) ns.push_back(dt * 1e9);
     if (++k % obs.size() == 0) ++round;
   }
-  std::sort(ns.begin(), ns.end());
-  const auto at = [&](double q) { return ns[std::min(ns.size() - 1, static_cast<size_t>(q * static_cast<double>(ns.size())))]; };
-  state.counters["p50_ns"] = at(0.5);
-  state.counters["p999_ns"] = at(0.999);
-  state.counters["max_ns"] = ns.back();
+  calib::bench::tail_counters(state, ns, "ns");
   state.counters["rejected"] = cal.counters().rejected_total;
   state.counters["recycled"] = cal.counters().marker_slots_recycled;
   state.counters["iterations_last"] = cal.counters().last_iterations;

@@ -41,6 +41,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include "tails.hpp"
 #include "calib/dds/entities.hpp"
 #include "calib/dds/environment.hpp"
 #include "calib/dds/security.hpp"
@@ -66,17 +67,6 @@ void set_env() {
     return true;
   }();
   (void)once;
-}
-
-void percentiles(benchmark::State& state, std::vector<double> us) {
-  if (us.empty()) return;
-  std::sort(us.begin(), us.end());
-  const auto at = [&](double q) { return us[std::min(us.size() - 1, static_cast<std::size_t>(q * static_cast<double>(us.size())))]; };
-  state.counters["p50_us"] = at(0.50);
-  state.counters["p90_us"] = at(0.90);
-  state.counters["p99_us"] = at(0.99);
-  state.counters["max_us"] = us.back();
-  state.counters["samples"] = static_cast<double>(us.size());
 }
 
 const sil::SilRun& table3() {
@@ -196,7 +186,7 @@ void BM_CentroidToEstimate(benchmark::State& state) {
     }
     ++rig.k;
   }
-  percentiles(state, us);
+  calib::bench::tail_counters(state, us, "us");
 }
 BENCHMARK(BM_CentroidToEstimate)->UseManualTime()->Unit(benchmark::kMicrosecond)->Iterations(360);
 
@@ -222,7 +212,7 @@ void BM_TickRoundTrip(benchmark::State& state) {
     state.SetIterationTime(dt);
     us.push_back(dt * 1e6);
   }
-  percentiles(state, us);
+  calib::bench::tail_counters(state, us, "us");
 }
 BENCHMARK(BM_TickRoundTrip)->UseManualTime()->Unit(benchmark::kMicrosecond)->Iterations(5000);
 
@@ -252,7 +242,7 @@ void BM_ImageTickRoundTrip(benchmark::State& state) {
     state.SetIterationTime(dt);
     us.push_back(dt * 1e6);
   }
-  percentiles(state, us);
+  calib::bench::tail_counters(state, us, "us");
 }
 BENCHMARK(BM_ImageTickRoundTrip)->UseManualTime()->Unit(benchmark::kMicrosecond)->Iterations(360);
 
@@ -288,7 +278,7 @@ void BM_InProcessImageTick(benchmark::State& state) {
     us.push_back(dt * 1e6);
     ++k;
   }
-  percentiles(state, us);
+  calib::bench::tail_counters(state, us, "us");
 }
 BENCHMARK(BM_InProcessImageTick)->UseManualTime()->Unit(benchmark::kMicrosecond)->Iterations(360);
 

@@ -14,6 +14,7 @@
 #include <memory>
 #include <vector>
 
+#include "tails.hpp"
 #include "calib/ground/onboard_replay.hpp"
 #include "calib/sim/dds/sil_run.hpp"
 #include "calib/sim/playback.hpp"
@@ -36,18 +37,6 @@ TaskConfig table3_config() {
   const sil::SilRun& run = table3();
   return ground::task_config_for(run.v,
                                  make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model));
-}
-
-void report(benchmark::State& state, std::vector<double> us, double updates) {
-  if (us.empty()) return;
-  std::sort(us.begin(), us.end());
-  const auto at = [&](double q) { return us[std::min(us.size() - 1, static_cast<std::size_t>(q * static_cast<double>(us.size())))]; };
-  state.counters["p50_us"] = at(0.50);
-  state.counters["p99_us"] = at(0.99);
-  state.counters["p999_us"] = at(0.999);
-  state.counters["max_us"] = us.back();
-  state.counters["ticks"] = static_cast<double>(us.size());
-  state.counters["updates_per_tick"] = updates / static_cast<double>(us.size());
 }
 
 // Plays whole runs; times the ticks that carry centroids (range(0) = 1) or
@@ -82,7 +71,8 @@ void BM_TaskTick(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(task->estimate().theta_hat);
   }
-  report(state, us, updates);
+  state.counters["updates_per_tick"] = us.empty() ? 0.0 : updates / static_cast<double>(us.size());
+  calib::bench::tail_counters(state, us, "us");
 }
 BENCHMARK(BM_TaskTick)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 

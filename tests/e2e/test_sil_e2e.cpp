@@ -278,7 +278,7 @@ TEST_F(SilE2E, DataSetReplayOverDdsIsBitIdenticalToInProcessReplay) {
 // dropouts - exactly as the in-process replay plays it, so calib-task refuses
 // the same samples and ends on the same estimate bit for bit.
 TEST_F(SilE2E, FaultedScenarioOverDdsIsBitIdenticalToInProcessReplay) {
-  const int domain = 198;
+  const int domain = 189;  // 198 is the recorder's (test_record.cpp)
   calib::sil::SilOptions opt;
   opt.scenario_path = std::string(calib::scenario_dir()) + "/faults_table3.toml";
   const calib::sil::SilRun run = calib::sil::make_sil_run(opt);

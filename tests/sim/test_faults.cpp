@@ -14,31 +14,19 @@
 #include "calib/sim/playback.hpp"
 #include "calib/sim/scenario.hpp"
 #include "calib/sim/simulator.hpp"
+#include "scenario_text.hpp"
 
 using namespace calib;
 using namespace calib::sim;
 
 namespace {
 
-const std::string kDir = CALIB_SIM_SCENARIO_DIR;
+using test::contains;
+using test::error_of;
+using test::read_text;
+const std::string& kDir = test::kScenarioDir;
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
-std::string error_of(const std::string& text) {
-  try {
-    parse_scenario(text, "bad.toml");
-  } catch (const ScenarioError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
 // Table 3 with a [faults] section of these lines.
 std::string with_faults(const std::string& lines) { return read_text(kDir + "/table3.toml") + "\n[faults]\n" + lines + "\n"; }

@@ -8,20 +8,17 @@
 
 #include "calib/sim/scenario.hpp"
 #include "calib/sim/simulator.hpp"
+#include "scenario_text.hpp"
 
 using namespace calib;
 using namespace calib::sim;
 
 namespace {
 
-const std::string kDir = CALIB_SIM_SCENARIO_DIR;
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::contains;
+using test::error_of;
+using test::read_text;
+const std::string& kDir = test::kScenarioDir;
 
 // Table 3's file with one line replaced (or removed when `with` is empty).
 std::string edited(const std::string& line_start, const std::string& with) {
@@ -41,14 +38,6 @@ std::string edited(const std::string& line_start, const std::string& with) {
   return out.str();
 }
 
-std::string error_of(const std::string& text) {
-  try {
-    parse_scenario(text, "bad.toml");
-  } catch (const ScenarioError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 int line_of(const std::string& text, const std::string& line_start) {
   std::istringstream in(text);
@@ -59,7 +48,6 @@ int line_of(const std::string& text, const std::string& line_start) {
   return -1;
 }
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
 }  // namespace
 
