@@ -12,6 +12,9 @@ endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(CALIB_BUILD_TESTS "Build unit, end-to-end tests and benchmarks" ON)
+# The sanitizer pass of .ci/test leaves the benchmarks out: the normal build
+# runs each once, and a timing under ASan measures the sanitizer.
+option(CALIB_BUILD_BENCHMARKS "Build tests/bench (with CALIB_BUILD_TESTS)" ON)
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -4,6 +4,9 @@ include(GoogleTest)
 # Each area of the tree has its own test folder; folders appear as the
 # corresponding code lands.
 foreach(dir core task sim ground dds e2e rig cli security fuzz bench install)
+  if(dir STREQUAL "bench" AND NOT CALIB_BUILD_BENCHMARKS)
+    continue()
+  endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

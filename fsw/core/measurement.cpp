@@ -1,6 +1,7 @@
 #include "calib/core/measurement.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 
 #include "calib/core/rotations.hpp"
@@ -94,6 +95,8 @@ template <class Each>
 Status normal_matrix(const LineOfSight* lines, int n, Mat3& A, Each&& each) {
   if (lines == nullptr || n < 2 || n > kMaxLinesOfSight) return Status::kBadParameter;
   A = Mat3::Zero();
+  Vec3 first;
+  double smallest_eigenvalue = 0.0;
   for (int k = 0; k < n; ++k) {
     const LineOfSight& l = lines[k];
     if (!finite(l)) return Status::kNonFinite;
@@ -103,9 +106,14 @@ Status normal_matrix(const LineOfSight* lines, int n, Mat3& A, Each&& each) {
     const Vec3 e = l.e_J / en;
     A += Mat3::Identity() - e * e.transpose();
     each(k, e);
+    // Two lines (every tie point): A = 2 E3 - a a^T - b b^T has the eigenvalues
+    // 1 - |a.b|, 1 + |a.b| and 2, and 1 - |a.b| = min(|a - b|^2, |a + b|^2) / 2
+    // without the cancellation; the iterative solver was 10 % of Tables 1-2.
+    if (k == 0) first = e;
+    if (n == 2 && k == 1) smallest_eigenvalue = 0.5 * std::min((first - e).squaredNorm(), (first + e).squaredNorm());
   }
-  const Eigen::SelfAdjointEigenSolver<Mat3> eig(A, Eigen::EigenvaluesOnly);
-  if (!(eig.eigenvalues()(0) > kMinTriangulationEigenvalue)) return Status::kSingularGeometry;
+  if (n > 2) smallest_eigenvalue = Eigen::SelfAdjointEigenSolver<Mat3>(A, Eigen::EigenvaluesOnly).eigenvalues()(0);
+  if (!(smallest_eigenvalue > kMinTriangulationEigenvalue)) return Status::kSingularGeometry;
   return Status::kOk;
 }
 

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <cmath>
 
 #include "calib/core/measurement.hpp"
@@ -280,6 +282,36 @@ TEST(Measurement, CoplanarityRowMatchesFiniteDifferencesAndVanishesAtTruth) {
     const Eigen::Matrix<double, 1, 3> fd = numeric_jacobian<1>(f, Vec3::Zero(), 1e-7);
     EXPECT_LT(relative_error(fd, Eigen::Matrix<double, 1, 3>(-model.value.h.transpose())), 1e-6) << i;
   }
+}
+
+// Two lines are refused by the closed form of S^T S's smallest eigenvalue,
+// more lines by the eigen solver; both must draw the line where the solver
+// does (angles within 1e-6 of the threshold's are left out: rounding).
+TEST(Measurement, NearParallelLinesAreRefusedWhereTheEigenSolverSaysSo) {
+  const double threshold_angle = std::acos(1.0 - kMinTriangulationEigenvalue);
+  const Vec3 a = Vec3(0.3, -0.2, 0.93).normalized();
+  const Vec3 axis = a.cross(Vec3::UnitX()).normalized();
+  int refused = 0;
+  int accepted = 0;
+  for (int i = -40; i <= 40; ++i) {
+    const double angle = threshold_angle * std::pow(1.02, i);
+    if (std::abs(angle / threshold_angle - 1.0) < 1e-6) continue;
+    for (const double sign : {1.0, -1.0}) {  // near-parallel and near-antiparallel directions
+      const Vec3 b = sign * (Eigen::AngleAxisd(angle, axis) * a);
+      LineOfSight l[3] = {{Vec3(7.0e6, 0.0, 0.0), a, Mat3::Zero()}, {Vec3(7.0e6, 1.0e5, 0.0), b, Mat3::Zero()},
+                          {Vec3(7.0e6, 2.0e5, 0.0), a, Mat3::Zero()}};
+      Mat3 A = 2.0 * Mat3::Identity() - a * a.transpose() - b * b.transpose();
+      const double solver = Eigen::SelfAdjointEigenSolver<Mat3>(A, Eigen::EigenvaluesOnly).eigenvalues()(0);
+      const Status expected = solver > kMinTriangulationEigenvalue ? Status::kOk : Status::kSingularGeometry;
+      EXPECT_EQ(triangulate(l, 2).status, expected) << angle;
+      (expected == Status::kOk ? accepted : refused) += 1;
+      A += Mat3::Identity() - a * a.transpose();  // a third line along the first: the solver's path
+      const double solver3 = Eigen::SelfAdjointEigenSolver<Mat3>(A, Eigen::EigenvaluesOnly).eigenvalues()(0);
+      EXPECT_EQ(triangulate(l, 3).status, solver3 > kMinTriangulationEigenvalue ? Status::kOk : Status::kSingularGeometry);
+    }
+  }
+  EXPECT_GT(refused, 40);  // the sweep crosses the threshold
+  EXPECT_GT(accepted, 40);
 }
 
 TEST(Measurement, RejectsBadInput) {
