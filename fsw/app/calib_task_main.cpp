@@ -27,6 +27,8 @@ namespace {
 
 // Static storage: the task and its buffers are a few hundred kB.
 calib::app::TaskNode g_node;
+// CALIB_DDS_TRACE=FILE: the stamps of the tick's path (fsw/dds/trace.hpp), written to FILE at exit.
+calib::dds::LatencyTrace g_trace;
 
 void usage(std::FILE* f) {
   std::fputs(
@@ -50,7 +52,8 @@ void usage(std::FILE* f) {
       "  CALIB_DDS_TAG (discovery tag), CALIB_DDS_SECURITY (default of --security),\n"
       "  CALIB_TASK_CRASH_AT (test hook, for the restart tests: centroid:K kills this process with SIGKILL on\n"
       "  receiving the run's K-th centroid; TICK:stepped and TICK:saved after stepping tick seq TICK, before\n"
-      "  and after saving its checkpoint).\n"
+      "  and after saving its checkpoint), CALIB_DDS_TRACE=FILE (latency trace of the tick's path, written to\n"
+      "  FILE at exit; docs/performance.md \"DDS path breakdown\").\n"
       "Exit codes: 0 end of run or SIGINT/SIGTERM; 1 DDS or set-up error (an unreadable config, a participant\n"
       "  refused by DDS Security); 2 bad arguments; 3 idle timeout.\n",
       f);
@@ -241,6 +244,8 @@ int main(int argc, char** argv) {
                 opt.security.enabled() ? ", security " : "", opt.security.enabled() ? opt.security.dir : "");
     std::fflush(stdout);
   }
+  const char* trace_file = std::getenv("CALIB_DDS_TRACE");
+  if (trace_file != nullptr && trace_file[0] != '\0') opt.trace = &g_trace;
   if (!g_node.init(opt)) return 1;
   calib::dds::SignalWatcher signals;
   if (!signals.start(g_node.guard())) {
@@ -249,5 +254,9 @@ int main(int argc, char** argv) {
   }
   const calib::app::ExitReason why = g_node.run(signals);
   signals.stop();
+  if (opt.trace != nullptr && !g_trace.write_csv(trace_file)) {
+    std::fprintf(stderr, "calib-task: cannot write the trace %s\n", trace_file);
+    return 1;
+  }
   return exit_code(why);
 }

@@ -64,6 +64,13 @@ bool TaskNode::init(const TaskNodeOptions& opt) {
     std::fprintf(stderr, "calib-task: waitset attach failed: %s\n", dds_strretcode(rc));
     return false;
   }
+  if (opt.trace != nullptr) {
+    rc = dds::install_delivery_stamp(r_tick_.reader.get(), opt.trace, dds::TracePoint::kTaskTickDelivered);
+    if (rc != DDS_RETCODE_OK) {
+      std::fprintf(stderr, "calib-task: trace listener failed: %s\n", dds_strretcode(rc));
+      return false;
+    }
+  }
   if (opt.checkpoint_path != nullptr) {
     if (!store_.set_path(opt.checkpoint_path)) {
       std::fprintf(stderr, "calib-task: checkpoint path too long: %s\n", opt.checkpoint_path);
@@ -307,6 +314,7 @@ void TaskNode::feed_tick(const calib_msg_SimTick& t) {
 void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
   feed_tick(t);
   const Status s = task_.step(t.t);
+  trace(dds::TracePoint::kTaskStepped, t.seq);
   link_.last_tick_seq = t.seq;
   if (t.last) link_.end_of_run = true;
   maybe_crash(CrashPoint::Where::kStepped, t.seq);
@@ -318,6 +326,7 @@ void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
     dds::to_msg(task_.estimate(), link_.run_id, t.seq, est_msg_);
     if (w_est_.write(est_msg_) != DDS_RETCODE_OK) count(LinkRejectReason::kWriteError);
     link_.estimate_sequence = task_.sequence();
+    trace(dds::TracePoint::kTaskEstimateWritten, t.seq);
   }
   dds::AckStatus status = dds::AckStatus::kOk;
   if (!complete || lossy_) {
@@ -342,7 +351,9 @@ void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
     log("state %s (run 0x%08x)", dds::to_string(link_.state), link_.run_id);
   }
   publish_health();
+  trace(dds::TracePoint::kTaskHealthWritten, t.seq);
   (void)send_ack(t.seq, status);
+  trace(dds::TracePoint::kTaskAckWritten, t.seq);
 }
 
 bool TaskNode::send_ack(std::uint32_t seq, dds::AckStatus status) {
@@ -565,10 +576,13 @@ ExitReason TaskNode::run(const dds::SignalWatcher& signals) {
       std::fprintf(stderr, "calib-task: waitset wait failed: %s\n", dds_strretcode(rc));
       return ExitReason::kError;
     }
+    trace(dds::TracePoint::kTaskWake, 0);
     if (signals.requested() || node_.guard().triggered()) return shut_down(signals.signal_number());
     poll_config();
     drain_inputs();
+    const std::uint32_t queued_before = last_queued_.seq;
     drain_ticks();
+    if (last_queued_.seq != queued_before) trace(dds::TracePoint::kTaskDrained, last_queued_.seq);
     std::optional<ExitReason> exit = step_ticks();
     if (!exit) exit = housekeeping();
     if (exit) return *exit;

@@ -36,6 +36,7 @@
 #include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
 #include "calib/dds/signals.hpp"
+#include "calib/dds/trace.hpp"
 #include "calib/task/calibration_task.hpp"
 
 namespace calib::app {
@@ -71,6 +72,7 @@ struct TaskNodeOptions {
   dds::SecurityIdentity security{nullptr, dds::SecurityRole::kTask};  // --security DIR (docs/security.md)
   const char* checkpoint_path{nullptr};  // --checkpoint FILE: warm restart (null: none)
   CrashPoint crash{};
+  dds::LatencyTrace* trace{nullptr};     // CALIB_DDS_TRACE: stamps of the tick's path (null: off, the default)
 };
 
 enum class ExitReason : std::uint8_t { kEndOfRun, kSignal, kIdleTimeout, kError };
@@ -166,6 +168,10 @@ class TaskNode {
   void publish_health();
   bool send_ack(std::uint32_t seq, dds::AckStatus status);  // false (counted) if the write failed
   void flush_outputs(dds_duration_t timeout) const;
+  // A stamp of the tick's path when tracing (opt_.trace), else nothing.
+  void trace(dds::TracePoint p, std::uint32_t seq) const {
+    if (opt_.trace != nullptr) opt_.trace->stamp(p, link_.run_id, seq);
+  }
   void log(const char* fmt, ...) const __attribute__((format(printf, 2, 3)));
 
   TaskNodeOptions opt_{};

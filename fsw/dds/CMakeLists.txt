@@ -15,6 +15,7 @@ add_library(calib_dds STATIC
   signals.cpp
   node.cpp
   security.cpp
+  trace.cpp
 )
 calib_public_headers(calib_dds dds)
 target_link_libraries(calib_dds PUBLIC calib_idl calib_task calib_core calib_common CycloneDDS::ddsc Threads::Threads)

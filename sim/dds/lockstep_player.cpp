@@ -62,6 +62,11 @@ struct LockStepPlayer::Impl {
   std::size_t resumes{0};
   std::uint32_t estimate_readers{0};
   int recorders{0};  // readers of every sensor and tick writer besides calib-task's
+  dds::LatencyTrace* trace{nullptr};
+
+  void stamp(dds::TracePoint p, std::uint32_t seq) const {
+    if (trace != nullptr) trace->stamp(p, run_id, seq);
+  }
 
   int domain;
   std::string security_dir;
@@ -260,12 +265,14 @@ bool LockStepPlayer::publish_samples(std::size_t k) {
   Impl& d = *d_;
   if (d.run == nullptr || k >= d.run->ticks.size()) return false;
   bool ok = true;
+  d.stamp(dds::TracePoint::kSimSamplesBegin, static_cast<std::uint32_t>(k + 1));
   sim::deliver_until(d.run->v, d.run->ticks[k], d.cursor, [&]<class S>(const S& x) {
     Output<S>& out = d.output<S>();
     dds::MsgOf<S> m{};
     dds::to_msg(x, d.run_id, ++out.published, m);
     ok = ok && out.port.write(m) == DDS_RETCODE_OK;
   });
+  d.stamp(dds::TracePoint::kSimSamplesEnd, static_cast<std::uint32_t>(k + 1));
   return ok;
 }
 
@@ -278,7 +285,9 @@ bool LockStepPlayer::publish_tick(std::size_t k) {
   t.t = d.run->ticks[k];
   for_each_input([&]<class S>(std::type_identity<S>) { t.*dds::InputWire<S>::announced = d.output<S>().published; });
   t.last = k + 1 == d.run->ticks.size();
-  return d.w_tick.write(t) == DDS_RETCODE_OK;
+  const bool ok = d.w_tick.write(t) == DDS_RETCODE_OK;
+  d.stamp(dds::TracePoint::kSimTickWritten, t.seq);
+  return ok;
 }
 
 LockStepPlayer::Wait LockStepPlayer::wait_ack(std::uint32_t seq, double timeout_s, const dds::SignalWatcher* signals) {
@@ -286,12 +295,24 @@ LockStepPlayer::Wait LockStepPlayer::wait_ack(std::uint32_t seq, double timeout_
   const double deadline = dds::wall_now() + timeout_s;
   for (;;) {
     d.take_replies();
-    if (d.have_ack && d.last_ack_seq >= seq) return Wait::kOk;
+    if (d.have_ack && d.last_ack_seq >= seq) {
+      d.stamp(dds::TracePoint::kSimAckTaken, seq);
+      return Wait::kOk;
+    }
     if (d.adopt_resume(seq)) return Wait::kResumed;
     if (d.interrupted(signals)) return Wait::kInterrupted;
     if (dds::wall_now() > deadline) return Wait::kTimeout;
     (void)d.node.waitset().wait(DDS_MSECS(100));
+    d.stamp(dds::TracePoint::kSimWake, seq);
   }
+}
+
+void LockStepPlayer::set_trace(dds::LatencyTrace* trace) {
+  if (trace != nullptr) {
+    check(dds::install_delivery_stamp(d_->r_ack.reader.get(), trace, dds::TracePoint::kSimAckDelivered),
+          "trace listener");
+  }
+  d_->trace = trace;
 }
 
 void LockStepPlayer::flush(dds_duration_t timeout) const {

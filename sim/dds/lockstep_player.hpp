@@ -14,6 +14,7 @@
 #include "calib_topics.h"
 #include "calib/dds/entities.hpp"
 #include "calib/dds/signals.hpp"
+#include "calib/dds/trace.hpp"
 #include "calib/sim/dds/sil_run.hpp"
 #include "calib/sim/playback.hpp"
 
@@ -82,6 +83,11 @@ class LockStepPlayer {
   // second calib-task or a rogue on the domain): ignored, counted here, with
   // a RESUMED ack that was never taken because the task's writer stayed alive.
   [[nodiscard]] std::size_t foreign_acks() const;
+
+  // Stamps the sim's points of each tick's path into `trace` (null: off, the
+  // default), with a delivery stamp on the ack reader (docs/performance.md
+  // "DDS path breakdown"). Throws std::runtime_error if the listener cannot be set.
+  void set_trace(dds::LatencyTrace* trace);
 
   // Keeps the transient-local writers' data acknowledged (bounded).
   void flush(dds_duration_t timeout) const;

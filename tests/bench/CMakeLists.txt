@@ -40,3 +40,16 @@ set_tests_properties(bench.core bench.task PROPERTIES LABELS bench)
 add_test(NAME bench.dds_latency COMMAND bench_dds_latency)
 set_tests_properties(bench.dds_latency PROPERTIES LABELS bench_long ENVIRONMENT
   "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+
+# The DDS path cut into its parts from the latency trace of both processes
+# (docs/performance.md "DDS path breakdown"); minutes: bench_long.
+add_executable(bench_dds_breakdown bench_dds_breakdown.cpp)
+target_link_libraries(bench_dds_breakdown PRIVATE calib_sil calib_dds)
+target_include_directories(bench_dds_breakdown PRIVATE ${CMAKE_SOURCE_DIR}/tests/e2e)
+target_compile_options(bench_dds_breakdown PRIVATE ${CALIB_WARNINGS})
+target_compile_definitions(bench_dds_breakdown PRIVATE CALIB_TASK_EXE="$<TARGET_FILE:calib-task>"
+  CALIB_SIM_EXE="$<TARGET_FILE:calib-sim>")
+add_dependencies(bench_dds_breakdown calib-task calib-sim)
+add_test(NAME bench.dds_breakdown COMMAND bench_dds_breakdown --runs 1)
+set_tests_properties(bench.dds_breakdown PROPERTIES LABELS bench_long TIMEOUT 300 ENVIRONMENT
+  "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")

@@ -38,3 +38,7 @@ calib_dds_test(test_rogue test_rogue.cpp calib_task_node calib_sil calib_ground 
 
 # calib-task's checkpoint file and the node's refusals.
 calib_dds_test(test_checkpoint test_checkpoint.cpp calib_task_node)
+
+# The latency trace and the DDS path breakdown built from it (tests/bench/breakdown.hpp).
+calib_dds_test(test_trace test_trace.cpp calib_dds)
+target_include_directories(test_trace PRIVATE ${CMAKE_SOURCE_DIR}/tests/bench)

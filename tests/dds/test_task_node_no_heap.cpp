@@ -88,6 +88,7 @@ namespace calib {
 namespace {
 
 app::TaskNode g_node;  // static storage, as in calib-task
+dds::LatencyTrace g_trace;  // as calib-task's with CALIB_DDS_TRACE
 
 TEST(TaskNodeNoHeap, LockStepRunWithoutOperatorNewInTheLoop) {
   const std::string tag = "noheap-" + std::to_string(getpid());
@@ -104,6 +105,8 @@ TEST(TaskNodeNoHeap, LockStepRunWithoutOperatorNewInTheLoop) {
   const std::string checkpoint = ::testing::TempDir() + "noheap-" + std::to_string(getpid()) + ".checkpoint";
   std::remove(checkpoint.c_str());
   opt.checkpoint_path = checkpoint.c_str();
+  // With the latency trace on: its stamps allocate nothing either.
+  opt.trace = &g_trace;
   ASSERT_TRUE(g_node.init(opt));
 
   dds::SignalWatcher no_signals;  // never started: the run ends by SimTick.last
@@ -133,6 +136,14 @@ TEST(TaskNodeNoHeap, LockStepRunWithoutOperatorNewInTheLoop) {
   EXPECT_EQ(news, 0) << "operator new called on the task's thread inside the loop";
   EXPECT_EQ(g_node.link().checkpoint_writes, run.ticks.size());
   EXPECT_EQ(g_node.link().checkpoint_write_errors, 0u);
+  std::size_t acks_stamped = 0, ticks_delivered = 0;
+  for (std::uint32_t i = 0; i < g_trace.size(); ++i) {
+    acks_stamped += g_trace.at(i).point == dds::TracePoint::kTaskAckWritten ? 1 : 0;
+    ticks_delivered += g_trace.at(i).point == dds::TracePoint::kTaskTickDelivered ? 1 : 0;
+  }
+  EXPECT_EQ(g_trace.dropped(), 0u);
+  EXPECT_EQ(acks_stamped, run.ticks.size());
+  EXPECT_EQ(ticks_delivered, run.ticks.size());
   std::remove(checkpoint.c_str());
   std::printf("[ info ] %zu ticks: %ld malloc/calloc/realloc calls on the task thread inside Cyclone "
               "(%.1f per tick), 0 operator new\n",
