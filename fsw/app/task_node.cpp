@@ -60,6 +60,7 @@ bool TaskNode::init(const TaskNodeOptions& opt) {
   rc = std::apply(
       [&](const auto&... in) { return node_.attach({&r_cfg_.data, &r_cat_.data, &in.port.data..., &r_tick_.data}); },
       inputs_);
+  if (rc == DDS_RETCODE_OK) rc = create_tick_waitset();
   if (rc != DDS_RETCODE_OK) {
     std::fprintf(stderr, "calib-task: waitset attach failed: %s\n", dds_strretcode(rc));
     return false;
@@ -81,6 +82,19 @@ bool TaskNode::init(const TaskNodeOptions& opt) {
   start_ = wall_now();
   last_activity_ = start_;
   return true;
+}
+
+dds_return_t TaskNode::create_tick_waitset() {
+  tick_waitset_ = dds::WaitSet(node_.participant());
+  if (!tick_waitset_.ok()) return tick_waitset_.error();
+  const std::initializer_list<const dds::Entity*> conditions = {&r_cfg_.data, &r_cat_.data, &r_tick_.data,
+                                                                &node_.guard()};
+  dds_attach_t tag = 0;
+  for (const dds::Entity* c : conditions) {
+    const dds_return_t rc = tick_waitset_.attach(*c, tag++);
+    if (rc != DDS_RETCODE_OK) return rc;
+  }
+  return DDS_RETCODE_OK;
 }
 
 template <class Port, class Fn>
@@ -336,6 +350,11 @@ void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
     status = dds::AckStatus::kStepRejected;
   }
   lossy_ = false;
+  // The ack before the health: the sim waits for the ack only, and the health
+  // write (the largest sample) then overlaps the sim's next tick instead of
+  // lying on the round trip (docs/performance.md "DDS path breakdown").
+  (void)send_ack(t.seq, status);
+  trace(dds::TracePoint::kTaskAckWritten, t.seq);
   const double wall = wall_now();
   last_tick_wall_ = wall;
   last_activity_ = wall;
@@ -352,8 +371,6 @@ void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
   }
   publish_health();
   trace(dds::TracePoint::kTaskHealthWritten, t.seq);
-  (void)send_ack(t.seq, status);
-  trace(dds::TracePoint::kTaskAckWritten, t.seq);
 }
 
 bool TaskNode::send_ack(std::uint32_t seq, dds::AckStatus status) {
@@ -571,7 +588,11 @@ std::optional<ExitReason> TaskNode::housekeeping() {
 ExitReason TaskNode::run(const dds::SignalWatcher& signals) {
   publish_health();
   for (;;) {
-    const dds_return_t rc = node_.waitset().wait(kLoopTimeout);
+    // No tick waiting for its samples: wake on a tick (its samples, written
+    // before it, are in their readers by then) or a control message, not on
+    // every sample; a tick waiting for samples: wake on anything.
+    const dds::WaitSet& ws = n_ticks_ > 0 ? node_.waitset() : tick_waitset_;
+    const dds_return_t rc = ws.wait(kLoopTimeout);
     if (rc < 0) {
       std::fprintf(stderr, "calib-task: waitset wait failed: %s\n", dds_strretcode(rc));
       return ExitReason::kError;

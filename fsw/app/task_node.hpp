@@ -117,6 +117,7 @@ class TaskNode {
     return std::get<Input<Sample>>(inputs_);
   }
 
+  dds_return_t create_tick_waitset();
   void count(dds::LinkRejectReason r);
   // A port's drain with take errors counted.
   template <class Port, class Fn>
@@ -185,6 +186,9 @@ class TaskNode {
   dds::WriterPort<calib_msg_CalibrationEstimate> w_est_;
   dds::WriterPort<calib_msg_TaskHealth> w_health_;
   dds::WriterPort<calib_msg_TickAck> w_ack_;
+  // The loop's waitset while no tick waits for its samples: config, catalogue,
+  // tick and the guard, not the sensor inputs (node_'s waitset has them all).
+  dds::WaitSet tick_waitset_;
 
   calib_msg_SimTick ticks_[dds::kStageTicks]{};
   int n_ticks_{0};

@@ -85,8 +85,17 @@ struct LockStepPlayer::Impl {
     const dds::Participant& p = node.participant();
     check(dds::create_ports(p, w_tick, w_truth, r_ack, r_health), "DDS entity creation failed");
     if (!secure()) check(dds::create_ports(p, w_cfg, w_cat), "DDS entity creation failed");
-    check(std::apply([&](auto&... out) { return dds::create_ports(p, out.port...); }, outputs),
-          "DDS entity creation failed");
+    // The sensor writers batch: a tick's samples of one writer leave in one
+    // packet when publish_samples flushes it (docs/performance.md "DDS path
+    // breakdown"). Cyclone 0.10 has no per-writer batching QoS: a writer takes
+    // the domain's WriteBatch setting when it is created, and
+    // dds_write_set_batch changes that setting (and, in 0.10, no existing
+    // writer: its push-down skips the publishers), so it is on only while these
+    // writers are created.
+    dds_write_set_batch(true);
+    const dds_return_t out_rc = std::apply([&](auto&... out) { return dds::create_ports(p, out.port...); }, outputs);
+    dds_write_set_batch(false);
+    check(out_rc, "DDS entity creation failed");
     check(node.attach({&r_ack.data, &r_health.data}), "waitset attach failed");
   }
 
@@ -264,13 +273,22 @@ void LockStepPlayer::set_wait_recorders(int recorders) { d_->recorders = recorde
 bool LockStepPlayer::publish_samples(std::size_t k) {
   Impl& d = *d_;
   if (d.run == nullptr || k >= d.run->ticks.size()) return false;
-  bool ok = true;
   d.stamp(dds::TracePoint::kSimSamplesBegin, static_cast<std::uint32_t>(k + 1));
+  // The sensor writers batch (Impl): each writer's samples of the tick go out
+  // in one packet at its flush, before the SimTick is written - one packet
+  // for an image's 16 centroids instead of 16, so one wake-up of the task's
+  // receive thread instead of 16.
+  bool wrote[kInputCount]{};
+  bool ok = true;
   sim::deliver_until(d.run->v, d.run->ticks[k], d.cursor, [&]<class S>(const S& x) {
     Output<S>& out = d.output<S>();
     dds::MsgOf<S> m{};
     dds::to_msg(x, d.run_id, ++out.published, m);
     ok = ok && out.port.write(m) == DDS_RETCODE_OK;
+    wrote[kInputIndex<S>] = true;
+  });
+  for_each_input([&]<class S>(std::type_identity<S>) {
+    if (wrote[kInputIndex<S>]) dds_write_flush(d.output<S>().port.writer.get());
   });
   d.stamp(dds::TracePoint::kSimSamplesEnd, static_cast<std::uint32_t>(k + 1));
   return ok;
