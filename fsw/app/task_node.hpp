@@ -15,7 +15,10 @@
 //   - a SimTick is processed only when the samples it announces (cumulative
 //     counts) have all been received, or after --sample-wait-s (then counted as
 //     incomplete): the inputs (calib/task/input_channels.hpp) are fed in list
-//     order, each in publication order, then step(tick); a new estimate is published, then health, then the ack;
+//     order, each in publication order, then step(tick); a new estimate is published, then the ack, then health;
+//   - while no tick waits for its samples the loop waits on tick, config and
+//     catalogue only (the samples, written before their tick, are already in
+//     their readers when it comes); while one waits, on every input;
 //   - health is also published on every state change and every health period,
 //     so a stalled or idle task keeps reporting.
 // Exits at the end of the run (SimTick.last) unless serving, after an optional

@@ -59,8 +59,9 @@ class LockStepPlayer {
   void set_wait_recorders(int recorders);
 
   [[nodiscard]] std::size_t tick_count() const;
-  // The samples sim::deliver_until gives for tick k (0-based), in its order.
-  // False on a write error.
+  // The samples sim::deliver_until gives for tick k (0-based), in its order,
+  // each writer's in one packet (the sensor writers batch; each is flushed
+  // here). False on a write error.
   bool publish_samples(std::size_t k);
   // SimTick k (seq k + 1) with the cumulative counts; last for the final tick.
   bool publish_tick(std::size_t k);

@@ -11,7 +11,7 @@
 //     The other ticks are played untimed in between.
 // BM_TickRoundTrip       the same rig, every tick: samples + SimTick -> TickAck.
 // BM_ImageTickRoundTrip  the same, image ticks only (the task publishes the
-//     estimate, then health, then the ack): BM_CentroidToEstimate's ticks,
+//     estimate, then the ack, then health): BM_CentroidToEstimate's ticks,
 //     timed to the ack.
 // BM_InProcessImageTick  the same image ticks without DDS: CalibrationTask
 //     on_* + step() in this process (the compute share of the latency above).

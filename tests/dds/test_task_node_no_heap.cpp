@@ -5,7 +5,8 @@
 // flight rule "no heap in the loop after start" for our code. Cyclone is C
 // and allocates with malloc internally; those calls are counted too (by
 // interposing malloc) and reported, not asserted: they are the library's.
-// The final estimate must equal the in-process replay bit for bit.
+// The final estimate must equal the in-process replay bit for bit. The
+// latency trace is on (calib/dds/trace.hpp): its stamps allocate nothing either.
 // Own executable, because the replacements are global.
 #include <gtest/gtest.h>
 
@@ -143,7 +144,10 @@ TEST(TaskNodeNoHeap, LockStepRunWithoutOperatorNewInTheLoop) {
   }
   EXPECT_EQ(g_trace.dropped(), 0u);
   EXPECT_EQ(acks_stamped, run.ticks.size());
-  EXPECT_EQ(ticks_delivered, run.ticks.size());
+  // Every tick, and at most one more data-available: the sim's tick writer
+  // going away at the end (an unregistration, no data).
+  EXPECT_GE(ticks_delivered, run.ticks.size());
+  EXPECT_LE(ticks_delivered, run.ticks.size() + 1);
   std::remove(checkpoint.c_str());
   std::printf("[ info ] %zu ticks: %ld malloc/calloc/realloc calls on the task thread inside Cyclone "
               "(%.1f per tick), 0 operator new\n",
