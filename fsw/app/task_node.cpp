@@ -60,9 +60,17 @@ bool TaskNode::init(const TaskNodeOptions& opt) {
   rc = std::apply(
       [&](const auto&... in) { return node_.attach({&r_cfg_.data, &r_cat_.data, &in.port.data..., &r_tick_.data}); },
       inputs_);
+  if (rc == DDS_RETCODE_OK) rc = create_tick_waitset();
   if (rc != DDS_RETCODE_OK) {
     std::fprintf(stderr, "calib-task: waitset attach failed: %s\n", dds_strretcode(rc));
     return false;
+  }
+  if (opt.trace != nullptr) {
+    rc = dds::install_delivery_stamp(r_tick_.reader.get(), opt.trace, dds::TracePoint::kTaskTickDelivered);
+    if (rc != DDS_RETCODE_OK) {
+      std::fprintf(stderr, "calib-task: trace listener failed: %s\n", dds_strretcode(rc));
+      return false;
+    }
   }
   if (opt.checkpoint_path != nullptr) {
     if (!store_.set_path(opt.checkpoint_path)) {
@@ -74,6 +82,19 @@ bool TaskNode::init(const TaskNodeOptions& opt) {
   start_ = wall_now();
   last_activity_ = start_;
   return true;
+}
+
+dds_return_t TaskNode::create_tick_waitset() {
+  tick_waitset_ = dds::WaitSet(node_.participant());
+  if (!tick_waitset_.ok()) return tick_waitset_.error();
+  const std::initializer_list<const dds::Entity*> conditions = {&r_cfg_.data, &r_cat_.data, &r_tick_.data,
+                                                                &node_.guard()};
+  dds_attach_t tag = 0;
+  for (const dds::Entity* c : conditions) {
+    const dds_return_t rc = tick_waitset_.attach(*c, tag++);
+    if (rc != DDS_RETCODE_OK) return rc;
+  }
+  return DDS_RETCODE_OK;
 }
 
 template <class Port, class Fn>
@@ -307,6 +328,7 @@ void TaskNode::feed_tick(const calib_msg_SimTick& t) {
 void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
   feed_tick(t);
   const Status s = task_.step(t.t);
+  trace(dds::TracePoint::kTaskStepped, t.seq);
   link_.last_tick_seq = t.seq;
   if (t.last) link_.end_of_run = true;
   maybe_crash(CrashPoint::Where::kStepped, t.seq);
@@ -318,6 +340,7 @@ void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
     dds::to_msg(task_.estimate(), link_.run_id, t.seq, est_msg_);
     if (w_est_.write(est_msg_) != DDS_RETCODE_OK) count(LinkRejectReason::kWriteError);
     link_.estimate_sequence = task_.sequence();
+    trace(dds::TracePoint::kTaskEstimateWritten, t.seq);
   }
   dds::AckStatus status = dds::AckStatus::kOk;
   if (!complete || lossy_) {
@@ -327,6 +350,11 @@ void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
     status = dds::AckStatus::kStepRejected;
   }
   lossy_ = false;
+  // The ack before the health: the sim waits for the ack only, and the health
+  // write (the largest sample) then overlaps the sim's next tick instead of
+  // lying on the round trip (docs/performance.md "DDS path breakdown").
+  (void)send_ack(t.seq, status);
+  trace(dds::TracePoint::kTaskAckWritten, t.seq);
   const double wall = wall_now();
   last_tick_wall_ = wall;
   last_activity_ = wall;
@@ -342,7 +370,7 @@ void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
     log("state %s (run 0x%08x)", dds::to_string(link_.state), link_.run_id);
   }
   publish_health();
-  (void)send_ack(t.seq, status);
+  trace(dds::TracePoint::kTaskHealthWritten, t.seq);
 }
 
 bool TaskNode::send_ack(std::uint32_t seq, dds::AckStatus status) {
@@ -560,15 +588,22 @@ std::optional<ExitReason> TaskNode::housekeeping() {
 ExitReason TaskNode::run(const dds::SignalWatcher& signals) {
   publish_health();
   for (;;) {
-    const dds_return_t rc = node_.waitset().wait(kLoopTimeout);
+    // No tick waiting for its samples: wake on a tick (its samples, written
+    // before it, are in their readers by then) or a control message, not on
+    // every sample; a tick waiting for samples: wake on anything.
+    const dds::WaitSet& ws = n_ticks_ > 0 ? node_.waitset() : tick_waitset_;
+    const dds_return_t rc = ws.wait(kLoopTimeout);
     if (rc < 0) {
       std::fprintf(stderr, "calib-task: waitset wait failed: %s\n", dds_strretcode(rc));
       return ExitReason::kError;
     }
+    trace(dds::TracePoint::kTaskWake, 0);
     if (signals.requested() || node_.guard().triggered()) return shut_down(signals.signal_number());
     poll_config();
     drain_inputs();
+    const std::uint32_t queued_before = last_queued_.seq;
     drain_ticks();
+    if (last_queued_.seq != queued_before) trace(dds::TracePoint::kTaskDrained, last_queued_.seq);
     std::optional<ExitReason> exit = step_ticks();
     if (!exit) exit = housekeeping();
     if (exit) return *exit;

@@ -15,7 +15,10 @@
 //   - a SimTick is processed only when the samples it announces (cumulative
 //     counts) have all been received, or after --sample-wait-s (then counted as
 //     incomplete): the inputs (calib/task/input_channels.hpp) are fed in list
-//     order, each in publication order, then step(tick); a new estimate is published, then health, then the ack;
+//     order, each in publication order, then step(tick); a new estimate is published, then the ack, then health;
+//   - while no tick waits for its samples the loop waits on tick, config and
+//     catalogue only (the samples, written before their tick, are already in
+//     their readers when it comes); while one waits, on every input;
 //   - health is also published on every state change and every health period,
 //     so a stalled or idle task keeps reporting.
 // Exits at the end of the run (SimTick.last) unless serving, after an optional
@@ -36,6 +39,7 @@
 #include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
 #include "calib/dds/signals.hpp"
+#include "calib/dds/trace.hpp"
 #include "calib/task/calibration_task.hpp"
 
 namespace calib::app {
@@ -71,6 +75,7 @@ struct TaskNodeOptions {
   dds::SecurityIdentity security{nullptr, dds::SecurityRole::kTask};  // --security DIR (docs/security.md)
   const char* checkpoint_path{nullptr};  // --checkpoint FILE: warm restart (null: none)
   CrashPoint crash{};
+  dds::LatencyTrace* trace{nullptr};     // CALIB_DDS_TRACE: stamps of the tick's path (null: off, the default)
 };
 
 enum class ExitReason : std::uint8_t { kEndOfRun, kSignal, kIdleTimeout, kError };
@@ -115,6 +120,7 @@ class TaskNode {
     return std::get<Input<Sample>>(inputs_);
   }
 
+  dds_return_t create_tick_waitset();
   void count(dds::LinkRejectReason r);
   // A port's drain with take errors counted.
   template <class Port, class Fn>
@@ -166,6 +172,10 @@ class TaskNode {
   void publish_health();
   bool send_ack(std::uint32_t seq, dds::AckStatus status);  // false (counted) if the write failed
   void flush_outputs(dds_duration_t timeout) const;
+  // A stamp of the tick's path when tracing (opt_.trace), else nothing.
+  void trace(dds::TracePoint p, std::uint32_t seq) const {
+    if (opt_.trace != nullptr) opt_.trace->stamp(p, link_.run_id, seq);
+  }
   void log(const char* fmt, ...) const __attribute__((format(printf, 2, 3)));
 
   TaskNodeOptions opt_{};
@@ -179,6 +189,9 @@ class TaskNode {
   dds::WriterPort<calib_msg_CalibrationEstimate> w_est_;
   dds::WriterPort<calib_msg_TaskHealth> w_health_;
   dds::WriterPort<calib_msg_TickAck> w_ack_;
+  // The loop's waitset while no tick waits for its samples: config, catalogue,
+  // tick and the guard, not the sensor inputs (node_'s waitset has them all).
+  dds::WaitSet tick_waitset_;
 
   calib_msg_SimTick ticks_[dds::kStageTicks]{};
   int n_ticks_{0};
