@@ -7,6 +7,7 @@
 # (exit 0: every tick acknowledged OK) and the task's end-of-run line.
 #
 #   bash tools/soak.sh [BUILD_DIR] [OUT_DIR] [DAYS]     (defaults: ./build, BUILD_DIR/soak, 3)
+#   SOAK_SCENARIO=FILE plays FILE each "day" instead of sim/scenarios/soak_day.toml.
 #
 # Day 1 is the warm-up (pages of the task's static buffers and Cyclone's pools
 # become resident as they are first used). Exit 0 if every day's run ended
@@ -19,7 +20,7 @@ BUILD=$(cd "${1:-build}" && pwd)
 OUT=${2:-$BUILD/soak}
 DAYS=${3:-3}
 DOMAIN=44
-SCENARIO=$REPO/sim/scenarios/soak_day.toml
+SCENARIO=${SOAK_SCENARIO:-$REPO/sim/scenarios/soak_day.toml}
 rm -rf "$OUT"; mkdir -p "$OUT"
 export CYCLONEDDS_URI=${CYCLONEDDS_URI:-file://$REPO/config/cyclonedds.xml}
 export CALIB_DDS_TAG=soak-$$
