@@ -23,6 +23,7 @@ add_library(calib_sim STATIC
   dataset.cpp
   digest.cpp
   faults.cpp
+  motion.cpp
 )
 calib_public_headers(calib_sim sim)
 target_include_directories(calib_sim SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})

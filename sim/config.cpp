@@ -134,11 +134,33 @@ void validate_camera(const CameraConfig& camera) {
           "finite values", camera.C_EK_model_rotation.norm());
 }
 
+void validate_motion(const MotionConfig& m) {
+  const std::string k = "misalignment.motion.";
+  for (int i = 0; i < 3; ++i) {
+    require(std::abs(m.rate_rad_per_s(i)) * 86400.0 <= 3600.0 * kRadPerArcsec, k + "rate_arcsec_per_day",
+            "|value| <= 3600 arcsec/day", m.rate_rad_per_s(i) * 86400.0 / kRadPerArcsec);
+    for (const auto& [v, key] : {std::pair{m.amplitude1_rad(i), "harmonic1_amplitude_arcsec"},
+                                 std::pair{m.amplitude2_rad(i), "harmonic2_amplitude_arcsec"}}) {
+      require(v >= 0.0 && v <= 3600.0 * kRadPerArcsec, k + key, "0..3600 arcsec", v / kRadPerArcsec);
+    }
+    for (const auto& [v, key] : {std::pair{m.phase1_rad(i), "harmonic1_phase_deg"},
+                                 std::pair{m.phase2_rad(i), "harmonic2_phase_deg"}}) {
+      require(std::isfinite(v), k + key, "a finite value", v);
+    }
+    non_negative(m.random_walk_rad2_per_s(i), k + "random_walk_arcsec_per_sqrt_hour");
+  }
+  require(m.period_s == 0.0 || (m.period_s >= 600.0 && m.period_s <= 86400.0), k + "period_s",
+          "0 (the orbital period) or 600..86400 s", m.period_s);
+  require(m.random_walk_step_s >= 0.1 && m.random_walk_step_s <= 600.0, k + "random_walk_step_s", "0.1..600 s",
+          m.random_walk_step_s);
+}
+
 void validate_sensors(const MisalignmentConfig& misalignment, const StarTrackerConfig& star_tracker,
                       const GpsConfig& gps) {
   require(misalignment.sigma_theta_rad >= 0.0 && misalignment.sigma_theta_rad <= 5.0 * kRadPerDeg,
           "misalignment.sigma_theta_arcmin", "0..300 arcmin",
           misalignment.sigma_theta_rad / kRadPerArcmin);
+  validate_motion(misalignment.motion);
 
   require(star_tracker.count >= 1 && star_tracker.count <= 16, "star_tracker.count", "1..16",
           star_tracker.count);

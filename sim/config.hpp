@@ -60,8 +60,36 @@ struct CameraConfig {
   Vec3 C_EK_model_rotation{Vec3::Zero()}; // C*_EK = rot_exp(this), rad
 };
 
+// [misalignment.motion], optional (docs/tracking.md): theta(t) = theta0 +
+// rate t + the first and second harmonic of `period` + a random walk, t from
+// the epoch, theta0 the draw of sigma_theta. All zero = constant, as the paper.
+struct MotionConfig {
+  Vec3 rate_rad_per_s{Vec3::Zero()};           // key rate_arcsec_per_day
+  double period_s{0.0};                        // key period_s; 0 = the circular orbit's Kepler period
+  Vec3 amplitude1_rad{Vec3::Zero()};           // keys harmonic1_amplitude_arcsec, harmonic1_phase_deg
+  Vec3 phase1_rad{Vec3::Zero()};
+  Vec3 amplitude2_rad{Vec3::Zero()};           // keys harmonic2_amplitude_arcsec, harmonic2_phase_deg
+  Vec3 phase2_rad{Vec3::Zero()};
+  Vec3 random_walk_rad2_per_s{Vec3::Zero()};   // key random_walk_arcsec_per_sqrt_hour (its square per s)
+  double random_walk_step_s{10.0};             // knots of the walk, linear in between
+
+  [[nodiscard]] bool enabled() const {
+    return rate_rad_per_s.squaredNorm() + amplitude1_rad.squaredNorm() + amplitude2_rad.squaredNorm() +
+               random_walk_rad2_per_s.squaredNorm() > 0.0;
+  }
+};
+
 struct MisalignmentConfig {
   double sigma_theta_rad{10.0 * kRadPerArcmin};  // per axis
+  MotionConfig motion{};
+};
+
+// [campaign], optional: every [[area]] repeated on `revolutions` successive
+// revolutions (area "A" on revolution r + i is "A.i", a fresh marker grid under
+// that revolution's track), so a few [[area]] entries at different arguments of
+// latitude give several passes per orbit for days. 0 = the areas as listed.
+struct CampaignConfig {
+  int revolutions{0};
 };
 
 struct StarTrackerConfig {
@@ -108,6 +136,7 @@ struct ScenarioConfig {
   ImagingConfig imaging{};
   CameraConfig camera{};
   MisalignmentConfig misalignment{};
+  CampaignConfig campaign{};  // expanded into `areas` by the scenario reader
   StarTrackerConfig star_tracker{};
   GpsConfig gps{};
   CatalogueConfig catalogue{};

@@ -103,11 +103,60 @@ CameraConfig read_camera(TableReader t) {
   return c;
 }
 
+// [misalignment.motion]: every key optional, absent = zero (docs/tracking.md).
+MotionConfig read_motion(TableReader t) {
+  MotionConfig m;
+  const auto vec = [&](const char* key, double scale, Vec3& field) {
+    if (t.find(key) != nullptr) field = t.vec3(key) * scale;
+  };
+  vec("rate_arcsec_per_day", kRadPerArcsec / 86400.0, m.rate_rad_per_s);
+  if (const std::optional<double> p = t.optional_number("period_s")) m.period_s = *p;
+  vec("harmonic1_amplitude_arcsec", kRadPerArcsec, m.amplitude1_rad);
+  vec("harmonic1_phase_deg", kRadPerDeg, m.phase1_rad);
+  vec("harmonic2_amplitude_arcsec", kRadPerArcsec, m.amplitude2_rad);
+  vec("harmonic2_phase_deg", kRadPerDeg, m.phase2_rad);
+  Vec3 rw = Vec3::Zero();  // arcsec after one hour: variance rw^2 per 3600 s
+  vec("random_walk_arcsec_per_sqrt_hour", kRadPerArcsec, rw);
+  for (int i = 0; i < 3; ++i) {
+    if (rw(i) < 0.0) t.fail("random_walk_arcsec_per_sqrt_hour", "expected values >= 0", t.find("random_walk_arcsec_per_sqrt_hour"));
+  }
+  m.random_walk_rad2_per_s = rw.cwiseAbs2() / 3600.0;
+  if (const std::optional<double> h = t.optional_number("random_walk_step_s")) m.random_walk_step_s = *h;
+  t.finish();
+  return m;
+}
+
 MisalignmentConfig read_misalignment(TableReader t) {
   MisalignmentConfig m;
   m.sigma_theta_rad = t.number("sigma_theta_arcmin") * kRadPerArcmin;
+  if (t.find("motion") != nullptr) m.motion = read_motion(t.table("motion"));
   t.finish();
   return m;
+}
+
+// [campaign]: the [[area]] list repeated on successive revolutions (config.hpp).
+CampaignConfig read_campaign(TableReader t) {
+  CampaignConfig c;
+  c.revolutions = t.small_int("revolutions");
+  if (c.revolutions < 1 || c.revolutions > 200) t.fail("revolutions", "expected 1..200", t.find("revolutions"));
+  t.finish();
+  return c;
+}
+
+std::vector<AreaConfig> expand_campaign(const std::vector<AreaConfig>& areas, const CampaignConfig& c,
+                                        TableReader& top) {
+  if (c.revolutions == 0) return areas;
+  std::vector<AreaConfig> out;
+  for (int i = 0; i < c.revolutions; ++i) {
+    for (const AreaConfig& a : areas) {
+      if (a.pass_time_s) top.fail("campaign", "an [[area]] with pass_time_s cannot be repeated", top.find("campaign"));
+      AreaConfig r = a;
+      r.revolution = a.revolution + i;
+      if (i > 0) r.name = a.name + "." + std::to_string(i);  // the first keeps its name (referencing.area)
+      out.push_back(r);
+    }
+  }
+  return out;
 }
 
 StarTrackerConfig read_star_tracker(TableReader t) {
@@ -196,6 +245,8 @@ ScenarioConfig read(const toml::table& root, const std::string& file) {
   c.catalogue = read_catalogue(top.table("catalogue"));
   c.referencing = read_referencing(top.table("referencing"));
   if (top.find("faults") != nullptr) c.faults = read_faults(top.table("faults"));
+  if (top.find("campaign") != nullptr) c.campaign = read_campaign(top.table("campaign"));
+  c.areas = expand_campaign(c.areas, c.campaign, top);
   top.finish();
   return c;
 }

@@ -84,6 +84,12 @@ VariantData Simulator::start_variant(std::uint64_t seed, std::uint64_t k, bool r
   const double t1 = theta_rng.normal(s), t2 = theta_rng.normal(s), t3 = theta_rng.normal(s);
   v.truth.theta = Vec3(t1, t2, t3);
   v.truth.C_EK = rot_exp(v.truth.theta) * v.C_EK_model;
+  if (cfg_.misalignment.motion.enabled()) {
+    // The walk's draws follow theta0's on the same stream: nothing else moves.
+    v.truth.moving = true;
+    v.truth.motion = MisalignmentMotion(cfg_.misalignment.motion, motion_period_s(cfg_), v.truth.theta,
+                                        required_orbit_span(cfg_), theta_rng);
+  }
 
   Rng focal_rng(focal_seed);
   v.truth.focal_length_m = cfg_.camera.focal_length_m;
@@ -149,7 +155,7 @@ Mat3 attitude_at(const PointingSchedule& schedule, const EarthFixedState& s) {
 
 // The truth of exposure i of the pass.
 ExposureTruth exposure_truth(const PassGeometry& p, std::size_t i, const Mat3& C_JK, const Mat3& C_KE,
-                             const Vec3& aim_J) {
+                             const Vec3& aim_J, const Vec3& theta) {
   const EarthFixedState& s = p.exposures[i];
   const int number = static_cast<int>(i) + 1;
   ExposureTruth e;
@@ -165,6 +171,7 @@ ExposureTruth exposure_truth(const PassGeometry& p, std::size_t i, const Mat3& C
   e.V_J = s.V_J;
   e.aim_J = aim_J;
   e.off_nadir_rad = off_nadir_angle(s.R_J, aim_J);
+  e.theta = theta;
   return e;
 }
 
@@ -189,7 +196,13 @@ void image_markers(const CameraConfig& cam, const std::vector<int>& reported, co
 
 void Simulator::simulate_pass(const PassGeometry& p, const PassSeeds& seeds, VariantData& v) const {
   const int a = p.area.index;
-  const Mat3 C_KE = v.truth.C_EK.transpose();
+  const Mat3 C_KE_constant = v.truth.C_EK.transpose();
+  // C_KE at time t: the constant truth unless theta moves (then rot_exp(theta(t)) C*_EK).
+  const auto C_KE_at = [&](double t) -> Mat3 {
+    if (!v.truth.moving) return C_KE_constant;
+    return (rot_exp(v.truth.motion.theta(t)) * v.C_EK_model).transpose();
+  };
+  const auto theta_at = [&](double t) { return v.truth.moving ? v.truth.motion.theta(t) : v.truth.theta; };
   const std::vector<Vec3> aims = aim_points(p, cfg_.imaging.pointing_sigma_m, stream(seeds.pointing, a));
   const PointingSchedule schedule(p.exposure_t, aims, p.yaw_rad);
 
@@ -197,7 +210,7 @@ void Simulator::simulate_pass(const PassGeometry& p, const PassSeeds& seeds, Var
   std::vector<Rng> trackers;
   for (int j = 0; j < cfg_.star_tracker.count; ++j) trackers.push_back(stream(seeds.tracker, a, j));
   for (const EarthFixedState& s : p.tracker) {
-    const Mat3 C_IE = s.C_JI.transpose() * attitude_at(schedule, s) * C_KE;
+    const Mat3 C_IE = s.C_JI.transpose() * attitude_at(schedule, s) * C_KE_at(s.t_s);
     for (int j = 0; j < cfg_.star_tracker.count; ++j) {
       v.star_tracker.push_back({s.t_s,
                                 star_tracker_quaternion(C_IE, cfg_.star_tracker.sigma_rad, trackers[j]),
@@ -215,7 +228,9 @@ void Simulator::simulate_pass(const PassGeometry& p, const PassSeeds& seeds, Var
   std::sort(reported.begin(), reported.end());
   Rng camera = stream(seeds.camera, a);
   for (std::size_t i = 0; i < p.exposure_t.size(); ++i) {
-    const ExposureTruth e = exposure_truth(p, i, attitude_at(schedule, p.exposures[i]), C_KE, aims[i]);
+    const double t = p.exposures[i].t_s;
+    const ExposureTruth e =
+        exposure_truth(p, i, attitude_at(schedule, p.exposures[i]), C_KE_at(t), aims[i], theta_at(t));
     image_markers(cfg_.camera, reported, p.area, e, camera, v);
     v.truth.exposures.push_back(e);
   }

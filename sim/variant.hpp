@@ -11,6 +11,7 @@
 #include "calib/core/earth_orientation.hpp"
 #include "calib/core/sensor_samples.hpp"
 #include "calib/core/types.hpp"
+#include "calib/sim/motion.hpp"
 
 namespace calib::sim {
 
@@ -27,6 +28,7 @@ struct ExposureTruth {
   Vec3 V_J{Vec3::Zero()};
   Vec3 aim_J{Vec3::Zero()};    // ground point the true optical axis goes through
   double off_nadir_rad{0.0};   // angle of the optical axis from the geodetic nadir
+  Vec3 theta{Vec3::Zero()};    // true misalignment at the exposure, rad (Truth::theta unless it moves)
 };
 
 struct MarkerTruth {
@@ -39,12 +41,14 @@ struct MarkerTruth {
 };
 
 struct Truth {
-  Vec3 theta{Vec3::Zero()};        // rad: C_EK = rot_exp(theta) C*_EK
+  Vec3 theta{Vec3::Zero()};        // rad: C_EK = rot_exp(theta) C*_EK (at t = 0 if it moves)
   Mat3 C_EK{Mat3::Identity()};
   double focal_length_m{0.0};      // true f
   double focal_length_model_m{0.0};  // f*
   std::vector<ExposureTruth> exposures;  // time-sorted
   std::vector<MarkerTruth> markers;      // every marker of every imaged area, by id
+  bool moving{false};                    // [misalignment.motion] set: theta(t) is `motion`
+  MisalignmentMotion motion{};           // theta(t); theta(0) = theta
 };
 
 struct VariantSummary {

@@ -6,7 +6,9 @@
 //   K = P- h / (alpha + h^T P- h)
 //   gamma_i = 1 + W_i z^2 / (beta + h^T P- h),   Gamma = diag(gamma)
 //   P+ = Gamma (P- - K h^T P-) Gamma,   dx = K z,   x += dx.
-// There is no prediction step (theta is constant): P- of the next step is P+.
+// The paper has no prediction step (theta is constant): P- of the next step is
+// P+. A theta that moves (docs/tracking.md) gets one between measurements,
+// add_process_noise(): P <- P + diag(q) on theta, a random walk.
 // With W = 0 it is recursive least squares with measurement variance alpha.
 //
 // The state is theta (three components from index T0) and, optionally,
@@ -230,6 +232,24 @@ class FuzzyObserverN {
     }
     D_.template segment<M>(i0) = prior_variance;
     x_.template segment<M>(i0).setZero();
+    return Status::kOk;
+  }
+
+  // Time update of a random walk on theta: P <- P + sum_i q_i e_i e_i^T over
+  // the three theta axes (q_i = rate_i dt, rad^2), each a rank-one Agee-Turner
+  // update of the factors (the same as marginalise() uses). The mean does not
+  // move. Theta is inside the states in use, so the prefix is unchanged.
+  Status add_process_noise(const Vec3& q) {
+    if (!initialised_) return Status::kNotInitialised;
+    if (!q.allFinite()) return Status::kNonFinite;
+    if ((q.array() < 0.0).any()) return Status::kBadParameter;
+    if (used_ < T0 + 3) return Status::kBadParameter;  // theta has no prior yet
+    for (int i = 0; i < 3; ++i) {
+      if (q(i) == 0.0) continue;
+      VecN w = VecN::Zero();
+      w(T0 + i) = 1.0;
+      agee_turner(T0 + i + 1, q(i), w);  // w is zero past T0 + i: later columns are unchanged
+    }
     return Status::kOk;
   }
 

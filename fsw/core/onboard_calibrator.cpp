@@ -133,6 +133,8 @@ Status OnboardConfig::validate() const {
   if (max_iterations < 1 || !(iteration_tolerance_rad >= 0.0) || !(gate_nis >= 0.0)) {
     return Status::kBadParameter;
   }
+  if (!theta_random_walk.allFinite()) return Status::kNonFinite;
+  if ((theta_random_walk.array() < 0.0).any()) return Status::kBadParameter;
   Mat3 U;
   Vec3 D;
   s = ud_factorize<3>(P0, U, D);
@@ -161,6 +163,8 @@ Status OnboardCalibrator::init(const OnboardConfig& config) {
   use_clock_ = 0;
   slot_marker_.fill(0);
   slot_last_use_.fill(0);
+  last_t_s_ = 0.0;
+  have_time_ = false;
   initialised_ = true;
   return Status::kOk;
 }
@@ -187,6 +191,8 @@ Status OnboardCalibrator::update(const MarkerObservation& obs) {
   draft.use_clock = use_clock_;
   draft.slot = -1;
   draft.recycled = false;
+  s = time_update(obs, draft.prior);
+  if (s != Status::kOk) return reject(s);
   s = renew_nuisances(obs, draft);
   if (s != Status::kOk) return reject(s);
   Passes passes;
@@ -194,6 +200,18 @@ Status OnboardCalibrator::update(const MarkerObservation& obs) {
   if (s != Status::kOk) return reject(s);
   commit(obs, draft, scratch_trial_, passes);
   return Status::kOk;
+}
+
+Status OnboardCalibrator::time_update(const MarkerObservation& obs, Observer& prior) const {
+  // theta moved as a random walk since the last accepted marker: its variance
+  // grows by rate * dt (docs/tracking.md). Markers come in exposure order; an
+  // earlier time (a late centroid) adds nothing rather than removing variance.
+  if ((config_.theta_random_walk.array() == 0.0).all()) return Status::kOk;  // constant theta: as the paper
+  if (!std::isfinite(obs.t_s)) return Status::kNonFinite;
+  if (!have_time_) return Status::kOk;
+  const double dt = obs.t_s - last_t_s_;
+  if (!(dt > 0.0)) return Status::kOk;
+  return prior.add_process_noise(config_.theta_random_walk * dt);
 }
 
 Status OnboardCalibrator::renew_nuisances(const MarkerObservation& obs, Draft& d) const {
@@ -281,6 +299,8 @@ void OnboardCalibrator::commit(const MarkerObservation& obs, const Draft& d, Obs
   observer_ = trial;
   image_id_ = obs.image_id;
   have_image_ = true;
+  if (!have_time_ || obs.t_s > last_t_s_) last_t_s_ = obs.t_s;
+  have_time_ = true;
   slot_marker_ = d.slot_marker;
   slot_last_use_ = d.slot_last_use;
   use_clock_ = d.use_clock;

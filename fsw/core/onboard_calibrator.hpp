@@ -68,10 +68,15 @@ struct OnboardConfig {
   int max_iterations{6};                    // iterations of one marker's update, >= 1
   double iteration_tolerance_rad{1e-11};    // stop when the relinearisation point moves less
   double gate_nis{0.0};                     // reject if the normalised innovation squared (2 dof) exceeds this; 0 = off
+  // Random walk of theta (docs/tracking.md): variance added per second of
+  // exposure time between two markers, per axis, rad^2/s. Zero = theta is
+  // constant, the paper's model (no time update at all).
+  Vec3 theta_random_walk{Vec3::Zero()};
   // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
-    io(s.camera, s.C_EK_model, s.P0, s.observer, s.nuisance, s.max_iterations, s.iteration_tolerance_rad, s.gate_nis);
+    io(s.camera, s.C_EK_model, s.P0, s.observer, s.nuisance, s.max_iterations, s.iteration_tolerance_rad, s.gate_nis,
+       s.theta_random_walk);
   }
 
   [[nodiscard]] Status validate() const;
@@ -86,6 +91,7 @@ struct MarkerObservation {
   double y_m;
   std::uint32_t image_id{0};   // a new id renews the per-image nuisances
   std::uint32_t marker_id{0};  // keys the marker's catalogue-error slot
+  double t_s{0.0};             // exposure time, s: drives the time update of a moving theta
 };
 
 struct OnboardCounters {
@@ -124,7 +130,7 @@ class OnboardCalibrator {
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
     io(s.config_, s.C_EK_, s.observer_, s.counters_, s.image_id_, s.have_image_, s.use_clock_, s.slot_marker_,
-       s.slot_last_use_, s.initialised_);
+       s.slot_last_use_, s.last_t_s_, s.have_time_, s.initialised_);
   }
 
  private:
@@ -145,6 +151,7 @@ class OnboardCalibrator {
   };
 
   Status reject(Status s);
+  Status time_update(const MarkerObservation& obs, Observer& prior) const;
   Status renew_nuisances(const MarkerObservation& obs, Draft& d) const;
   Status take_marker_slot(std::uint32_t marker_id, Draft& d) const;
   Status iterate(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, Observer& trial,
@@ -162,6 +169,8 @@ class OnboardCalibrator {
   std::uint32_t use_clock_{0};
   std::array<std::uint32_t, kMaxMarkerSlots> slot_marker_{};
   std::array<std::uint32_t, kMaxMarkerSlots> slot_last_use_{};  // 0 = free
+  double last_t_s_{0.0};   // exposure time of the last accepted marker (time update)
+  bool have_time_{false};
   bool initialised_{false};
   // Working copies of one update (not state: update() overwrites them first).
   Draft scratch_draft_{};

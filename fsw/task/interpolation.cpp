@@ -161,6 +161,7 @@ TaskResult<MarkerObservation> make_marker_observation(const ExposureGeometry& g,
   obs.x_m = c.x_m;
   obs.y_m = c.y_m;
   obs.image_id = c.image_id;
+  obs.t_s = c.t_exposure_s;
   obs.marker_id = c.marker_id;
   return R::success(obs);
 }

@@ -396,3 +396,52 @@ TEST(FuzzyObserver, TwoTangentRowsEqualTheThreeRowsOfAUnitVectorResidual) {
   EXPECT_LT((two.state() - three.state()).norm(), 1e-12 * three.state().norm());
   EXPECT_LT(max_rel(two, three.covariance()), 1e-12);
 }
+
+TEST(FuzzyObserver, ProcessNoiseAddsToThetaOnlyAsTheDenseFormula) {
+  // Time update of a random-walk theta (docs/tracking.md): P + diag(q) on the
+  // theta block, at T0 = 3 in the middle of 8 states, after updates that
+  // correlate everything; the mean stays.
+  sim::Rng rng(41);
+  FuzzyObserverN<8, 3> obs;
+  ASSERT_EQ(obs.reset(random_vector<8>(rng), random_spd_n<8>(rng)), Status::kOk);
+  for (int i = 0; i < 6; ++i) {
+    ASSERT_EQ(obs.update(random_vector<8>(rng), rng.normal(), FuzzyObserverParams{0.1, 1.0, Vec3::Zero()}), Status::kOk);
+  }
+  const Eigen::Matrix<double, 8, 8> before = obs.covariance();
+  const Eigen::Matrix<double, 8, 1> x = obs.state();
+  const Vec3 q(0.3, 0.0, 2.5);
+  ASSERT_EQ(obs.add_process_noise(q), Status::kOk);
+  Eigen::Matrix<double, 8, 8> expect = before;
+  expect.block<3, 3>(3, 3) += q.asDiagonal();
+  EXPECT_LT(max_rel(obs, expect), 1e-13);
+  EXPECT_EQ(obs.state(), x);
+  // U stays unit upper triangular.
+  for (int j = 0; j < 8; ++j) {
+    EXPECT_EQ(obs.U()(j, j), 1.0);
+    for (int i = j + 1; i < 8; ++i) EXPECT_EQ(obs.U()(i, j), 0.0);
+  }
+  EXPECT_EQ(obs.add_process_noise(Vec3(-1.0, 0.0, 0.0)), Status::kBadParameter);
+  EXPECT_EQ(obs.add_process_noise(Vec3(NAN, 0.0, 0.0)), Status::kNonFinite);
+  EXPECT_LT(max_rel(obs, expect), 1e-13);  // refused: unchanged
+}
+
+TEST(FuzzyObserver, ProcessNoiseThenUpdateEqualsTheDenseKalmanFilter) {
+  // A random walk observed in noise, the U-D filter against the covariance form
+  // with the prediction P + q, over 200 steps.
+  sim::Rng rng(42);
+  FuzzyObserverN<3> obs;
+  ASSERT_EQ(obs.reset(Vec3::Zero(), Mat3::Identity()), Status::kOk);
+  DenseFuzzyObserver ref{Vec3::Zero(), Mat3::Identity()};
+  const Vec3 q(1e-3, 2e-3, 0.0);
+  const FuzzyObserverParams p{0.05, 1.0, Vec3::Zero()};
+  for (int k = 0; k < 200; ++k) {
+    ASSERT_EQ(obs.add_process_noise(q), Status::kOk);
+    ref.P += Mat3(q.asDiagonal());
+    const Vec3 h(rng.normal(), rng.normal(), rng.normal());
+    const double y = rng.normal();
+    ASSERT_EQ(obs.update(h, y, p), Status::kOk);
+    ref.update(h, y, p);
+  }
+  EXPECT_LT((obs.covariance() - ref.P).cwiseAbs().maxCoeff(), 1e-12 * ref.P.cwiseAbs().maxCoeff());
+  EXPECT_LT((obs.theta() - ref.theta).cwiseAbs().maxCoeff(), 1e-10);
+}

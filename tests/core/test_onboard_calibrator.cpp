@@ -257,3 +257,46 @@ TEST(OnboardCalibrator, ARejectedObservationRenewsNoNuisanceAndTakesNoSlot) {
   EXPECT_EQ(outlier.C_EK(), plain.C_EK());
   EXPECT_EQ(outlier.covariance(), plain.covariance());
 }
+
+TEST(OnboardCalibrator, RandomWalkTimeUpdateIsTheConstantFilterWithTheGrownPrior) {
+  // docs/tracking.md: between two markers dt apart the theta covariance grows by
+  // theta_random_walk * dt before the update. Reference: a constant-theta
+  // calibrator started at the first one's estimate with P0 = P1 + q dt.
+  const auto s = make_scene(Vec3(1.0, -0.7, 1.5) * 10.0 * kRadPerArcmin);
+  OnboardConfig c = config_for(s, 2.0 * kRadPerArcsec, 1.0 * kRadPerDeg);
+  const Vec3 q = Vec3(1.0, 2.0, 4.0) * 1e-4 * kRadPerArcsec * kRadPerArcsec;  // rad^2/s
+  c.theta_random_walk = q;
+  OnboardCalibrator rw;
+  ASSERT_EQ(rw.init(c), Status::kOk);
+  MarkerObservation first = synth::observation(s, 0, 0);
+  first.t_s = 100.0;
+  ASSERT_EQ(rw.update(first), Status::kOk);
+  OnboardConfig constant = c;
+  constant.theta_random_walk.setZero();
+  OnboardCalibrator once;
+  ASSERT_EQ(once.init(constant), Status::kOk);
+  ASSERT_EQ(once.update(first), Status::kOk);
+  EXPECT_EQ(rw.covariance(), once.covariance());  // no time update before the first marker
+
+  MarkerObservation second = synth::observation(s, 5, 1);
+  second.t_s = 100.0 + 3600.0;
+  OnboardConfig grown = constant;
+  grown.C_EK_model = rw.C_EK();
+  grown.P0 = rw.covariance() + Mat3(q.asDiagonal()) * 3600.0;
+  OnboardCalibrator ref;
+  ASSERT_EQ(ref.init(grown), Status::kOk);
+  // A refused observation (NaN time) does not advance the clock.
+  MarkerObservation bad = second;
+  bad.t_s = NAN;
+  EXPECT_EQ(rw.update(bad), Status::kNonFinite);
+  ASSERT_EQ(rw.update(second), Status::kOk);
+  ASSERT_EQ(ref.update(second), Status::kOk);
+  EXPECT_LT((rw.covariance() - ref.covariance()).cwiseAbs().maxCoeff(), 1e-12 * ref.covariance().norm());
+  EXPECT_LT(rotation_difference(rw.C_EK(), ref.C_EK()).norm(), 1e-14);
+  // And the grown prior made a difference: the constant filter is tighter.
+  ASSERT_EQ(once.update(second), Status::kOk);
+  EXPECT_GT(rw.covariance().trace(), 1.01 * once.covariance().trace());
+  // A bad rate is refused at init.
+  c.theta_random_walk = Vec3(-1.0, 0.0, 0.0);
+  EXPECT_EQ(OnboardCalibrator().init(c), Status::kBadParameter);
+}
