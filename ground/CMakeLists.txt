@@ -21,6 +21,8 @@ add_library(calib_ground STATIC
   dataset_solve.cpp
   provenance.cpp
   fault_campaign.cpp
+  tracking_smoother.cpp
+  tracking_campaign.cpp
 )
 calib_public_headers(calib_ground ground)
 target_link_libraries(calib_ground PUBLIC calib_core calib_task calib_sim calib_common nlohmann_json::nlohmann_json Threads::Threads)

@@ -5,6 +5,7 @@
 //   export       one simulated variant written as a data set (docs/data-format.md)
 //   solve        calibration from a data set: estimates, covariance, chi-square, residuals, outliers
 //   faults       fault campaign: each fault of a scenario's [faults] section through the flight task
+//   campaign     a moving misalignment tracked over a multi-day campaign, every method against the smoother
 //   monitor      the DDS monitor/logger of the SIL rig (ground/dds)
 //   record       a rig run recorded from DDS as a data set (ground/dds)
 #include <CLI/CLI.hpp>
@@ -20,6 +21,7 @@
 #include "calib/ground/estimators.hpp"
 #include "calib/ground/experiment.hpp"
 #include "calib/ground/fault_campaign.hpp"
+#include "calib/ground/tracking_campaign.hpp"
 #include "calib/ground/onboard_replay.hpp"
 #include "calib/ground/plot.hpp"
 #include "calib/ground/provenance.hpp"
@@ -371,6 +373,7 @@ int main(int argc, char** argv) {
   SolveCommand solve;
   add_solve_command(app, solve);
   FaultCampaignCommand faults(app);
+  TrackingCampaignCommand campaign(app);
 #ifdef CALIB_HAVE_MONITOR
   // calib-ground monitor: subscribes to the calibration topics (ground/dds).
   MonitorCommand monitor(app);
@@ -394,6 +397,7 @@ int main(int argc, char** argv) {
     if (*export_command.command) return run_export(export_command);
     if (*solve.command) return run_solve(solve);
     if (faults.parsed()) return faults.run();
+    if (campaign.parsed()) return campaign.run();
   } catch (const std::exception& e) {
     std::cerr << "calib-ground: " << e.what() << "\n";
     return 1;

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <stdexcept>
+#include <utility>
 
 #include <spawn.h>
 #include <sys/wait.h>
@@ -91,6 +92,43 @@ void write_convergence_plot(const std::vector<ConvergencePoint>& points, const s
     gp << "unset multiplot\n";
   }
   std::remove(png_path.c_str());  // a PNG of an earlier run must not pass for this one
+  run_gnuplot(gp_path);
+  if (!std::ifstream(png_path)) throw std::runtime_error("gnuplot wrote no " + png_path);
+}
+
+void write_tracking_plot(const std::string& csv_path, const std::string& png_path, const std::string& title,
+                         const std::vector<std::pair<int, std::string>>& methods, double first_days,
+                         double last_days) {
+  const std::string gp_path = png_path + ".gp";
+  {
+    std::ofstream gp(gp_path);
+    if (!gp) throw std::runtime_error("cannot write " + gp_path);
+    const std::string csv = gnuplot_quoted(csv_path);
+    const char* colours[] = {"#0040b0", "#b00000", "#008000", "#a06000"};
+    gp << "set terminal pngcairo size 1200,1000 font 'Sans,10' noenhanced\n"
+       << "set output " << gnuplot_quoted(png_path) << "\n"
+       << "set datafile separator ','\n"
+       << "set key top right\n"
+       << "set grid\n"
+       << "set xrange [" << first_days << ":" << last_days << "]\n"
+       << "set multiplot layout 3,1 title " << gnuplot_quoted(title) << "\n";
+    for (int i = 0; i < 3; ++i) {
+      const int truth = 3 + i, est = 6 + i, sig = 9 + i;
+      gp << "set ylabel 'theta" << i + 1 << " [arcsec]'\n";
+      if (i == 2) gp << "set xlabel 'days from the epoch'\n";
+      gp << "plot ";
+      for (std::size_t m = 0; m < methods.size(); ++m) {
+        gp << (m == 0 ? "" : "     ") << csv << " index " << methods[m].first << " using ($2/86400):" << est
+           << ":(3*$" << sig << ") with yerrorbars pt 7 ps 0.4 lc rgb '" << colours[m % 4] << "' title "
+           << gnuplot_quoted(methods[m].second + " +-3 sigma") << ", \\\n";
+      }
+      gp << "     " << csv << " index 0 using ($2/86400):" << truth
+         << " with points pt 7 ps 0.5 lc rgb 'black' title 'truth'";
+      gp << "\n";
+    }
+    gp << "unset multiplot\n";
+  }
+  std::remove(png_path.c_str());
   run_gnuplot(gp_path);
   if (!std::ifstream(png_path)) throw std::runtime_error("gnuplot wrote no " + png_path);
 }

@@ -2,6 +2,7 @@
 // Convergence plots (gnuplot, PNG): the error of theta_hat per axis against
 // the number of marker updates, with the +-3 sigma band from P.
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "calib/core/types.hpp"
@@ -25,6 +26,14 @@ void write_convergence_plot(const std::vector<ConvergencePoint>& points, const s
 // Renders the residual CSV of calib-ground solve (columns image_ordinal,
 // image_id, marker_id, t_s, dx_um, dy_um, dx_arcsec, dy_arcsec, outlier) as
 // two panels, per image and per marker, outliers circled. Throws like the above.
+// Renders the track CSV of calib-ground campaign (one gnuplot data block per
+// method, columns method, t_s, truth1..3, est1..3, sigma1..3, arcsec): per axis,
+// the truth, the methods at the given block indices with +-3 sigma bars, against
+// days, over [first_days, last_days].
+void write_tracking_plot(const std::string& csv_path, const std::string& png_path, const std::string& title,
+                         const std::vector<std::pair<int, std::string>>& methods, double first_days,
+                         double last_days);
+
 void write_residual_plot(const std::string& csv_path, const std::string& png_path, const std::string& title);
 
 }  // namespace calib::ground

@@ -22,3 +22,8 @@ add_test(NAME tools.analysis_examples
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/analysis_examples.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(tools.analysis_examples PROPERTIES TIMEOUT 300 LABELS tools
   ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+
+# calib-ground campaign (docs/tracking.md): a two-revolution smoke run, every row and file, a bad key.
+add_test(NAME cli.campaign_smoke
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/campaign.sh $<TARGET_FILE:calib-ground> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.campaign_smoke PROPERTIES TIMEOUT 300 LABELS cli)

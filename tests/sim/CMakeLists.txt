@@ -7,6 +7,7 @@ add_executable(test_sim
   test_sensor_statistics.cpp
   test_dataset.cpp
   test_faults.cpp
+  test_motion.cpp
 )
 target_link_libraries(test_sim PRIVATE calib_sim GTest::gtest_main)
 target_compile_options(test_sim PRIVATE ${CALIB_WARNINGS})

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# calib-ground campaign on two revolutions (campaign_smoke.toml), one run: it
+# runs, prints every method's row and the fit, and writes its three files.
+set -euo pipefail
+ground=$1
+src=$2
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+"$ground" campaign --scenario "$src/sim/scenarios/campaign_smoke.toml" --runs 1 --rw 0.2 20 --out "$out" > "$out/stdout.txt"
+for row in smoother fit constant "W=0.001" "W=0.01" "rw=0.2" "rw=20" "c2 cos 1"; do
+  grep -q "^ *$row" "$out/stdout.txt" || { echo "missing row $row"; cat "$out/stdout.txt"; exit 1; }
+done
+for f in campaign.txt track.csv track.png; do
+  test -s "$out/$f" || { echo "missing $f"; exit 1; }
+done
+# A bad scenario key is an error with file:line, exit 1.
+sed 's/harmonic1_phase_deg/harmonic1_phase/' "$src/sim/scenarios/campaign_smoke.toml" > "$out/bad.toml"
+if "$ground" campaign --scenario "$out/bad.toml" --runs 1 2> "$out/err.txt"; then echo "bad key accepted"; exit 1; fi
+grep -q "bad.toml:[0-9]*: misalignment.motion.harmonic1_phase: unknown key" "$out/err.txt" || { cat "$out/err.txt"; exit 1; }
+echo ok
