@@ -98,7 +98,7 @@ void write_track(const std::string& path, const sim::VariantData& v, const std::
   if (!csv) throw std::runtime_error("cannot write " + path);
   csv << comments << "method,t_s,truth1_arcsec,truth2_arcsec,truth3_arcsec,est1_arcsec,est2_arcsec,est3_arcsec,"
                      "sigma1_arcsec,sigma2_arcsec,sigma3_arcsec\n";
-  csv.precision(10);
+  csv.precision(17);  // read back bit for bit (docs/analysis.md)
   for (std::size_t m = 0; m < tracks.size(); ++m) {
     for (const TrackedTheta& e : tracks[m]) {
       const Vec3 t = true_theta(v, e.t_s) / kRadPerArcsec;

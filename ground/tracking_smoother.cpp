@@ -138,6 +138,29 @@ void measurement_update(const ImageRows& r, VectorXd& x, MatrixXd& P) {
   P = 0.5 * (P + P.transpose()).eval();
 }
 
+// Rauch-Tung-Striebel: x_p(k+1) = F x_f(k), F = I but 0 on the states reset
+// at k+1; A_k = Pf_k F^T Pp_{k+1}^-1 (LDLT: a zero pivot, the walk without
+// noise, contributes nothing).
+void backward(const CalibrationData& d, const TrackingModel& m, const std::vector<Step>& steps, TrackingFit& fit) {
+  const std::size_t n = steps.size();
+  VectorXd xs = steps[n - 1].xf;
+  MatrixXd Ps = steps[n - 1].Pf;
+  std::vector<TrackedTheta> smoothed(n);
+  smoothed[n - 1] = tracked(d.images[n - 1], m, xs, Ps);
+  for (std::size_t k = n - 1; k-- > 0;) {
+    const Step& next = steps[k + 1];
+    MatrixXd PfFt = steps[k].Pf;
+    for (const Index i : next.reset) PfFt.col(i).setZero();
+    const MatrixXd A = next.Pp.ldlt().solve(PfFt.transpose()).transpose();
+    xs = steps[k].xf + A * (xs - next.xp);
+    Ps = steps[k].Pf + A * (Ps - next.Pp) * A.transpose();
+    smoothed[k] = tracked(d.images[k], m, xs, Ps);
+  }
+  fit.smoothed = std::move(smoothed);
+  fit.coefficients = xs.head<kTimeModelCoefficients>();
+  fit.coefficient_covariance = Ps.topLeftCorner<kTimeModelCoefficients, kTimeModelCoefficients>();
+}
+
 // One forward and backward pass at the linearisation points theta_lin (per image).
 TrackingFit one_pass(const CalibrationData& d, const TrackingModel& m, const std::vector<Vec3>& theta_lin) {
   const std::size_t n = d.images.size();
@@ -186,25 +209,7 @@ TrackingFit one_pass(const CalibrationData& d, const TrackingModel& m, const std
     fit.filtered.push_back(tracked(im, m, x, P));
   }
   if (!any) throw std::runtime_error("smooth_campaign: no image with a catalogued sighting");
-  // Rauch-Tung-Striebel: x_p(k+1) = F x_f(k), F = I but 0 on the states reset
-  // at k+1; A_k = Pf_k F^T Pp_{k+1}^-1 (LDLT: a zero pivot, the walk without
-  // noise, contributes nothing).
-  VectorXd xs = steps[n - 1].xf;
-  MatrixXd Ps = steps[n - 1].Pf;
-  std::vector<TrackedTheta> smoothed(n);
-  smoothed[n - 1] = tracked(d.images[n - 1], m, xs, Ps);
-  for (std::size_t k = n - 1; k-- > 0;) {
-    const Step& next = steps[k + 1];
-    MatrixXd PfFt = steps[k].Pf;
-    for (const Index i : next.reset) PfFt.col(i).setZero();
-    const MatrixXd A = next.Pp.ldlt().solve(PfFt.transpose()).transpose();
-    xs = steps[k].xf + A * (xs - next.xp);
-    Ps = steps[k].Pf + A * (Ps - next.Pp) * A.transpose();
-    smoothed[k] = tracked(d.images[k], m, xs, Ps);
-  }
-  fit.smoothed = std::move(smoothed);
-  fit.coefficients = xs.head<kTimeModelCoefficients>();
-  fit.coefficient_covariance = Ps.topLeftCorner<kTimeModelCoefficients, kTimeModelCoefficients>();
+  backward(d, m, steps, fit);
   return fit;
 }
 

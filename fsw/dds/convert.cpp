@@ -104,6 +104,7 @@ void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib
   m.image_sigma = s.noise.image_sigma_m;
   m.focal_rel_sigma = s.noise.focal_rel_sigma;
   m.gate_nis = s.gate_nis;
+  m.theta_random_walk = s.theta_random_walk;
   m.catalogue_count = s.catalogue_count;
   std::memset(m.scenario, 0, sizeof m.scenario);
   if (scenario != nullptr) std::strncpy(m.scenario, scenario, sizeof m.scenario - 1);
@@ -119,10 +120,10 @@ bool all_finite(const double* v, int n) {
 bool same_bits(const double* a, const double* b, std::size_t n) { return std::memcmp(a, b, n * sizeof(double)) == 0; }
 
 // The scalar doubles of a configuration, in IDL order.
-std::array<double, 13> scalars(const calib_msg_CalibrationConfig& m) {
+std::array<double, 14> scalars(const calib_msg_CalibrationConfig& m) {
   return {m.focal_length, m.half_width_x, m.half_width_y,    m.epoch_jd_utc, m.tai_minus_utc,
           m.ut1_minus_utc, m.xp,          m.yp,              m.gps_sigma,    m.catalogue_sigma,
-          m.image_sigma,   m.focal_rel_sigma, m.gate_nis};
+          m.image_sigma,   m.focal_rel_sigma, m.gate_nis,    m.theta_random_walk};
 }
 
 // The field of m outside its physical range (kConfigLimits), or nullptr.
@@ -147,7 +148,8 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
                 {"catalogue_sigma", m.catalogue_sigma, l.catalogue_sigma_m},
                 {"image_sigma", m.image_sigma, l.image_sigma_m},
                 {"focal_rel_sigma", m.focal_rel_sigma, l.focal_rel_sigma},
-                {"gate_nis", m.gate_nis, l.gate_nis}};
+                {"gate_nis", m.gate_nis, l.gate_nis},
+                {"theta_random_walk", m.theta_random_walk, l.theta_random_walk_rad2_per_s}};
   for (const auto& c : checks) {
     if (!c.r.contains(c.v)) return c.field;
   }
@@ -160,7 +162,7 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
 }  // namespace
 
 Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char** refused) {
-  const std::array<double, 13> v = scalars(m);
+  const std::array<double, 14> v = scalars(m);
   if (!all_finite(v.data(), static_cast<int>(v.size())) || !all_finite(m.C_EK_model, 9) ||
       !all_finite(m.star_tracker_sigma, 3)) {
     if (refused != nullptr) *refused = "non-finite value";
@@ -188,13 +190,14 @@ Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char*
   s.noise.image_sigma_m = m.image_sigma;
   s.noise.focal_rel_sigma = m.focal_rel_sigma;
   s.gate_nis = m.gate_nis;
+  s.theta_random_walk = m.theta_random_walk;
   s.catalogue_count = m.catalogue_count;
   out = s;
   return Status::kOk;
 }
 
 bool same_content(const calib_msg_CalibrationConfig& a, const calib_msg_CalibrationConfig& b) {
-  const std::array<double, 13> va = scalars(a), vb = scalars(b);
+  const std::array<double, 14> va = scalars(a), vb = scalars(b);
   return a.run_id == b.run_id && a.n_trackers == b.n_trackers && a.catalogue_count == b.catalogue_count &&
          same_bits(va.data(), vb.data(), va.size()) && same_bits(a.C_EK_model, b.C_EK_model, 9) &&
          same_bits(a.star_tracker_sigma, b.star_tracker_sigma, 3) &&
@@ -206,6 +209,7 @@ TaskConfig task_config(const RunSetup& s) {
   OnboardTuning tuning;
   tuning.gate_nis = s.gate_nis;
   c.onboard = make_onboard_config(s.noise, s.camera, s.C_EK_model, tuning);
+  c.onboard.theta_random_walk = Vec3::Constant(s.theta_random_walk);
   c.eop = s.eop;
   c.num_trackers = s.n_trackers;
   return c;

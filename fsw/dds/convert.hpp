@@ -41,6 +41,7 @@ struct RunSetup {
   int n_trackers{1};
   SensorNoise noise{};                   // specification the onboard filter is tuned from
   double gate_nis{OnboardTuning{}.gate_nis};  // the onboard filter's innovation gate (0 = off)
+  double theta_random_walk{0.0};         // rad^2/s per axis, the time update of a moving theta (0 = constant)
   std::uint32_t catalogue_count{0};      // entries of the run's MarkerCatalogue
 };
 
@@ -70,6 +71,7 @@ struct ConfigLimits {
   Range image_sigma_m{0.0, 1e-4};                     // 100 um on the focal plane, ~10 pixels
   Range focal_rel_sigma{0.0, 0.05};
   Range gate_nis{0.0, 1e4};                           // 0 = off; 27.6 is a false alarm in 10^6
+  Range theta_random_walk_rad2_per_s{0.0, 1e-10};     // 0 = constant; 1e-10 is 124 arcsec/sqrt(hour)
   Range marker_radius_m{6.35e6, 6.39e6};              // |r_J| of a catalogue marker: on the Earth's surface
 };
 inline constexpr ConfigLimits kConfigLimits{};

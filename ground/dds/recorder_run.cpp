@@ -309,6 +309,12 @@ void RunRecording::check_setup(std::vector<std::string>& refusals) const {
                        "; the data-set format has no innovation gate and calib-sim --replay sends the flight default " +
                        number(replay_gate) + ": a replay would not be this run");
   }
+  // Nor the random-walk tuning (docs/tracking.md): a replay runs the constant filter.
+  if (cfg.theta_random_walk != 0.0) {
+    refusals.push_back("calib_config: theta_random_walk = " + number(cfg.theta_random_walk) +
+                       "; the data-set format has no random-walk tuning and calib-sim --replay sends 0: a replay "
+                       "would not be this run");
+  }
   const CatalogueMsg& cat = stream<CatalogueMsg>().rows.begin()->second;
   std::vector<CatalogueEntry> entries(kMaxCatalogueEntries);
   const char* why = nullptr;

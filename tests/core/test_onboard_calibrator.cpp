@@ -293,8 +293,20 @@ TEST(OnboardCalibrator, RandomWalkTimeUpdateIsTheConstantFilterWithTheGrownPrior
   ASSERT_EQ(ref.update(second), Status::kOk);
   EXPECT_LT((rw.covariance() - ref.covariance()).cwiseAbs().maxCoeff(), 1e-12 * ref.covariance().norm());
   EXPECT_LT(rotation_difference(rw.C_EK(), ref.C_EK()).norm(), 1e-14);
+  // The clock moved to the second marker: a third 1800 s later grows P by q 1800.
+  MarkerObservation third = synth::observation(s, 9, 0);
+  third.t_s = second.t_s + 1800.0;
+  OnboardConfig grown3 = constant;
+  grown3.C_EK_model = rw.C_EK();
+  grown3.P0 = rw.covariance() + Mat3(q.asDiagonal()) * 1800.0;
+  OnboardCalibrator ref3;
+  ASSERT_EQ(ref3.init(grown3), Status::kOk);
+  ASSERT_EQ(rw.update(third), Status::kOk);
+  ASSERT_EQ(ref3.update(third), Status::kOk);
+  EXPECT_LT((rw.covariance() - ref3.covariance()).cwiseAbs().maxCoeff(), 1e-12 * ref3.covariance().norm());
   // And the grown prior made a difference: the constant filter is tighter.
   ASSERT_EQ(once.update(second), Status::kOk);
+  ASSERT_EQ(once.update(third), Status::kOk);
   EXPECT_GT(rw.covariance().trace(), 1.01 * once.covariance().trace());
   // A bad rate is refused at init.
   c.theta_random_walk = Vec3(-1.0, 0.0, 0.0);

@@ -193,6 +193,7 @@ RunSetup distinct_setup() {
   s.noise.image_sigma_m = 5.2e-6;
   s.noise.focal_rel_sigma = 0.0025;
   s.gate_nis = 19.5;
+  s.theta_random_walk = 2.5e-15;
   s.catalogue_count = 77;
   return s;
 }
@@ -216,6 +217,7 @@ void expect_same_setup(const RunSetup& a, const RunSetup& b) {
   EXPECT_EQ(bits(a.noise.image_sigma_m), bits(b.noise.image_sigma_m));
   EXPECT_EQ(bits(a.noise.focal_rel_sigma), bits(b.noise.focal_rel_sigma));
   EXPECT_EQ(bits(a.gate_nis), bits(b.gate_nis));
+  EXPECT_EQ(bits(a.theta_random_walk), bits(b.theta_random_walk));
   EXPECT_EQ(a.catalogue_count, b.catalogue_count);
 }
 
@@ -241,6 +243,7 @@ TEST(ConfigTable, EveryFieldCrossesTheWireToItsOwnField) {
   EXPECT_EQ(bits(m.image_sigma), bits(s.noise.image_sigma_m));
   EXPECT_EQ(bits(m.focal_rel_sigma), bits(s.noise.focal_rel_sigma));
   EXPECT_EQ(bits(m.gate_nis), bits(s.gate_nis));
+  EXPECT_EQ(bits(m.theta_random_walk), bits(s.theta_random_walk));
   EXPECT_EQ(m.catalogue_count, 77u);
   EXPECT_STREQ(m.scenario, "distinct");
 
@@ -257,7 +260,7 @@ TEST(ConfigTable, EveryNonFiniteFieldIsRefused) {
   double M::*const fields[] = {&M::focal_length, &M::half_width_x,  &M::half_width_y, &M::epoch_jd_utc,
                                &M::tai_minus_utc, &M::ut1_minus_utc, &M::xp,           &M::yp,
                                &M::gps_sigma,     &M::catalogue_sigma, &M::image_sigma, &M::focal_rel_sigma,
-                               &M::gate_nis};
+                               &M::gate_nis,      &M::theta_random_walk};
   const auto nan = std::numeric_limits<double>::quiet_NaN();
   int k = 0;
   for (double M::*f : fields) {
@@ -312,6 +315,7 @@ std::vector<LimitRow> documented_limits() {
       {"image_sigma", [](M& m) -> double& { return m.image_sigma; }, 0.0, 1e-4},
       {"focal_rel_sigma", [](M& m) -> double& { return m.focal_rel_sigma; }, 0.0, 0.05},
       {"gate_nis", [](M& m) -> double& { return m.gate_nis; }, 0.0, 1e4},
+      {"theta_random_walk", [](M& m) -> double& { return m.theta_random_walk; }, 0.0, 1e-10},
   };
 }
 
@@ -446,6 +450,8 @@ TEST(ConfigTable, TaskConfigTakesEveryTravellingField) {
   const double a = s.noise.image_sigma_m / s.camera.focal_length_m;
   EXPECT_NEAR(c.onboard.observer.alpha, a * a, 1e-15 * a * a);
   EXPECT_EQ(bits(c.onboard.gate_nis), bits(s.gate_nis));
+  EXPECT_TRUE(c.onboard.theta_random_walk == Vec3::Constant(s.theta_random_walk));
+  EXPECT_EQ(RunSetup{}.theta_random_walk, 0.0);  // the constant filter unless tuned
   // The flight default gate, when the sim sends it: a false alarm in 10^6 per marker.
   EXPECT_NEAR(RunSetup{}.gate_nis, 27.631021115928547, 1e-12);
   EXPECT_NEAR(std::exp(-RunSetup{}.gate_nis / 2.0), kFlightGateFalseAlarm, 1e-18);

@@ -83,4 +83,11 @@ TEST(TrackingSmoother, WithoutMotionItIsTheWeightedBatch) {
                                           << sb(i) / kRadPerArcsec;
     EXPECT_NEAR(last.theta(i), batch.theta(i), 0.2 * sb(i)) << "axis " << i;
   }
+  // theta constant: the smoothed estimate at every image is the one with all
+  // the data (the RTS pass carries it back through every marker-slot reset).
+  for (const TrackedTheta& s : fit.smoothed) {
+    EXPECT_LT((s.theta - last.theta).cwiseAbs().maxCoeff(), 1e-3 * sb.minCoeff());
+    EXPECT_LT((s.covariance - last.covariance).cwiseAbs().maxCoeff(), 1e-3 * last.covariance.cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT((fit.filtered.front().covariance - last.covariance).norm(), last.covariance.norm());  // the filter's is not
 }
