@@ -117,14 +117,14 @@ inline constexpr std::array kKnownMarkerEstimators{
                            const sim::VariantData& v = x.variant;
                            const OnboardConfig c =
                                make_paper_observer_config(x.noise, v.camera_model, v.C_EK_model, x.sigma_theta_rad);
-                           return task_result(replay_task(v, task_config_for(v, c)).estimate);
+                           return task_result(replay_task(v, task_config_for(v, c, x.noise)).estimate);
                          }},
     // The flight default (docs/onboard_filter.md).
     KnownMarkerEstimator{"onboard",
                          [](const KnownMarkerVariant& x) {
                            const sim::VariantData& v = x.variant;
                            const OnboardConfig c = make_onboard_config(x.noise, v.camera_model, v.C_EK_model);
-                           return task_result(replay_task(v, task_config_for(v, c)).estimate);
+                           return task_result(replay_task(v, task_config_for(v, c, x.noise)).estimate);
                          }},
 };
 inline constexpr std::size_t kKnownMarkerEstimatorCount = kKnownMarkerEstimators.size();

@@ -185,7 +185,7 @@ ExperimentResult run_observer_ablation(const sim::ScenarioConfig& base, const Ex
       out.record = variant_record(v);
       for (std::size_t i = 0; i < kFilterVariantCount; ++i) {
         const OnboardConfig c = filter_config(kFilterVariants[i], noise, v, cfg.misalignment.sigma_theta_rad);
-        const CalibrationEstimate e = replay_task(v, task_config_for(v, c)).estimate;
+        const CalibrationEstimate e = replay_task(v, task_config_for(v, c, noise)).estimate;
         out.record.methods.push_back(method_outcome(task_result(e), v.truth.C_EK));
         out.error_arcsec[i] = out.record.methods.back().error_arcsec;
         out.variance_arcsec2[i] = variance_arcsec2(e.P);

@@ -178,7 +178,7 @@ FaultCampaignResult run_fault_campaign(const sim::ScenarioConfig& cfg, const Fau
   const SensorNoise noise = sensor_noise(cfg);
   const auto one_variant = [&](std::uint64_t k) {
     const sim::VariantData v = simulator.run_variant(result.seed, k);
-    const TaskConfig config = task_config_for(v, make_onboard_config(noise, v.camera_model, v.C_EK_model));
+    const TaskConfig config = task_config_for(v, make_onboard_config(noise, v.camera_model, v.C_EK_model), noise);
     std::vector<RunOutcome> out{replay(v, config, {})};
     for (const CampaignRow& row : rows) {
       sim::ScenarioConfig faulted = cfg;

@@ -126,8 +126,9 @@ int run_convergence(sim::ScenarioConfig cfg, std::uint64_t seed, std::uint64_t v
   cfg.star_tracker.count = n_st;
   const sim::Simulator simulator(cfg);
   const sim::VariantData v = simulator.run_variant(seed, variant);
-  const OnboardConfig onboard = make_onboard_config(sensor_noise(cfg), v.camera_model, v.C_EK_model);
-  const ReplayResult r = replay_task(v, task_config_for(v, onboard), true);
+  const SensorNoise noise = sensor_noise(cfg);
+  const OnboardConfig onboard = make_onboard_config(noise, v.camera_model, v.C_EK_model);
+  const ReplayResult r = replay_task(v, task_config_for(v, onboard, noise), true);
   std::vector<ConvergencePoint> points;
   for (const auto& e : r.history) {
     points.push_back(ConvergencePoint{e.t_s, static_cast<int>(e.accepted),

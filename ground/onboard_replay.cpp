@@ -8,9 +8,10 @@
 
 namespace calib::ground {
 
-TaskConfig task_config_for(const sim::VariantData& v, const OnboardConfig& onboard) {
+TaskConfig task_config_for(const sim::VariantData& v, const OnboardConfig& onboard, const SensorNoise& noise) {
   TaskConfig c;
   c.onboard = onboard;
+  c.pair_check.noise = pair_angle_noise(noise);
   c.eop = v.eop;
   c.num_trackers = v.n_trackers;
   return c;
@@ -39,7 +40,7 @@ ReplayResult replay_task(const sim::VariantData& v, const TaskConfig& config, bo
 }
 
 TaskConfig task_config_for(const sim::DataSet& d) {
-  return task_config_for(d.v, make_onboard_config(d.noise, d.v.camera_model, d.v.C_EK_model));
+  return task_config_for(d.v, make_onboard_config(d.noise, d.v.camera_model, d.v.C_EK_model), d.noise);
 }
 
 ReplayResult replay_task(const sim::DataSet& d, bool keep_history) {

@@ -17,8 +17,10 @@ struct ReplayResult {
 };
 
 // TaskConfig of a variant: its camera model, C*_EK, Earth orientation and
-// tracker count, with the given onboard filter configuration.
-TaskConfig task_config_for(const sim::VariantData& v, const OnboardConfig& onboard);
+// tracker count, with the given onboard filter configuration; the marker-pair
+// check at the flight default gate with the noise of the sensor specification
+// (as calib-task's dds::task_config).
+TaskConfig task_config_for(const sim::VariantData& v, const OnboardConfig& onboard, const SensorNoise& noise);
 
 ReplayResult replay_task(const sim::VariantData& v, const TaskConfig& config, bool keep_history = false);
 

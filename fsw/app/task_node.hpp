@@ -57,7 +57,7 @@ struct CrashPoint {
 
 // The format of the checkpoint payload: the node's part (NodeResume) then the
 // task's image. Bump it whenever either layout changes.
-inline constexpr std::uint32_t kCheckpointFormat = 3;  // 2: the GPS plausibility anchor; 3: the observer's states in use, the held precession-nutation
+inline constexpr std::uint32_t kCheckpointFormat = 4;  // 2: the GPS plausibility anchor; 3: the observer's states in use, the held precession-nutation; 4: the marker-pair check (its config, the inconsistent_pair counters)
 
 struct TaskNodeOptions {
   dds_domainid_t domain{0};

@@ -1,6 +1,7 @@
 #include "calib/core/measurement.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 
 #include "calib/core/rotations.hpp"
@@ -85,6 +86,77 @@ template Result<KnownMarkerSensitivities<2>> known_marker_sensitivities<2>(const
 template Result<KnownMarkerSensitivities<3>> known_marker_sensitivities<3>(const Mat3&, const Mat3&, const Mat3&,
                                                                            const Vec3&, const Vec3&, const Vec3&,
                                                                            const Vec3&);
+
+Status PairAngleNoise::validate() const {
+  const double v[] = {image_sigma_m, focal_rel_sigma, gps_sigma_m, catalogue_sigma_m};
+  for (const double x : v) {
+    if (!std::isfinite(x)) return Status::kNonFinite;
+    if (x < 0.0) return Status::kBadParameter;
+  }
+  return Status::kOk;
+}
+
+namespace {
+
+// The angle between unit vectors a and b, and the unit tangents at each that
+// point towards the other: d psi = -t_a . da - t_b . db for da orthogonal to a
+// and db orthogonal to b. False when the two are closer than kMinPairAngleRad.
+struct UnitPair {
+  double psi{0.0};
+  Vec3 t_a{Vec3::Zero()};
+  Vec3 t_b{Vec3::Zero()};
+};
+bool unit_pair(const Vec3& a, const Vec3& b, UnitPair& out) {
+  const double s = a.cross(b).norm();
+  out.psi = std::atan2(s, a.dot(b));
+  if (!(out.psi > kMinPairAngleRad)) return false;
+  out.t_a = (b - a.dot(b) * a) / s;
+  out.t_b = (a - a.dot(b) * b) / s;
+  return true;
+}
+
+}  // namespace
+
+Result<MarkerPairAngle> marker_pair_angle(const CameraModel& camera, const Vec2& centroid_a, const Vec2& centroid_b,
+                                          const Vec3& R_J, const Vec3& r_a, const Vec3& r_b,
+                                          const PairAngleNoise& noise) {
+  using R = Result<MarkerPairAngle>;
+  const Status ns = noise.validate();
+  if (ns != Status::kOk) return R::failure(ns);
+  const Result<Vec3> ka = line_of_sight(camera, centroid_a.x(), centroid_a.y());
+  const Result<Vec3> kb = line_of_sight(camera, centroid_b.x(), centroid_b.y());
+  if (!ka.ok() || !kb.ok()) return R::failure(ka.ok() ? kb.status : ka.status);
+  const Result<Vec3> ja = direction_to_spacecraft(R_J, r_a);
+  const Result<Vec3> jb = direction_to_spacecraft(R_J, r_b);
+  if (!ja.ok() || !jb.ok()) return R::failure(ja.ok() ? jb.status : ja.status);
+  UnitPair k;
+  UnitPair j;
+  if (!unit_pair(ka.value, kb.value, k) || !unit_pair(ja.value, jb.value, j)) return R::failure(Status::kZeroVector);
+  MarkerPairAngle out;
+  out.camera_rad = k.psi;
+  out.ground_rad = j.psi;
+  out.residual_rad = k.psi - j.psi;
+  // Camera side: e = p / |p|, p = (x, y, f*), de = (E3 - e e^T) dp / |p|, and t is
+  // orthogonal to e, so d psi_K / dp = -t / |p|.
+  const double na = Vec3(centroid_a.x(), centroid_a.y(), camera.focal_length_m).norm();
+  const double nb = Vec3(centroid_b.x(), centroid_b.y(), camera.focal_length_m).norm();
+  out.centroid_a = -k.t_a.head<2>() / na;
+  out.centroid_b = -k.t_b.head<2>() / nb;
+  out.focal_scale = -camera.focal_length_m * (k.t_a.z() / na + k.t_b.z() / nb);  // dp_z = f s
+  // Ground side: e = (R - r) / rho, de = (E3 - e e^T)(dR - dr) / rho; the
+  // residual is minus psi_J.
+  const double rho_a = (R_J - r_a).norm();
+  const double rho_b = (R_J - r_b).norm();
+  out.spacecraft = j.t_a / rho_a + j.t_b / rho_b;
+  out.marker_a = -j.t_a / rho_a;
+  out.marker_b = -j.t_b / rho_b;
+  const double var = noise.image_sigma_m * noise.image_sigma_m * (out.centroid_a.squaredNorm() + out.centroid_b.squaredNorm()) +
+                     noise.focal_rel_sigma * noise.focal_rel_sigma * out.focal_scale * out.focal_scale +
+                     noise.gps_sigma_m * noise.gps_sigma_m * out.spacecraft.squaredNorm() +
+                     noise.catalogue_sigma_m * noise.catalogue_sigma_m * (out.marker_a.squaredNorm() + out.marker_b.squaredNorm());
+  out.sigma_rad = std::max(std::sqrt(var), kPairAngleSigmaFloorRad);
+  return R::success(out);
+}
 
 namespace {
 

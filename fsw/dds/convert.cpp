@@ -104,6 +104,7 @@ void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib
   m.image_sigma = s.noise.image_sigma_m;
   m.focal_rel_sigma = s.noise.focal_rel_sigma;
   m.gate_nis = s.gate_nis;
+  m.pair_gate = s.pair_gate;
   m.catalogue_count = s.catalogue_count;
   std::memset(m.scenario, 0, sizeof m.scenario);
   if (scenario != nullptr) std::strncpy(m.scenario, scenario, sizeof m.scenario - 1);
@@ -119,10 +120,10 @@ bool all_finite(const double* v, int n) {
 bool same_bits(const double* a, const double* b, std::size_t n) { return std::memcmp(a, b, n * sizeof(double)) == 0; }
 
 // The scalar doubles of a configuration, in IDL order.
-std::array<double, 13> scalars(const calib_msg_CalibrationConfig& m) {
+std::array<double, 14> scalars(const calib_msg_CalibrationConfig& m) {
   return {m.focal_length, m.half_width_x, m.half_width_y,    m.epoch_jd_utc, m.tai_minus_utc,
           m.ut1_minus_utc, m.xp,          m.yp,              m.gps_sigma,    m.catalogue_sigma,
-          m.image_sigma,   m.focal_rel_sigma, m.gate_nis};
+          m.image_sigma,   m.focal_rel_sigma, m.gate_nis,     m.pair_gate};
 }
 
 // The field of m outside its physical range (kConfigLimits), or nullptr.
@@ -147,7 +148,8 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
                 {"catalogue_sigma", m.catalogue_sigma, l.catalogue_sigma_m},
                 {"image_sigma", m.image_sigma, l.image_sigma_m},
                 {"focal_rel_sigma", m.focal_rel_sigma, l.focal_rel_sigma},
-                {"gate_nis", m.gate_nis, l.gate_nis}};
+                {"gate_nis", m.gate_nis, l.gate_nis},
+                {"pair_gate", m.pair_gate, l.pair_gate}};
   for (const auto& c : checks) {
     if (!c.r.contains(c.v)) return c.field;
   }
@@ -160,7 +162,7 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
 }  // namespace
 
 Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char** refused) {
-  const std::array<double, 13> v = scalars(m);
+  const std::array<double, 14> v = scalars(m);
   if (!all_finite(v.data(), static_cast<int>(v.size())) || !all_finite(m.C_EK_model, 9) ||
       !all_finite(m.star_tracker_sigma, 3)) {
     if (refused != nullptr) *refused = "non-finite value";
@@ -188,13 +190,14 @@ Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char*
   s.noise.image_sigma_m = m.image_sigma;
   s.noise.focal_rel_sigma = m.focal_rel_sigma;
   s.gate_nis = m.gate_nis;
+  s.pair_gate = m.pair_gate;
   s.catalogue_count = m.catalogue_count;
   out = s;
   return Status::kOk;
 }
 
 bool same_content(const calib_msg_CalibrationConfig& a, const calib_msg_CalibrationConfig& b) {
-  const std::array<double, 13> va = scalars(a), vb = scalars(b);
+  const std::array<double, 14> va = scalars(a), vb = scalars(b);
   return a.run_id == b.run_id && a.n_trackers == b.n_trackers && a.catalogue_count == b.catalogue_count &&
          same_bits(va.data(), vb.data(), va.size()) && same_bits(a.C_EK_model, b.C_EK_model, 9) &&
          same_bits(a.star_tracker_sigma, b.star_tracker_sigma, 3) &&
@@ -208,6 +211,8 @@ TaskConfig task_config(const RunSetup& s) {
   c.onboard = make_onboard_config(s.noise, s.camera, s.C_EK_model, tuning);
   c.eop = s.eop;
   c.num_trackers = s.n_trackers;
+  c.pair_check.gate = s.pair_gate;
+  c.pair_check.noise = pair_angle_noise(s.noise);
   return c;
 }
 
@@ -316,6 +321,7 @@ void to_msg(const TaskHealth& h, const LinkHealth& link, calib_msg_TaskHealth& m
   m.task_reason_count = static_cast<std::uint32_t>(kTaskRejectReasonCount);
   m.centroids_applied = h.centroids_applied;
   m.centroids_pending = h.centroids_pending;
+  m.marker_pairs_checked = h.marker_pairs_checked;
   for (int i = 0; i < calib_msg_MAX_CORE_STATUS; ++i) {
     m.core_rejected[i] = i < kStatusCount ? h.core_rejected[static_cast<std::size_t>(i)] : 0u;
   }

@@ -41,6 +41,7 @@ struct RunSetup {
   int n_trackers{1};
   SensorNoise noise{};                   // specification the onboard filter is tuned from
   double gate_nis{OnboardTuning{}.gate_nis};  // the onboard filter's innovation gate (0 = off)
+  double pair_gate{MarkerPairCheck{}.gate};   // the task's marker-pair angle check (0 = off)
   std::uint32_t catalogue_count{0};      // entries of the run's MarkerCatalogue
 };
 
@@ -70,6 +71,7 @@ struct ConfigLimits {
   Range image_sigma_m{0.0, 1e-4};                     // 100 um on the focal plane, ~10 pixels
   Range focal_rel_sigma{0.0, 0.05};
   Range gate_nis{0.0, 1e4};                           // 0 = off; 27.6 is a false alarm in 10^6
+  Range pair_gate{0.0, kMaxPairGate};                 // 0 = off; 23.9 is a false alarm in 10^6 pairs
   Range marker_radius_m{6.35e6, 6.39e6};              // |r_J| of a catalogue marker: on the Earth's surface
 };
 inline constexpr ConfigLimits kConfigLimits{};

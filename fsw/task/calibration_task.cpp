@@ -1,5 +1,6 @@
 #include "calib/task/calibration_task.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "calib/core/camera.hpp"
@@ -33,8 +34,12 @@ Status TaskConfig::validate() const {
       !std::isfinite(precession_nutation_hold_s)) {
     return Status::kNonFinite;
   }
+  if (!std::isfinite(pair_check.gate)) return Status::kNonFinite;
+  const Status ps = pair_check.noise.validate();
+  if (ps != Status::kOk) return ps;
   if (num_trackers < 1 || num_trackers > kMaxTrackers || max_wait_s < 0.0 || !(max_lead_s > 0.0) ||
-      gps_max_jump_m < 0.0 || precession_nutation_hold_s < 0.0 || precession_nutation_hold_s > 3600.0) {
+      gps_max_jump_m < 0.0 || precession_nutation_hold_s < 0.0 || precession_nutation_hold_s > 3600.0 ||
+      pair_check.gate < 0.0 || pair_check.gate > kMaxPairGate) {
     return Status::kBadParameter;
   }
   return interpolation.validate();
@@ -267,32 +272,124 @@ bool CalibrationTask::resolve_pending(double tick) {
   }
   const int n_gps = count_at_or_before(gps_.data(), gps_.size(), tick);
 
+  // One image at a time (its pending centroids are adjacent: same exposure and
+  // image id): every observation formed first, then the pair check, then the
+  // updates in key order. The observations do not depend on the calibrator,
+  // so without a refusal by the check this is the per-marker sequence exactly.
   bool called = false;
   int done = 0;
-  for (; done < n_pending_; ++done) {
-    const MarkerCentroid m = pending_[done];
-    const double t = m.t_exposure_s;
-    if (t > tick) break;  // sorted: every later centroid is in the future too
-    if (tick - t > config_.max_wait_s) {
-      reject_pending(TaskRejectReason::kTimedOut, m);
+  while (done < n_pending_) {
+    if (pending_[done].t_exposure_s > tick) break;  // sorted: every later centroid is in the future too
+    const int end = image_end(done);
+    if (!gather_image(done, end, tick, spans, n_gps)) break;  // strict order: wait for a later tick
+    check_marker_pairs();
+    called = apply_image(done) || called;
+    done = end;
+  }
+  // The resolved centroids are exactly the prefix [0, done).
+  for (int i = done; i < n_pending_; ++i) pending_[i - done] = pending_[i];
+  n_pending_ -= done;
+  return called;
+}
+
+int CalibrationTask::image_end(int first) const {
+  const MarkerCentroid& m = pending_[first];
+  int end = first + 1;
+  while (end < n_pending_ && end - first < kMaxPairCheckMarkers && pending_[end].t_exposure_s == m.t_exposure_s &&
+         pending_[end].image_id == m.image_id) {
+    ++end;
+  }
+  return end;
+}
+
+bool CalibrationTask::gather_image(int first, int end, double tick, const TrackerSpan* spans, int n_gps) {
+  group_.n = end - first;
+  for (int k = 0; k < group_.n; ++k) {
+    const MarkerCentroid& m = pending_[first + k];
+    group_.reason[k] = TaskRejectReason::kNone;
+    if (tick - m.t_exposure_s > config_.max_wait_s) {
+      group_.reason[k] = TaskRejectReason::kTimedOut;
       continue;
     }
     const CatalogueEntry* entry = find_marker(m.marker_id);  // catalogue may have been reloaded
     if (entry == nullptr) {
-      reject_pending(TaskRejectReason::kUnknownMarker, m);
+      group_.reason[k] = TaskRejectReason::kUnknownMarker;
       continue;
     }
     const TaskResult<MarkerObservation> obs =
         observation_at([this](double t_exposure) -> const Mat3& { return C_JI_at(t_exposure); }, spans,
                        config_.num_trackers, gps_.data(), n_gps, m, entry->r_J, config_.interpolation);
-    if (obs.reason == TaskRejectReason::kNoSampleYet) break;  // strict order: wait for a later tick
-    if (!obs.ok()) {
-      reject_pending(obs.reason, m);
+    // Every marker of the image shares its exposure, so the first one that has
+    // to wait is the first one formed; nothing of the image is resolved yet.
+    if (obs.reason == TaskRejectReason::kNoSampleYet) return false;
+    group_.reason[k] = obs.reason;
+    group_.obs[k] = obs.value;
+  }
+  return true;
+}
+
+void CalibrationTask::check_marker_pairs() {
+  const MarkerPairCheck& pc = config_.pair_check;
+  if (!(pc.gate > 0.0)) return;
+  int testable = 0;
+  for (int i = 0; i < group_.n; ++i) testable += group_.reason[i] == TaskRejectReason::kNone ? 1 : 0;
+  if (testable < 2) return;
+  bool any_fail = false;
+  for (int i = 0; i < group_.n; ++i) {
+    for (int j = i + 1; j < group_.n; ++j) {
+      bool fail = false;
+      if (group_.reason[i] == TaskRejectReason::kNone && group_.reason[j] == TaskRejectReason::kNone) {
+        const MarkerObservation& a = group_.obs[i];
+        const MarkerObservation& b = group_.obs[j];
+        // One spacecraft position per image: the markers share the exposure.
+        const Result<MarkerPairAngle> p = marker_pair_angle(config_.onboard.camera, Vec2(a.x_m, a.y_m),
+                                                            Vec2(b.x_m, b.y_m), a.R_J, a.r_J, b.r_J, pc.noise);
+        if (p.ok()) {
+          ++health_.marker_pairs_checked;
+          const double u = p.value.residual_rad / p.value.sigma_rad;
+          fail = !(u * u <= pc.gate);
+        }
+      }
+      group_.fails[i][j] = fail;
+      group_.fails[j][i] = fail;
+      any_fail = any_fail || fail;
+    }
+  }
+  if (any_fail) refuse_worst_markers();
+}
+
+void CalibrationTask::refuse_worst_markers() {
+  // Each round refuses at least one marker, so at most n rounds.
+  for (int round = 0; round < group_.n; ++round) {
+    std::array<int, kMaxPairCheckMarkers> count{};
+    int worst = 0;
+    for (int i = 0; i < group_.n; ++i) {
+      if (group_.reason[i] != TaskRejectReason::kNone) continue;
+      for (int j = 0; j < group_.n; ++j) {
+        if (group_.reason[j] == TaskRejectReason::kNone && group_.fails[i][j]) ++count[i];
+      }
+      worst = std::max(worst, count[i]);
+    }
+    if (worst == 0) return;
+    for (int i = 0; i < group_.n; ++i) {
+      if (group_.reason[i] == TaskRejectReason::kNone && count[i] == worst) {
+        group_.reason[i] = TaskRejectReason::kInconsistentPair;
+      }
+    }
+  }
+}
+
+bool CalibrationTask::apply_image(int first) {
+  bool called = false;
+  for (int k = 0; k < group_.n; ++k) {
+    const MarkerCentroid& m = pending_[first + k];
+    if (group_.reason[k] != TaskRejectReason::kNone) {
+      reject_pending(group_.reason[k], m);
       continue;
     }
-    const Status s = calibrator_.update(obs.value);
+    const Status s = calibrator_.update(group_.obs[k]);
     called = true;
-    estimate_.t_s = t;
+    estimate_.t_s = m.t_exposure_s;
     if (s == Status::kOk) {
       ++health_.centroids_applied;
       mark_resolved(m);
@@ -301,9 +398,6 @@ bool CalibrationTask::resolve_pending(double tick) {
       reject_pending(TaskRejectReason::kCoreRejected, m);
     }
   }
-  // The resolved centroids are exactly the prefix [0, done).
-  for (int i = done; i < n_pending_; ++i) pending_[i - done] = pending_[i];
-  n_pending_ -= done;
   return called;
 }
 

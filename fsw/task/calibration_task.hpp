@@ -4,7 +4,8 @@
 // Inputs (calib/task/input_channels.hpp) are buffered by on_input, which only
 // validates and stores. step(tick) is the only place that does work: it resolves
 // pending centroids in a deterministic order, interpolates the sensors to each
-// exposure, applies OnboardCalibrator::update per marker straight away, trims
+// exposure, checks an image's markers against each other (MarkerPairCheck),
+// applies OnboardCalibrator::update per marker of the image, trims
 // old samples and publishes a new estimate snapshot when the calibrator ran.
 // See fsw/task/README.md for the state machine, ordering rules, capacities and
 // the rejection reasons.
@@ -24,6 +25,7 @@
 #include "calib/core/types.hpp"
 #include "calib/task/input_channels.hpp"
 #include "calib/task/interpolation.hpp"
+#include "calib/task/onboard_tuning.hpp"
 #include "calib/task/ring_buffer.hpp"
 #include "calib/task/task_status.hpp"
 
@@ -31,6 +33,30 @@ namespace calib {
 
 // Capacity of the catalogue (those of the inputs: input_channels.hpp).
 inline constexpr int kMaxCatalogueEntries = 256;     // known markers
+// Markers of one image checked against each other at once (the marker-pair
+// check); an image with more pending catalogued markers is checked in groups
+// of this many, in marker-id order.
+inline constexpr int kMaxPairCheckMarkers = 16;
+
+// The marker-pair angle check (docs/reliability.md "Marker-pair check"): before
+// any update of an image, every pair of its catalogued markers whose
+// observations could be formed is tested, (residual / sigma)^2 <= gate with
+// marker_pair_angle() (calib/core/measurement.hpp). A marker refused by it
+// (kInconsistentPair) reaches no update. Which ones: repeatedly, among the
+// markers not yet refused, those taking part in the most failing pairs, until
+// no failing pair is left - with two markers both, with three or more the one
+// that disagrees with the others.
+inline constexpr double kMaxPairGate = 1e4;
+struct MarkerPairCheck {
+  // chi-square, 1 dof: 23.93 is a false alarm in 10^6 pairs; 0 = off; 0 .. 1e4.
+  double gate{pair_gate_for(kFlightGateFalseAlarm)};
+  PairAngleNoise noise{};  // the sensor specification's (pair_angle_noise)
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.gate, s.noise);
+  }
+};
 static_assert(kMaxTrackers <= kMaxAveragedTrackers, "attitude_at() bound");
 
 struct TaskConfig {
@@ -63,12 +89,14 @@ struct TaskConfig {
   // 0.038 mas at 60 s); 0 = the full IAU 2006/2000A model at every exposure.
   // 0 .. 3600 s.
   double precession_nutation_hold_s{kPrecessionNutationStepS};
+  MarkerPairCheck pair_check{};
 
   [[nodiscard]] Status validate() const;
   // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
-    io(s.onboard, s.eop, s.num_trackers, s.interpolation, s.max_wait_s, s.max_lead_s, s.gps_max_jump_m, s.precession_nutation_hold_s);
+    io(s.onboard, s.eop, s.num_trackers, s.interpolation, s.max_wait_s, s.max_lead_s, s.gps_max_jump_m, s.precession_nutation_hold_s,
+       s.pair_check);
   }
 };
 
@@ -111,6 +139,7 @@ struct TaskHealth {
   InputCounters centroid{};
   std::uint32_t centroids_applied{0};    // accepted by OnboardCalibrator::update
   std::uint32_t centroids_pending{0};
+  std::uint32_t marker_pairs_checked{0};  // pairs tested by the marker-pair check (refusals: kInconsistentPair)
   std::array<std::uint32_t, kStatusCount> core_rejected{};  // kCoreRejected by calib::Status
   std::uint32_t core_unconverged{0};     // OnboardCounters::unconverged
   std::uint32_t ticks{0};                // accepted step() calls
@@ -123,7 +152,8 @@ struct TaskHealth {
   // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
-    io(s.state, s.star_tracker, s.gps, s.centroid, s.centroids_applied, s.centroids_pending, s.core_rejected,
+    io(s.state, s.star_tracker, s.gps, s.centroid, s.centroids_applied, s.centroids_pending, s.marker_pairs_checked,
+       s.core_rejected,
        s.core_unconverged, s.ticks, s.ticks_rejected, s.last_tick_s, s.tracker_buffer_fill, s.gps_buffer_fill,
        s.catalogue_size);
     io.require(s.state <= TaskState::kRunning);
@@ -240,6 +270,11 @@ class CalibrationTask {
   const CatalogueEntry* find_marker(std::uint32_t id) const;
   const Mat3& C_JI_at(double t);
   bool resolve_pending(double tick);
+  [[nodiscard]] int image_end(int first) const;
+  bool gather_image(int first, int end, double tick, const TrackerSpan* spans, int n_gps);
+  void check_marker_pairs();
+  void refuse_worst_markers();
+  bool apply_image(int first);
   void refresh_levels();
   void take_snapshot(double tick);
 
@@ -277,6 +312,16 @@ class CalibrationTask {
   bool new_estimate_{false};
   CalibrationEstimate estimate_{};
   TaskHealth health_{};
+
+  // Working copy of one image's markers in resolve_pending (not state: filled
+  // before every use, never carried from one step to the next).
+  struct ImageGroup {
+    std::array<MarkerObservation, kMaxPairCheckMarkers> obs{};
+    std::array<TaskRejectReason, kMaxPairCheckMarkers> reason{};
+    std::array<std::array<bool, kMaxPairCheckMarkers>, kMaxPairCheckMarkers> fails{};
+    int n{0};
+  };
+  ImageGroup group_{};
 };
 
 // Hands every sample to task.on_input(): the sink of sim::deliver_until for the

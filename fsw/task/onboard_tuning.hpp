@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "calib/core/measurement.hpp"
 #include "calib/core/onboard_calibrator.hpp"
 #include "calib/core/types.hpp"
 
@@ -41,6 +42,31 @@ inline double innovation_gate_for(double false_alarm_probability) { return -2.0 
 // marker, gate 27.63. A campaign of 10^5 good markers loses one with
 // probability ~10 %; a 20-sigma outlier (NIS ~ 400) never passes.
 inline constexpr double kFlightGateFalseAlarm = 1e-6;
+
+// Threshold of the marker-pair angle check (TaskConfig::pair_check) for a
+// false-alarm probability p per pair: the squared normalised residual
+// (residual / sigma)^2 of a pair is chi-square with 1 degree of freedom, whose
+// upper tail is erfc(sqrt(x / 2)); solved for x by bisection (decreasing in x).
+// p = 1e-6 gives 23.93 (4.89 sigma).
+inline double pair_gate_for(double false_alarm_probability) {
+  double lo = 0.0;
+  double hi = 1e4;
+  for (int i = 0; i < 200; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    if (std::erfc(std::sqrt(0.5 * mid)) > false_alarm_probability) {
+      lo = mid;
+    } else {
+      hi = mid;
+    }
+  }
+  return 0.5 * (lo + hi);
+}
+
+// The pair check's noise: the specification's, nothing folded in (the star
+// tracker does not enter the angle).
+inline PairAngleNoise pair_angle_noise(const SensorNoise& n) {
+  return PairAngleNoise{n.image_sigma_m, n.focal_rel_sigma, n.gps_sigma_m, n.catalogue_sigma_m};
+}
 
 struct OnboardTuning {
   double prior_sigma_rad{1.0 * kRadPerDeg};  // P-(0) = prior^2 E3: the alignment is known to ~10-20 arcmin

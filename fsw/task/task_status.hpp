@@ -37,6 +37,8 @@ enum class TaskRejectReason : std::uint8_t {
   kCoreRejected,         // OnboardCalibrator::update returned an error (see core_rejected)
   kBadArgument,          // null pointer, negative count, inconsistent arrays
   kImplausible,          // a GPS fix farther than gps_max_jump_m from the previous one propagated
+  kInconsistentPair,     // a centroid whose angle to another marker of its image disagrees with
+                         // the catalogue's (TaskConfig::pair_check)
   kCount                 // number of codes; keep last
 };
 
@@ -63,6 +65,7 @@ constexpr const char* to_string(TaskRejectReason r) {
     case TaskRejectReason::kCoreRejected: return "core_rejected";
     case TaskRejectReason::kBadArgument: return "bad_argument";
     case TaskRejectReason::kImplausible: return "implausible";
+    case TaskRejectReason::kInconsistentPair: return "inconsistent_pair";
     case TaskRejectReason::kCount: break;
   }
   return "unknown";

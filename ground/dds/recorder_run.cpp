@@ -309,6 +309,12 @@ void RunRecording::check_setup(std::vector<std::string>& refusals) const {
                        "; the data-set format has no innovation gate and calib-sim --replay sends the flight default " +
                        number(replay_gate) + ": a replay would not be this run");
   }
+  const double replay_pair_gate = dds::RunSetup{}.pair_gate;
+  if (!same_bits(&cfg.pair_gate, &replay_pair_gate, 1)) {
+    refusals.push_back("calib_config: pair_gate = " + number(cfg.pair_gate) +
+                       "; the data-set format has no marker-pair gate and calib-sim --replay sends the flight default " +
+                       number(replay_pair_gate) + ": a replay would not be this run");
+  }
   const CatalogueMsg& cat = stream<CatalogueMsg>().rows.begin()->second;
   std::vector<CatalogueEntry> entries(kMaxCatalogueEntries);
   const char* why = nullptr;

@@ -250,7 +250,7 @@ void BM_InProcessImageTick(benchmark::State& state) {
   const sil::SilRun& run = table3();
   const std::vector<bool> image = image_ticks(run);
   const OnboardConfig onboard = make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model);
-  const TaskConfig config = ground::task_config_for(run.v, onboard);
+  const TaskConfig config = ground::task_config_for(run.v, onboard, sim::sensor_noise(run.cfg));
   auto task = std::make_unique<CalibrationTask>();
   sim::PlaybackCursor cursor;
   std::size_t k = run.ticks.size();

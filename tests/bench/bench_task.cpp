@@ -36,7 +36,8 @@ const sil::SilRun& table3() {
 TaskConfig table3_config() {
   const sil::SilRun& run = table3();
   return ground::task_config_for(run.v,
-                                 make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model));
+                                 make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model),
+                                 sim::sensor_noise(run.cfg));
 }
 
 // Plays whole runs; times the ticks that carry centroids (range(0) = 1) or

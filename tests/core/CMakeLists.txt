@@ -2,6 +2,7 @@ add_executable(test_core
   test_rotations.cpp
   test_camera.cpp
   test_measurement.cpp
+  test_pair_angle.cpp
   test_fuzzy_observer.cpp
   test_onboard_calibrator.cpp
   test_earth_orientation.cpp

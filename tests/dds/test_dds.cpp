@@ -106,7 +106,8 @@ TEST(Convert, ConfigTopicGivesTheGroundToolsTaskConfig) {
   ASSERT_EQ(from_msg(m, back), Status::kOk);
   const TaskConfig got = task_config(back);
   const TaskConfig want = ground::task_config_for(
-      run.v, make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model));
+      run.v, make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model),
+      sim::sensor_noise(run.cfg));
   EXPECT_EQ(bits(got.onboard.camera.focal_length_m), bits(want.onboard.camera.focal_length_m));
   EXPECT_TRUE(got.onboard.C_EK_model == want.onboard.C_EK_model);
   EXPECT_TRUE(got.onboard.P0 == want.onboard.P0);
@@ -116,6 +117,12 @@ TEST(Convert, ConfigTopicGivesTheGroundToolsTaskConfig) {
   EXPECT_EQ(bits(got.eop.epoch_jd_utc), bits(want.eop.epoch_jd_utc));
   EXPECT_EQ(got.num_trackers, want.num_trackers);
   EXPECT_EQ(bits(got.max_wait_s), bits(want.max_wait_s));
+  EXPECT_EQ(bits(got.pair_check.gate), bits(want.pair_check.gate));
+  EXPECT_EQ(bits(got.pair_check.noise.image_sigma_m), bits(want.pair_check.noise.image_sigma_m));
+  EXPECT_EQ(bits(got.pair_check.noise.focal_rel_sigma), bits(want.pair_check.noise.focal_rel_sigma));
+  EXPECT_EQ(bits(got.pair_check.noise.gps_sigma_m), bits(want.pair_check.noise.gps_sigma_m));
+  EXPECT_EQ(bits(got.pair_check.noise.catalogue_sigma_m), bits(want.pair_check.noise.catalogue_sigma_m));
+  EXPECT_GT(got.pair_check.noise.focal_rel_sigma, 0.0);  // the specification's, not the zero default
   EXPECT_STREQ(m.scenario, run.cfg.name.c_str());
 }
 

@@ -451,7 +451,7 @@ TEST_F(LinkRejections, RogueMidRunIsRefusedAndTheResultIsTheCleanRuns) {
   EXPECT_EQ(node.node().link().run_id, id);
 
   const OnboardConfig onboard = make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model);
-  const ground::ReplayResult ref = ground::replay_task(run.v, ground::task_config_for(run.v, onboard));
+  const ground::ReplayResult ref = ground::replay_task(run.v, ground::task_config_for(run.v, onboard, sim::sensor_noise(run.cfg)));
   const CalibrationEstimate& e = node.node().task().estimate();
   EXPECT_EQ(e.sequence, ref.estimate.sequence);
   EXPECT_EQ(e.markers_processed, ref.estimate.markers_processed);

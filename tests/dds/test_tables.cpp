@@ -193,6 +193,7 @@ RunSetup distinct_setup() {
   s.noise.image_sigma_m = 5.2e-6;
   s.noise.focal_rel_sigma = 0.0025;
   s.gate_nis = 19.5;
+  s.pair_gate = 17.25;
   s.catalogue_count = 77;
   return s;
 }
@@ -216,6 +217,7 @@ void expect_same_setup(const RunSetup& a, const RunSetup& b) {
   EXPECT_EQ(bits(a.noise.image_sigma_m), bits(b.noise.image_sigma_m));
   EXPECT_EQ(bits(a.noise.focal_rel_sigma), bits(b.noise.focal_rel_sigma));
   EXPECT_EQ(bits(a.gate_nis), bits(b.gate_nis));
+  EXPECT_EQ(bits(a.pair_gate), bits(b.pair_gate));
   EXPECT_EQ(a.catalogue_count, b.catalogue_count);
 }
 
@@ -241,6 +243,7 @@ TEST(ConfigTable, EveryFieldCrossesTheWireToItsOwnField) {
   EXPECT_EQ(bits(m.image_sigma), bits(s.noise.image_sigma_m));
   EXPECT_EQ(bits(m.focal_rel_sigma), bits(s.noise.focal_rel_sigma));
   EXPECT_EQ(bits(m.gate_nis), bits(s.gate_nis));
+  EXPECT_EQ(bits(m.pair_gate), bits(s.pair_gate));
   EXPECT_EQ(m.catalogue_count, 77u);
   EXPECT_STREQ(m.scenario, "distinct");
 
@@ -257,7 +260,7 @@ TEST(ConfigTable, EveryNonFiniteFieldIsRefused) {
   double M::*const fields[] = {&M::focal_length, &M::half_width_x,  &M::half_width_y, &M::epoch_jd_utc,
                                &M::tai_minus_utc, &M::ut1_minus_utc, &M::xp,           &M::yp,
                                &M::gps_sigma,     &M::catalogue_sigma, &M::image_sigma, &M::focal_rel_sigma,
-                               &M::gate_nis};
+                               &M::gate_nis,      &M::pair_gate};
   const auto nan = std::numeric_limits<double>::quiet_NaN();
   int k = 0;
   for (double M::*f : fields) {
@@ -312,6 +315,7 @@ std::vector<LimitRow> documented_limits() {
       {"image_sigma", [](M& m) -> double& { return m.image_sigma; }, 0.0, 1e-4},
       {"focal_rel_sigma", [](M& m) -> double& { return m.focal_rel_sigma; }, 0.0, 0.05},
       {"gate_nis", [](M& m) -> double& { return m.gate_nis; }, 0.0, 1e4},
+      {"pair_gate", [](M& m) -> double& { return m.pair_gate; }, 0.0, 1e4},
   };
 }
 
@@ -449,6 +453,15 @@ TEST(ConfigTable, TaskConfigTakesEveryTravellingField) {
   // The flight default gate, when the sim sends it: a false alarm in 10^6 per marker.
   EXPECT_NEAR(RunSetup{}.gate_nis, 27.631021115928547, 1e-12);
   EXPECT_NEAR(std::exp(-RunSetup{}.gate_nis / 2.0), kFlightGateFalseAlarm, 1e-18);
+  // The marker-pair check: its gate travels, its noise is the specification's.
+  EXPECT_EQ(bits(c.pair_check.gate), bits(s.pair_gate));
+  EXPECT_EQ(bits(c.pair_check.noise.image_sigma_m), bits(s.noise.image_sigma_m));
+  EXPECT_EQ(bits(c.pair_check.noise.focal_rel_sigma), bits(s.noise.focal_rel_sigma));
+  EXPECT_EQ(bits(c.pair_check.noise.gps_sigma_m), bits(s.noise.gps_sigma_m));
+  EXPECT_EQ(bits(c.pair_check.noise.catalogue_sigma_m), bits(s.noise.catalogue_sigma_m));
+  // Its flight default: chi-square 1 dof, a false alarm in 10^6 pairs (4.89 sigma).
+  EXPECT_NEAR(RunSetup{}.pair_gate, 23.928, 1e-3);
+  EXPECT_NEAR(std::erfc(std::sqrt(RunSetup{}.pair_gate / 2.0)), kFlightGateFalseAlarm, 1e-15);
   // The flight defaults that do not travel.
   const TaskConfig d{};
   EXPECT_EQ(bits(c.max_wait_s), bits(d.max_wait_s));
@@ -471,6 +484,7 @@ TEST(HealthTable, EveryCounterReachesItsOwnWireField) {
   }
   h.centroids_applied = ++v;
   h.centroids_pending = ++v;
+  h.marker_pairs_checked = ++v;
   for (int s = 0; s < kStatusCount; ++s) h.core_rejected[static_cast<std::size_t>(s)] = ++v;
   h.core_unconverged = ++v;
   h.ticks = ++v;
@@ -520,6 +534,7 @@ TEST(HealthTable, EveryCounterReachesItsOwnWireField) {
   EXPECT_EQ(m.task_reason_count, static_cast<std::uint32_t>(kTaskRejectReasonCount));
   EXPECT_EQ(m.centroids_applied, h.centroids_applied);
   EXPECT_EQ(m.centroids_pending, h.centroids_pending);
+  EXPECT_EQ(m.marker_pairs_checked, h.marker_pairs_checked);
   for (int s = 0; s < calib_msg_MAX_CORE_STATUS; ++s) {
     EXPECT_EQ(m.core_rejected[s], s < kStatusCount ? h.core_rejected[static_cast<std::size_t>(s)] : 0u) << s;
   }

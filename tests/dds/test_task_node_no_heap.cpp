@@ -139,7 +139,7 @@ TEST(TaskNodeNoHeap, LockStepRunWithoutOperatorNewInTheLoop) {
               run.ticks.size(), mallocs, static_cast<double>(mallocs) / static_cast<double>(run.ticks.size()));
 
   const OnboardConfig onboard = make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model);
-  const ground::ReplayResult ref = ground::replay_task(run.v, ground::task_config_for(run.v, onboard));
+  const ground::ReplayResult ref = ground::replay_task(run.v, ground::task_config_for(run.v, onboard, sim::sensor_noise(run.cfg)));
   const CalibrationEstimate& e = g_node.task().estimate();
   EXPECT_EQ(e.sequence, ref.estimate.sequence);
   for (int i = 0; i < 3; ++i) {

@@ -188,7 +188,7 @@ TEST_F(Recording, WholeRunIsTheVariantBitForBitAndReplaysToItsEstimates) {
   // in-process replay of the variant, which the SIL run equals), every field.
   const calib::OnboardConfig onboard =
       calib::make_onboard_config(calib::sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model);
-  const auto live = calib::ground::replay_task(run.v, calib::ground::task_config_for(run.v, onboard), true);
+  const auto live = calib::ground::replay_task(run.v, calib::ground::task_config_for(run.v, onboard, calib::sim::sensor_noise(run.cfg)), true);
   const auto replayed = calib::ground::replay_task(d, true);
   ASSERT_GT(live.history.size(), 20u);
   expect_same_rows(replayed.history, live.history, "estimates");
@@ -302,6 +302,10 @@ TEST_F(Recording, AConfigTheFormatOrTheTaskCannotTakeIsRefused) {
   Published gate = publish(table3(), kRun);
   gate.config.gate_nis = 0.0;
   EXPECT_TRUE(mentions(refusals(gate), "gate_nis = 0;")) << joined(refusals(gate));
+
+  Published pair = publish(table3(), kRun);
+  pair.config.pair_gate = 0.0;
+  EXPECT_TRUE(mentions(refusals(pair), "pair_gate = 0;")) << joined(refusals(pair));
 
   Published count = publish(table3(), kRun);
   ++count.config.catalogue_count;

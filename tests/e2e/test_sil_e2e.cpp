@@ -89,7 +89,7 @@ const Reference& reference() {
     const calib::sim::VariantData& v = r.run.v;
     const calib::OnboardConfig onboard =
         calib::make_onboard_config(calib::sim::sensor_noise(r.run.cfg), v.camera_model, v.C_EK_model);
-    r.replay = calib::ground::replay_task(v, calib::ground::task_config_for(v, onboard), true);
+    r.replay = calib::ground::replay_task(v, calib::ground::task_config_for(v, onboard, calib::sim::sensor_noise(r.run.cfg)), true);
     return r;
   }();
   return ref;
@@ -285,7 +285,8 @@ TEST_F(SilE2E, FaultedScenarioOverDdsIsBitIdenticalToInProcessReplay) {
   const calib::sim::VariantData& v = run.v;
   const calib::ground::ReplayResult ref = calib::ground::replay_task(
       v, calib::ground::task_config_for(
-             v, calib::make_onboard_config(calib::sim::sensor_noise(run.cfg), v.camera_model, v.C_EK_model)));
+             v, calib::make_onboard_config(calib::sim::sensor_noise(run.cfg), v.camera_model, v.C_EK_model),
+             calib::sim::sensor_noise(run.cfg)));
   ASSERT_GT(ref.health.star_tracker.rejected_total, 0u);  // the faults are there
   Process t = task(domain, {"--idle-timeout-s", "60"});
   Process m = monitor(domain, "monitor", 60.0);

@@ -38,7 +38,7 @@ const Fixture& fixture() {
 
 ReplayResult replay(const sim::VariantData& v) {
   const sim::ScenarioConfig& cfg = fixture().cfg;
-  return replay_task(v, task_config_for(v, make_onboard_config(sim::sensor_noise(cfg), v.camera_model, v.C_EK_model)));
+  return replay_task(v, task_config_for(v, make_onboard_config(sim::sensor_noise(cfg), v.camera_model, v.C_EK_model), sim::sensor_noise(cfg)));
 }
 
 std::uint32_t refused(const TaskHealth& h, int input, TaskRejectReason r) {

@@ -54,7 +54,7 @@ TEST(KnownMarkers, NoiseFreeEstimatorsRecoverTheta) {
   OnboardTuning no_gate;
   no_gate.gate_nis = 0.0;
   const OnboardConfig onboard = make_onboard_config(sensor_noise(cfg), v.camera_model, v.C_EK_model, no_gate);
-  const ReplayResult r = replay_task(v, task_config_for(v, onboard));
+  const ReplayResult r = replay_task(v, task_config_for(v, onboard, sensor_noise(cfg)));
   EXPECT_EQ(r.estimate.accepted, 3u * 12u * 2u);
   EXPECT_LT(error_arcsec(v.truth.C_EK, r.estimate.C_EK).cwiseAbs().maxCoeff(), 1e-3);
 }
@@ -70,7 +70,7 @@ TEST(KnownMarkers, OnboardEqualsWeightedBatchAndBoundIsBelowBoth) {
     const CalibrationData d = assemble(v);
     const BatchEstimate b = lsq_iterated(d, noise);
     const OnboardConfig onboard = make_onboard_config(noise, v.camera_model, v.C_EK_model);
-    const ReplayResult r = replay_task(v, task_config_for(v, onboard));
+    const ReplayResult r = replay_task(v, task_config_for(v, onboard, noise));
     const Vec3 diff = rotation_difference(b.C_EK, r.estimate.C_EK) * kArcsecPerRad;
     const Vec3 sigma = b.covariance.diagonal().cwiseSqrt() * kArcsecPerRad;
     for (int i = 0; i < 3; ++i) EXPECT_LT(std::abs(diff(i)), 0.05 * sigma(i)) << "variant " << k << " axis " << i;
@@ -188,7 +188,7 @@ TEST(KnownMarkers, OnboardCovarianceIsConsistentWithItsErrors) {
   Vec3 nees_paper = Vec3::Zero();
   for (int k = 0; k < kRuns; ++k) {
     const sim::VariantData v = simulator.run_variant(cfg.seed + 1000, static_cast<std::uint64_t>(k));
-    const auto r = replay_task(v, task_config_for(v, make_onboard_config(noise, v.camera_model, v.C_EK_model)));
+    const auto r = replay_task(v, task_config_for(v, make_onboard_config(noise, v.camera_model, v.C_EK_model), noise));
     const Vec3 e = rotation_difference(r.estimate.C_EK, v.truth.C_EK);
     nees += e.cwiseAbs2().cwiseQuotient(r.estimate.P.diagonal());
     // The paper's observer folds the shared errors into alpha: its P is not its error.
@@ -272,7 +272,7 @@ TEST(KnownMarkers, OnboardEqualsWeightedBatchToFirstOrderSoEveryNuisanceColumnCo
       // Both with the full Earth orientation model: at sensor errors / 100 the
       // onboard default's held precession-nutation (0.038 mas, its own test)
       // would show as 7e-4 sigma, which is not what this test is about.
-      TaskConfig tc = task_config_for(v, onboard);
+      TaskConfig tc = task_config_for(v, onboard, noise);
       tc.precession_nutation_hold_s = 0.0;
       const ReplayResult r = replay_task(v, tc);
       ASSERT_EQ(r.estimate.accepted, 3u * 12u * c.catalogue.size());

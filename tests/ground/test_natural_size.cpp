@@ -77,7 +77,7 @@ TEST(NaturalSize, EfficientEstimatorsAndReferencingAreAtTheBound) {
     const Mat3 B = known_marker_bound(assemble_truth(v), v.truth.C_EK, noise);
     const Mat3 C_it = lsq_iterated(d, noise).C_EK;
     const Mat3 C_on =
-        replay_task(v, task_config_for(v, make_onboard_config(noise, v.camera_model, v.C_EK_model))).estimate.C_EK;
+        replay_task(v, task_config_for(v, make_onboard_config(noise, v.camera_model, v.C_EK_model), noise)).estimate.C_EK;
     out.lsq_iterated = normalised(rotation_difference(C_it, v.truth.C_EK), B);
     out.onboard = normalised(rotation_difference(C_on, v.truth.C_EK), B);
 

@@ -27,7 +27,7 @@ struct Table3Run {
   sim::VariantData v = simulator.run_variant(0);
   sim::VariantData other = simulator.run_variant(1);
   TaskConfig config = ground::task_config_for(
-      v, make_onboard_config(sim::sensor_noise(cfg), v.camera_model, v.C_EK_model));
+      v, make_onboard_config(sim::sensor_noise(cfg), v.camera_model, v.C_EK_model), sim::sensor_noise(cfg));
   std::vector<double> ticks = sim::rig_tick_times(v, config.max_wait_s);
 };
 

@@ -49,12 +49,14 @@ class TaskTest : public ::testing::Test {
  protected:
   Scenario sc;
   StreamOptions opts;
+  MarkerPairCheck pair_check{};  // the flight default gate, a noise-free specification
 
   std::unique_ptr<CalibrationTask> make(int n_trackers = 1, double gate_nis = 0.0,
                                         const std::vector<CatalogueEntry>* cat = nullptr) {
     auto t = std::make_unique<CalibrationTask>();
     TaskConfig cfg = test::make_config(sc, n_trackers);
     cfg.onboard.gate_nis = gate_nis;
+    cfg.pair_check = pair_check;
     EXPECT_EQ(t->init(cfg), Status::kOk);
     const auto& m = cat ? *cat : sc.markers;
     EXPECT_EQ(t->load_catalogue(m.data(), static_cast<int>(m.size())), Status::kOk);
@@ -469,6 +471,7 @@ TEST_F(TaskTest, InnovationGateRejectionIsCounted) {
   // With alpha = 1e-14 the NIS of a consistent first marker is ~1e3 (the
   // second-order along-line-of-sight residual, see the report); 1e6 passes those.
   const double gate = 1e6;
+  pair_check.gate = 0.0;  // the marker-pair check would refuse the outlier first (PairCheck* below)
   const auto clean = run(ev, [](CalibrationTask&, double) {}, 1, gate);
   ASSERT_EQ(clean->health().centroids_applied, 112u);
   bool done = false;
@@ -484,6 +487,102 @@ TEST_F(TaskTest, InnovationGateRejectionIsCounted) {
       1, gate);
   EXPECT_EQ(task->health().core_rejected[static_cast<int>(Status::kInnovationGate)], 1u);
   EXPECT_TRUE(same_state(task->estimate(), clean->estimate()));
+}
+
+// ---------------------------------------------------------------------------
+// The marker-pair check (TaskConfig::pair_check)
+
+// The Table 3 specification: the pair angle's sigma is ~5 arcsec for 7 km at 670 km.
+PairAngleNoise table3_pair_noise() { return PairAngleNoise{9e-6 / std::sqrt(3.0), 0.0025, 3.0, 1.0 / std::sqrt(3.0)}; }
+
+TEST_F(TaskTest, PairCheckNeverFiresOnCleanData) {
+  const std::vector<Event> ev = test::make_events(sc, opts);
+  for (const MarkerPairCheck pc : {MarkerPairCheck{}, MarkerPairCheck{MarkerPairCheck{}.gate, table3_pair_noise()}}) {
+    pair_check = pc;
+    const auto task = run(ev);
+    EXPECT_EQ(count(task->health().centroid, R::kInconsistentPair), 0u);
+    EXPECT_EQ(task->health().centroids_applied, 112u);
+    EXPECT_GT(task->health().marker_pairs_checked, 0u);
+  }
+}
+
+// An extra image at t_c - 10 s: markers `ids`, marker `bad` (if in ids) 1.7 mrad off.
+auto extra_image(const Scenario& sc, std::vector<std::uint32_t> ids, std::uint32_t bad) {
+  return [&sc, ids, bad, done = false](CalibrationTask& t, double T) mutable {
+    if (done || T < sc.t_c - 10.0) return;
+    done = true;
+    for (const std::uint32_t id : ids) {
+      MarkerCentroid c;
+      EXPECT_TRUE(sc.centroid(sc.t_c - 10.0, 81, sc.markers[id - 1], c));
+      if (id == bad) c.x_m += 0.01;
+      EXPECT_EQ(t.on_input(c), R::kNone);
+    }
+  };
+}
+
+TEST_F(TaskTest, PairCheckRefusesBothMarkersOfADisagreeingPair) {
+  pair_check.noise = table3_pair_noise();
+  const std::vector<Event> ev = test::make_events(sc, opts);
+  const auto clean = run(ev);
+  const auto task = run(ev, extra_image(sc, {1, 16}, 1));
+  const TaskHealth& h = task->health();
+  EXPECT_EQ(count(h.centroid, R::kInconsistentPair), 2u);
+  EXPECT_EQ(h.centroids_applied, clean->health().centroids_applied);
+  EXPECT_EQ(h.marker_pairs_checked, clean->health().marker_pairs_checked + 1);
+  // Refused before any update: the estimate, its snapshot count included, is the clean run's.
+  EXPECT_TRUE(same_state(task->estimate(), clean->estimate()));
+  EXPECT_EQ(task->estimate().sequence, clean->estimate().sequence);
+  EXPECT_EQ(task->estimate().markers_processed, clean->estimate().markers_processed);
+}
+
+TEST_F(TaskTest, PairCheckRefusesOnlyTheMarkerThatDisagreesWithTheOthers) {
+  pair_check.noise = table3_pair_noise();
+  const std::vector<Event> ev = test::make_events(sc, opts);
+  std::vector<std::uint32_t> all(16), without6;
+  std::iota(all.begin(), all.end(), 1u);
+  for (const std::uint32_t id : all) {
+    if (id != 6) without6.push_back(id);
+  }
+  const auto reference = run(ev, extra_image(sc, without6, 0));
+  const auto task = run(ev, extra_image(sc, all, 6));
+  EXPECT_EQ(count(task->health().centroid, R::kInconsistentPair), 1u);
+  EXPECT_EQ(task->health().centroids_applied, 112u + 15u);
+  EXPECT_TRUE(same_state(task->estimate(), reference->estimate()));
+  // Three markers, one off: it fails both its pairs, the other pair passes.
+  const auto three = run(ev, extra_image(sc, {1, 6, 16}, 6));
+  EXPECT_EQ(count(three->health().centroid, R::kInconsistentPair), 1u);
+  EXPECT_EQ(three->health().centroids_applied, 112u + 2u);
+}
+
+TEST_F(TaskTest, PairCheckOffLetsTheOutlierThrough) {
+  pair_check = MarkerPairCheck{0.0, table3_pair_noise()};
+  const std::vector<Event> ev = test::make_events(sc, opts);
+  const auto clean = run(ev);
+  const auto task = run(ev, extra_image(sc, {1, 16}, 1));
+  EXPECT_EQ(count(task->health().centroid, R::kInconsistentPair), 0u);
+  EXPECT_EQ(task->health().marker_pairs_checked, 0u);
+  EXPECT_EQ(task->health().centroids_applied, clean->health().centroids_applied + 2);
+  EXPECT_FALSE(same_state(task->estimate(), clean->estimate()));
+}
+
+TEST_F(TaskTest, PairCheckConfigurationIsRangeChecked) {
+  TaskConfig cfg = test::make_config(sc, 1);
+  EXPECT_EQ(cfg.pair_check.gate, pair_gate_for(kFlightGateFalseAlarm));  // on by default
+  CalibrationTask task;
+  for (const double g : {-1.0, std::nextafter(kMaxPairGate, 2e4)}) {
+    cfg.pair_check.gate = g;
+    EXPECT_EQ(task.init(cfg), Status::kBadParameter) << g;
+  }
+  cfg.pair_check.gate = NAN;
+  EXPECT_EQ(task.init(cfg), Status::kNonFinite);
+  for (const double g : {0.0, kMaxPairGate}) {
+    cfg.pair_check.gate = g;
+    EXPECT_EQ(task.init(cfg), Status::kOk) << g;
+  }
+  cfg.pair_check.noise.gps_sigma_m = -1.0;
+  EXPECT_EQ(task.init(cfg), Status::kBadParameter);
+  cfg.pair_check.noise.gps_sigma_m = INFINITY;
+  EXPECT_EQ(task.init(cfg), Status::kNonFinite);
 }
 
 // ---------------------------------------------------------------------------
