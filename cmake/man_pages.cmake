@@ -38,6 +38,7 @@ calib_man_page(calib-ground calib-ground "" "the ground tool of the camera / sta
 calib_man_page(calib-ground-paper calib-ground paper "reproduce one of the paper's tables, ours next to theirs")
 calib_man_page(calib-ground-montecarlo calib-ground montecarlo "Monte Carlo of a scenario file with every estimator")
 calib_man_page(calib-ground-convergence calib-ground convergence "one variant's onboard convergence with +-3 sigma from P")
+calib_man_page(calib-ground-faults calib-ground faults "fault campaign: the flight task with each fault of a scenario's [faults] section")
 if(TARGET calib_ground_dds)
   calib_man_page(calib-ground-monitor calib-ground monitor "the DDS monitor and logger of the calibration rig")
   calib_man_page(calib-ground-record calib-ground record "record a rig run from DDS as a data set that replays it bit for bit")

@@ -345,7 +345,8 @@ FaultCampaignCommand::FaultCampaignCommand(CLI::App& app) {
   seed_option_ = sub_->add_option("--seed", seed_, "Random seed (default: the scenario's)")->check(sim::unsigned_decimal());
   sub_->add_option("--threads", opt_.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256))->capture_default_str();
   start_option_ = sub_->add_option("--start-s", start_s_,
-                                   "Inject no fault before this sim-clock time (default: the scenario's faults.start_s)");
+                                   "Inject no fault before this sim-clock time, s (default: the scenario's faults.start_s)")
+                      ->check(sim::finite_in(0.0, 1e9));
   sub_->add_option("--out", out_, "Output directory (made if missing): faults.json; default: none");
 }
 

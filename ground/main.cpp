@@ -12,6 +12,7 @@
 #include <exception>
 #include <filesystem>
 #include <iostream>
+#include <stdexcept>
 
 #include "calib/common/build_info.hpp"
 #include "calib/sim/cli_checks.hpp"
@@ -27,6 +28,7 @@
 #include "calib/sim/sensor_noise.hpp"
 #include "calib/ground/unknown_experiment.hpp"
 #include "calib/sim/dataset.hpp"
+#include "calib/sim/faults.hpp"
 #include "calib/sim/simulator.hpp"
 #include "calib/sim/scenario.hpp"
 #ifdef CALIB_HAVE_MONITOR
@@ -125,7 +127,9 @@ int run_convergence(sim::ScenarioConfig cfg, std::uint64_t seed, std::uint64_t v
                     const std::string& out) {
   cfg.star_tracker.count = n_st;
   const sim::Simulator simulator(cfg);
-  const sim::VariantData v = simulator.run_variant(seed, variant);
+  sim::VariantData v = simulator.run_variant(seed, variant);
+  // The scenario's [faults], if any: the stream calib-sim would play to calib-task.
+  const sim::FaultLog faults = sim::apply_faults(cfg, v);
   const SensorNoise noise = sensor_noise(cfg);
   const OnboardConfig onboard = make_onboard_config(noise, v.camera_model, v.C_EK_model);
   const ReplayResult r = replay_task(v, task_config_for(v, onboard, noise), true);
@@ -134,9 +138,13 @@ int run_convergence(sim::ScenarioConfig cfg, std::uint64_t seed, std::uint64_t v
     points.push_back(ConvergencePoint{e.t_s, static_cast<int>(e.accepted),
                                       calibration_residual_arcsec(v.truth.C_EK, e.C_EK), sigma_arcsec(e.P)});
   }
-  const std::string title = "onboard filter, scenario " + cfg.name + ", N_ST " + std::to_string(n_st) +
-                            ", seed " + std::to_string(seed) + ", variant " + std::to_string(variant);
-  const CsvNotes notes{{"seed", std::to_string(seed)}, {"variant", std::to_string(variant)}, {"n_st", std::to_string(n_st)}};
+  std::string title = "onboard filter, scenario " + cfg.name + ", N_ST " + std::to_string(n_st) +
+                      ", seed " + std::to_string(seed) + ", variant " + std::to_string(variant);
+  CsvNotes notes{{"seed", std::to_string(seed)}, {"variant", std::to_string(variant)}, {"n_st", std::to_string(n_st)}};
+  if (cfg.faults.any()) {
+    title += ", " + std::to_string(faults.records.size()) + " faults injected";
+    notes.push_back({"faults_injected", std::to_string(faults.records.size())});
+  }
   std::filesystem::create_directories(out);
   const std::string csv = (std::filesystem::path(out) / kConvergenceCsv).string();
   const std::string png = (std::filesystem::path(out) / kConvergencePng).string();
@@ -146,6 +154,15 @@ int run_convergence(sim::ScenarioConfig cfg, std::uint64_t seed, std::uint64_t v
               title.c_str(), points.size(), last.error_arcsec(0), last.error_arcsec(1), last.error_arcsec(2),
               last.sigma_arcsec(0), last.sigma_arcsec(1), last.sigma_arcsec(2), csv.c_str(), png.c_str());
   return 0;
+}
+
+// A scenario's [faults] section is applied where the flight task meets the
+// faults (calib-sim, `faults`, `convergence`); a command that would not apply
+// it refuses the scenario rather than drop the section silently.
+void refuse_faults(const sim::ScenarioConfig& cfg, const std::string& command, const std::string& why) {
+  if (!cfg.faults.any()) return;
+  throw std::invalid_argument(cfg.source.file + ": [faults]: calib-ground " + command + " does not inject faults (" +
+                              why + "); remove the section, or run calib-ground faults --scenario " + cfg.source.file);
 }
 
 // The scenario's own seed and run count unless given on the command line.
@@ -197,6 +214,7 @@ void add_paper_command(CLI::App& app, PaperCommand& c) {
 int run_paper(PaperCommand& c) {
   const char* file = c.table <= 2 ? "/table1.toml" : c.table == 5 ? "/table5.toml" : "/table3.toml";
   sim::ScenarioConfig cfg = load(std::string(scenario_dir()) + file, c.seed, c.runs, c.opt);
+  refuse_faults(cfg, "paper", "the paper's tables are its fault-free conditions");
   if (c.table >= 3) return run_experiment(c.table, cfg, c.opt, c.out);
   if (c.markers == "all") use_all_markers(cfg);
   return run_unknown_experiment(c.table, cfg, c.opt, c.out);
@@ -238,6 +256,7 @@ int run_montecarlo(MonteCarloCommand& c) {
   ExperimentOptions& opt = c.opt;
   if (!c.n_st.empty()) opt.n_st = c.n_st;
   sim::ScenarioConfig cfg = load(c.scenario, c.seed, c.runs, opt);
+  refuse_faults(cfg, "montecarlo", "its ground estimators take the clean sensor outputs");
   if (c.ablation) {
     const ExperimentResult r = run_observer_ablation(cfg, opt);
     print_table(std::cout, 0, "Onboard filter ablation, scenario " + cfg.name + ", " + std::to_string(opt.runs) +
@@ -309,6 +328,7 @@ void add_export_command(CLI::App& app, ExportCommand& c) {
 
 int run_export(ExportCommand& c) {
   sim::ScenarioConfig cfg = load(c.scenario, c.seed, nullptr, c.opt);
+  refuse_faults(cfg, "export", "a data set cannot hold duplicated, reordered, late or NaN samples");
   if (c.n_st > 0) cfg.star_tracker.count = c.n_st;
   const sim::DataSet d = sim::simulate_dataset(cfg, c.opt.seed, c.variant);
   sim::write_dataset(c.out, d);

@@ -22,3 +22,8 @@ add_test(NAME tools.analysis_examples
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/analysis_examples.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(tools.analysis_examples PROPERTIES TIMEOUT 300 LABELS tools
   ENVIRONMENT "CYCLONEDDS_URI=file://${CMAKE_SOURCE_DIR}/config/cyclonedds.xml")
+
+# calib-ground faults, and [faults] applied (convergence) or refused (paper, montecarlo, export).
+add_test(NAME cli.fault_campaign_and_faulted_scenarios
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults.sh $<TARGET_FILE:calib-ground> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.fault_campaign_and_faulted_scenarios PROPERTIES TIMEOUT 300 LABELS cli)

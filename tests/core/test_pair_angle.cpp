@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "calib/core/measurement.hpp"
 #include "calib/sim/random.hpp"
@@ -109,6 +110,13 @@ TEST(PairAngle, DerivedSigmaMatchesAMonteCarloOfTheResidual) {
     EXPECT_NEAR(sd / sigma, 1.0, 0.03) << "image " << i << " pair " << a << "-" << b << ": sigma " << sigma * kArcsecPerRad
                                       << " arcsec";
     EXPECT_LT(std::abs(mean), 5.0 * sigma / std::sqrt(double{kDraws}));
+    PairAngleNoise focal_only{};
+    focal_only.focal_rel_sigma = n.focal_rel_sigma;
+    const MarkerPairAngle g =
+        marker_pair_angle(truth.camera, truth.ca, truth.cb, truth.R, truth.ra, truth.rb, focal_only).value;
+    std::printf("[ info ] image %d pair %d-%d: psi %.3f mrad, sigma %.3f arcsec (focal scale alone %.3f), "
+                "Monte Carlo %.3f arcsec\n",
+                i, a, b, g.camera_rad * 1e3, sigma * kArcsecPerRad, g.sigma_rad * kArcsecPerRad, sd * kArcsecPerRad);
   }
 }
 
