@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "calib/core/pair_angle.hpp"
 #include "calib/core/rotations.hpp"
 
 namespace calib {

@@ -41,7 +41,7 @@ inline constexpr int kMaxPairCheckMarkers = 16;
 // The marker-pair angle check (docs/reliability.md "Marker-pair check"): before
 // any update of an image, every pair of its catalogued markers whose
 // observations could be formed is tested, (residual / sigma)^2 <= gate with
-// marker_pair_angle() (calib/core/measurement.hpp). A marker refused by it
+// marker_pair_angle() (calib/core/pair_angle.hpp). A marker refused by it
 // (kInconsistentPair) reaches no update. Which ones: repeatedly, among the
 // markers not yet refused, those taking part in the most failing pairs, until
 // no failing pair is left - with two markers both, with three or more the one

@@ -18,7 +18,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "calib/core/measurement.hpp"
+#include "calib/core/pair_angle.hpp"
 #include "calib/core/onboard_calibrator.hpp"
 #include "calib/core/types.hpp"
 

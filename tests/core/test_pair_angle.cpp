@@ -1,4 +1,4 @@
-// The marker-pair angle residual (measurement.hpp marker_pair_angle): its
+// The marker-pair angle residual (pair_angle.hpp marker_pair_angle): its
 // sensitivities against finite differences, and its derived sigma against a
 // Monte Carlo of the residual with the errors drawn from the same noise.
 #include <gtest/gtest.h>
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "calib/core/measurement.hpp"
+#include "calib/core/pair_angle.hpp"
 #include "calib/sim/random.hpp"
 #include "synthetic.hpp"
 

@@ -245,10 +245,13 @@ TEST(FaultCampaign, DropoutsAndOutagesRefuseTheirImagesAsSampleGaps) {
   }
 }
 
-// Once the filter has converged on the first area, the innovation gate refuses
-// every 20-sigma outlier, every misidentified marker and every image of a
-// stuck tracker, and nothing else. (Before that it cannot: docs/reliability.md.)
-TEST(FaultCampaign, AfterTheFirstAreaTheGateRefusesEveryGrossError) {
+// Once the filter has converged on the first area, every 20-sigma outlier and
+// every misidentified marker is refused, by the marker-pair check (with its
+// partner: two catalogued markers an image) or else by the innovation gate, and
+// every image of a stuck tracker by the gate (the pair check cannot see an
+// attitude error); nothing else is refused. (Before that the gate cannot:
+// docs/reliability.md.)
+TEST(FaultCampaign, AfterTheFirstAreaEveryGrossErrorIsRefused) {
   for (const FaultKind kind : {FaultKind::kCentroidOutlier, FaultKind::kMisidentified, FaultKind::kTrackerStuck}) {
     for (std::uint64_t k = 0; k < kVariants; ++k) {
       FaultConfig f;
@@ -264,8 +267,24 @@ TEST(FaultCampaign, AfterTheFirstAreaTheGateRefusesEveryGrossError) {
         for (const sim::FaultRecord& r : c.log.records) expected += catalogued(c.clean, r.sample.id) ? 1 : 0;
       }
       EXPECT_GT(expected, 0u) << sim::to_string(kind) << " variant " << k;
+      const TaskHealth& h = c.faulted_run.health;
+      const std::uint32_t pair = refused(h, kCentroid, TaskRejectReason::kInconsistentPair);
       EXPECT_EQ(gated(c.clean_run.health), 0u);
-      EXPECT_EQ(gated(c.faulted_run.health), expected) << sim::to_string(kind) << " variant " << k;
+      EXPECT_EQ(refused(c.clean_run.health, kCentroid, TaskRejectReason::kInconsistentPair), 0u);
+      if (kind == FaultKind::kTrackerStuck) {
+        EXPECT_EQ(pair, 0u) << "variant " << k;
+        EXPECT_EQ(gated(h), expected) << "variant " << k;
+      } else {
+        // Each fault refused, by the pair check (itself and its partner, which
+        // may be a fault too) or by the gate (itself): between one and two
+        // refusals per fault, the pair check's in pairs.
+        EXPECT_GE(pair + gated(h), expected) << sim::to_string(kind) << " variant " << k;
+        EXPECT_LE(pair + gated(h), 2 * expected) << sim::to_string(kind) << " variant " << k;
+        EXPECT_EQ(pair % 2, 0u) << sim::to_string(kind) << " variant " << k;
+      }
+      // Nothing else: what the calibrator took is the clean run's less these.
+      EXPECT_EQ(h.centroids_applied + pair + gated(h), c.clean_run.health.centroids_applied)
+          << sim::to_string(kind) << " variant " << k;
     }
   }
 }
@@ -287,7 +306,7 @@ TEST(FaultCampaign, GoalIsMetOnceTheFilterHasConverged) {
   const CampaignRowResult& goal = r.rows.back();
   EXPECT_GT(goal.injected[static_cast<std::size_t>(FaultKind::kCentroidOutlier)], 0u);
   EXPECT_GT(goal.injected[static_cast<std::size_t>(FaultKind::kMisidentified)], 0u);
-  EXPECT_GT(goal.gated(), 0u);
+  EXPECT_GT(goal.gated() + goal.rejected[kCentroid][static_cast<int>(TaskRejectReason::kInconsistentPair)], 0u);
   EXPECT_TRUE(meets_goal(goal, r)) << to_json(r).dump(2);
   EXPECT_TRUE(meets_goal(r.clean, r));
 }

@@ -193,7 +193,8 @@ TEST(KnownMarkers, OnboardCovarianceIsConsistentWithItsErrors) {
     nees += e.cwiseAbs2().cwiseQuotient(r.estimate.P.diagonal());
     // The paper's observer folds the shared errors into alpha: its P is not its error.
     const auto p = replay_task(v, task_config_for(v, make_paper_observer_config(noise, v.camera_model, v.C_EK_model,
-                                                                              cfg.misalignment.sigma_theta_rad)));
+                                                                              cfg.misalignment.sigma_theta_rad),
+                                                  noise));
     const Vec3 ep = rotation_difference(p.estimate.C_EK, v.truth.C_EK);
     nees_paper += ep.cwiseAbs2().cwiseQuotient(p.estimate.P.diagonal());
   }
