@@ -110,7 +110,7 @@ struct UnitPair {
 bool unit_pair(const Vec3& a, const Vec3& b, UnitPair& out) {
   const double s = a.cross(b).norm();
   out.psi = std::atan2(s, a.dot(b));
-  if (!(out.psi > kMinPairAngleRad)) return false;
+  if (!(out.psi > kMinPairAngleRad)) return false;  // t_a, t_b stay zero
   out.t_a = (b - a.dot(b) * a) / s;
   out.t_b = (a - a.dot(b) * b) / s;
   return true;
@@ -132,7 +132,12 @@ Result<MarkerPairAngle> marker_pair_angle(const CameraModel& camera, const Vec2&
   if (!ja.ok() || !jb.ok()) return R::failure(ja.ok() ? jb.status : ja.status);
   UnitPair k;
   UnitPair j;
-  if (!unit_pair(ka.value, kb.value, k) || !unit_pair(ja.value, jb.value, j)) return R::failure(Status::kZeroVector);
+  const bool k_ok = unit_pair(ka.value, kb.value, k);
+  const bool j_ok = unit_pair(ja.value, jb.value, j);
+  // Both sides coincident: nothing to compare. One side only (e.g. a marker
+  // reported at its partner's image): a real disagreement, tested with that
+  // side's tangents zero and its terms at their bound below.
+  if (!k_ok && !j_ok) return R::failure(Status::kZeroVector);
   MarkerPairAngle out;
   out.camera_rad = k.psi;
   out.ground_rad = j.psi;
@@ -151,10 +156,15 @@ Result<MarkerPairAngle> marker_pair_angle(const CameraModel& camera, const Vec2&
   out.spacecraft = j.t_a / rho_a + j.t_b / rho_b;
   out.marker_a = -j.t_a / rho_a;
   out.marker_b = -j.t_b / rho_b;
-  const double var = noise.image_sigma_m * noise.image_sigma_m * (out.centroid_a.squaredNorm() + out.centroid_b.squaredNorm()) +
+  // A coincident side has no tangent: its centroid (catalogue) terms take their
+  // bound |t| = 1, its focal (GPS) term its limit 0 at psi = 0.
+  const double c2 = k_ok ? out.centroid_a.squaredNorm() + out.centroid_b.squaredNorm() : 1.0 / (na * na) + 1.0 / (nb * nb);
+  const double m2 = j_ok ? out.marker_a.squaredNorm() + out.marker_b.squaredNorm()
+                         : 1.0 / (rho_a * rho_a) + 1.0 / (rho_b * rho_b);
+  const double var = noise.image_sigma_m * noise.image_sigma_m * c2 +
                      noise.focal_rel_sigma * noise.focal_rel_sigma * out.focal_scale * out.focal_scale +
                      noise.gps_sigma_m * noise.gps_sigma_m * out.spacecraft.squaredNorm() +
-                     noise.catalogue_sigma_m * noise.catalogue_sigma_m * (out.marker_a.squaredNorm() + out.marker_b.squaredNorm());
+                     noise.catalogue_sigma_m * noise.catalogue_sigma_m * m2;
   out.sigma_rad = std::max(std::sqrt(var), kPairAngleSigmaFloorRad);
   return R::success(out);
 }

@@ -37,8 +37,11 @@ struct PairAngleNoise {
 // the rounding of the two angles.
 inline constexpr double kPairAngleSigmaFloorRad = 1e-9;
 
-// A pair whose lines of sight are closer than this on either side (0.2 mas) has
-// no direction to tell the two apart along, so it is not tested (kZeroVector).
+// Lines of sight closer than this (0.2 mas) have no direction between them.
+// Both sides so: nothing to compare (kZeroVector). One side only (a marker
+// reported at its partner's image, two catalogue entries at one place): the
+// residual is tested, with that side's sensitivities zero and its terms of the
+// sigma at their bound (centroid and catalogue |t| = 1, focal scale and GPS 0).
 inline constexpr double kMinPairAngleRad = 1e-9;
 
 // The residual, its sigma and its sensitivities: d(residual)/d(measured input),
@@ -56,7 +59,7 @@ struct MarkerPairAngle {
   Vec3 marker_b{Vec3::Zero()};     // d/dr_b
 };
 // Fails for non-finite input, a centroid off the focal plane (line_of_sight),
-// a marker at the spacecraft and a pair closer than kMinPairAngleRad.
+// a marker at the spacecraft and a pair closer than kMinPairAngleRad on both sides.
 Result<MarkerPairAngle> marker_pair_angle(const CameraModel& camera, const Vec2& centroid_a, const Vec2& centroid_b,
                                           const Vec3& R_J, const Vec3& r_a, const Vec3& r_b,
                                           const PairAngleNoise& noise);

@@ -136,8 +136,18 @@ TEST(PairAngle, BadInputIsRefused) {
   const auto s = synth::make_scene(Vec3::Zero(), 12, 50e3, 5e3, 16);
   const PairInputs p = pair_of(s, 6, 0, 15);
   const PairAngleNoise n = table3_noise();
-  EXPECT_EQ(marker_pair_angle(p.camera, p.ca, p.ca, p.R, p.ra, p.rb, n).status, Status::kZeroVector);
-  EXPECT_EQ(marker_pair_angle(p.camera, p.ca, p.cb, p.R, p.ra, p.ra, n).status, Status::kZeroVector);
+  // Coincident on both sides: nothing to compare.
+  EXPECT_EQ(marker_pair_angle(p.camera, p.ca, p.ca, p.R, p.ra, p.ra, n).status, Status::kZeroVector);
+  // On one side only: a marker reported at its partner's image (the commonest
+  // misidentification), or two catalogue entries at one place, is a disagreement.
+  for (const Result<MarkerPairAngle>& r : {marker_pair_angle(p.camera, p.cb, p.cb, p.R, p.ra, p.rb, n),
+                                           marker_pair_angle(p.camera, p.ca, p.cb, p.R, p.ra, p.ra, n)}) {
+    ASSERT_TRUE(r.ok());
+    EXPECT_GT(std::abs(r.value.residual_rad), 5e-3);
+    EXPECT_GT(r.value.sigma_rad, 0.0);
+    EXPECT_LT(r.value.sigma_rad, 1e-4);  // the focal term of the side that has an angle
+    EXPECT_GT(std::abs(r.value.residual_rad) / r.value.sigma_rad, 100.0);
+  }
   EXPECT_EQ(marker_pair_angle(p.camera, Vec2(0.2, 0.0), p.cb, p.R, p.ra, p.rb, n).status, Status::kOffFocalPlane);
   EXPECT_EQ(marker_pair_angle(p.camera, p.ca, Vec2(NAN, 0.0), p.R, p.ra, p.rb, n).status, Status::kNonFinite);
   EXPECT_EQ(marker_pair_angle(p.camera, p.ca, p.cb, p.R, p.R, p.rb, n).status, Status::kZeroVector);

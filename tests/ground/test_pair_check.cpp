@@ -62,8 +62,8 @@ TEST(PairCheck, NeverFiresOnCleanPaperData) {
           pairs += a.health.marker_pairs_checked;
         }
       }
-      // The check did run: a pair per image (24 images, markers 1 and 16), twice per variant.
-      EXPECT_EQ(pairs, 2u * 24u * static_cast<std::uint64_t>(cfg.runs)) << file << " N_ST " << n_st;
+      // The check did run: a pair per image (3 areas x 12 images, markers 1 and 16), twice per variant.
+      EXPECT_EQ(pairs, 2u * 36u * static_cast<std::uint64_t>(cfg.runs)) << file << " N_ST " << n_st;
     }
   }
 }

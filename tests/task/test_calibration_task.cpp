@@ -533,6 +533,21 @@ TEST_F(TaskTest, PairCheckRefusesBothMarkersOfADisagreeingPair) {
   EXPECT_TRUE(same_state(task->estimate(), clean->estimate()));
   EXPECT_EQ(task->estimate().sequence, clean->estimate().sequence);
   EXPECT_EQ(task->estimate().markers_processed, clean->estimate().markers_processed);
+  // Marker 1 reported at marker 16's image: the two lines coincide in the
+  // camera, not on the ground. Refused the same way.
+  bool done = false;
+  const auto swapped = run(ev, [&](CalibrationTask& t, double T) {
+    if (done || T < sc.t_c - 10.0) return;
+    done = true;
+    MarkerCentroid c1, c16;
+    ASSERT_TRUE(sc.centroid(sc.t_c - 10.0, 81, sc.markers[15], c16));
+    c1 = c16;
+    c1.marker_id = 1;
+    EXPECT_EQ(t.on_input(c1), R::kNone);
+    EXPECT_EQ(t.on_input(c16), R::kNone);
+  });
+  EXPECT_EQ(count(swapped->health().centroid, R::kInconsistentPair), 2u);
+  EXPECT_TRUE(same_state(swapped->estimate(), clean->estimate()));
 }
 
 TEST_F(TaskTest, PairCheckRefusesOnlyTheMarkerThatDisagreesWithTheOthers) {
