@@ -178,7 +178,7 @@ FaultCampaignResult run_fault_campaign(const sim::ScenarioConfig& cfg, const Fau
   const SensorNoise noise = sensor_noise(cfg);
   const auto one_variant = [&](std::uint64_t k) {
     const sim::VariantData v = simulator.run_variant(result.seed, k);
-    const TaskConfig config = task_config_for(v, make_onboard_config(noise, v.camera_model, v.C_EK_model));
+    const TaskConfig config = task_config_for(v, make_onboard_config(noise, v.camera_model, v.C_EK_model), noise);
     std::vector<RunOutcome> out{replay(v, config, {})};
     for (const CampaignRow& row : rows) {
       sim::ScenarioConfig faulted = cfg;
@@ -345,7 +345,8 @@ FaultCampaignCommand::FaultCampaignCommand(CLI::App& app) {
   seed_option_ = sub_->add_option("--seed", seed_, "Random seed (default: the scenario's)")->check(sim::unsigned_decimal());
   sub_->add_option("--threads", opt_.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 256))->capture_default_str();
   start_option_ = sub_->add_option("--start-s", start_s_,
-                                   "Inject no fault before this sim-clock time (default: the scenario's faults.start_s)");
+                                   "Inject no fault before this sim-clock time, s (default: the scenario's faults.start_s)")
+                      ->check(sim::finite_in(0.0, 1e9));
   sub_->add_option("--out", out_, "Output directory (made if missing): faults.json; default: none");
 }
 

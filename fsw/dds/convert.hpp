@@ -42,6 +42,7 @@ struct RunSetup {
   SensorNoise noise{};                   // specification the onboard filter is tuned from
   double gate_nis{OnboardTuning{}.gate_nis};  // the onboard filter's innovation gate (0 = off)
   double theta_random_walk{0.0};         // rad^2/s per axis, the time update of a moving theta (0 = constant)
+  double pair_gate{MarkerPairCheck{}.gate};   // the task's marker-pair angle check (0 = off)
   std::uint32_t catalogue_count{0};      // entries of the run's MarkerCatalogue
 };
 
@@ -72,6 +73,7 @@ struct ConfigLimits {
   Range focal_rel_sigma{0.0, 0.05};
   Range gate_nis{0.0, 1e4};                           // 0 = off; 27.6 is a false alarm in 10^6
   Range theta_random_walk_rad2_per_s{0.0, 1e-10};     // 0 = constant; 1e-10 is 124 arcsec/sqrt(hour)
+  Range pair_gate{0.0, kMaxPairGate};                 // 0 = off; 23.9 is a false alarm in 10^6 pairs
   Range marker_radius_m{6.35e6, 6.39e6};              // |r_J| of a catalogue marker: on the Earth's surface
 };
 inline constexpr ConfigLimits kConfigLimits{};

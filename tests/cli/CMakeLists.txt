@@ -27,3 +27,7 @@ set_tests_properties(tools.analysis_examples PROPERTIES TIMEOUT 300 LABELS tools
 add_test(NAME cli.campaign_smoke
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/campaign.sh $<TARGET_FILE:calib-ground> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli.campaign_smoke PROPERTIES TIMEOUT 300 LABELS cli)
+# calib-ground faults, and [faults] applied (convergence) or refused (paper, montecarlo, export).
+add_test(NAME cli.fault_campaign_and_faulted_scenarios
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults.sh $<TARGET_FILE:calib-ground> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli.fault_campaign_and_faulted_scenarios PROPERTIES TIMEOUT 300 LABELS cli)
