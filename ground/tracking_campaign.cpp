@@ -47,8 +47,8 @@ void score(const sim::VariantData& v, const Track& track, double t_mid, Tracking
   }
 }
 
-Track onboard_track(const sim::VariantData& v, const OnboardConfig& onboard) {
-  const ReplayResult r = replay_task(v, task_config_for(v, onboard), true);
+Track onboard_track(const sim::VariantData& v, const OnboardConfig& onboard, const SensorNoise& noise) {
+  const ReplayResult r = replay_task(v, task_config_for(v, onboard, noise), true);
   Track t;
   for (const CalibrationEstimate& e : r.history) {
     if (e.accepted == 0) continue;  // the prior, before any marker
@@ -153,7 +153,7 @@ TrackingCampaignResult run_tracking_campaign(const sim::ScenarioConfig& cfg, con
     const TrackingFit fit = smooth_campaign(d, fit_model);
     tracks.push_back(smooth.smoothed);
     tracks.push_back(fit.smoothed);
-    for (const Method& m : methods) tracks.push_back(onboard_track(v, m.onboard));
+    for (const Method& m : methods) tracks.push_back(onboard_track(v, m.onboard, model.noise));
     for (std::size_t i = 0; i < tracks.size(); ++i) score(v, tracks[i], t_mid, r.methods[i]);
     if (k == 0) {
       r.images_per_run = static_cast<int>(d.images.size());
