@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "breakdown.hpp"
+#include "image_ticks.hpp"
 #include "calib/dds/entities.hpp"
 #include "calib/dds/environment.hpp"
 #include "calib/dds/node.hpp"
@@ -38,17 +39,6 @@ using namespace calib;
 namespace {
 
 constexpr int kDomain = 211;
-
-std::vector<bool> image_ticks(const sil::SilRun& run) {
-  std::vector<bool> image(run.ticks.size(), false);
-  sim::PlaybackCursor c;
-  for (std::size_t k = 0; k < run.ticks.size(); ++k) {
-    sim::deliver_until(run.v, run.ticks[k], c, [&]<class S>(const S&) {
-      if (std::is_same_v<S, MarkerCentroid>) image[k] = true;
-    });
-  }
-  return image;
-}
 
 struct EstimateReader {
   dds::Topic topic;
@@ -151,7 +141,7 @@ int main(int argc, char** argv) {
   setenv("CALIB_DDS_TRACE", task_csv.c_str(), 1);
 
   const sil::SilRun run = sil::make_sil_run(sil::SilOptions{});
-  const std::vector<bool> image = image_ticks(run);
+  const std::vector<bool> image = bench::image_ticks(run);
   auto trace = std::make_unique<dds::LatencyTrace>();
   test::Process task({CALIB_TASK_EXE, "--domain", std::to_string(kDomain), "--serve", "--quiet", "--idle-timeout-s",
                       "120"},

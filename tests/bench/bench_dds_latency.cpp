@@ -42,6 +42,7 @@
 #include <vector>
 
 #include "tails.hpp"
+#include "image_ticks.hpp"
 #include "calib/dds/entities.hpp"
 #include "calib/dds/environment.hpp"
 #include "calib/dds/security.hpp"
@@ -133,18 +134,6 @@ struct Rig {
   }
 };
 
-// Ticks (0-based) whose samples include centroids of a known marker, i.e. that produce an estimate.
-std::vector<bool> image_ticks(const sil::SilRun& run) {
-  std::vector<bool> image(run.ticks.size(), false);
-  sim::PlaybackCursor c;
-  for (std::size_t k = 0; k < run.ticks.size(); ++k) {
-    sim::deliver_until(run.v, run.ticks[k], c, [&]<class S>(const S&) {
-      if (std::is_same_v<S, MarkerCentroid>) image[k] = true;
-    });
-  }
-  return image;
-}
-
 void BM_CentroidToEstimate(benchmark::State& state) {
   set_env();
   if (!security_dir().empty()) {
@@ -156,7 +145,7 @@ void BM_CentroidToEstimate(benchmark::State& state) {
     state.SkipWithError("rig set-up failed (see /tmp/bench_dds_latency_task.log)");
     return;
   }
-  const std::vector<bool> image = image_ticks(table3());
+  const std::vector<bool> image = bench::image_ticks(table3());
   std::vector<double> us;
   for (auto _ : state) {
     // Untimed: play up to the next image tick.
@@ -223,7 +212,7 @@ void BM_ImageTickRoundTrip(benchmark::State& state) {
     state.SkipWithError("rig set-up failed");
     return;
   }
-  const std::vector<bool> image = image_ticks(table3());
+  const std::vector<bool> image = bench::image_ticks(table3());
   std::vector<double> us;
   for (auto _ : state) {
     // Untimed: play up to the next image tick.
@@ -248,7 +237,7 @@ BENCHMARK(BM_ImageTickRoundTrip)->UseManualTime()->Unit(benchmark::kMicrosecond)
 
 void BM_InProcessImageTick(benchmark::State& state) {
   const sil::SilRun& run = table3();
-  const std::vector<bool> image = image_ticks(run);
+  const std::vector<bool> image = bench::image_ticks(run);
   const OnboardConfig onboard = make_onboard_config(sim::sensor_noise(run.cfg), run.v.camera_model, run.v.C_EK_model);
   const TaskConfig config = ground::task_config_for(run.v, onboard, sim::sensor_noise(run.cfg));
   auto task = std::make_unique<CalibrationTask>();
