@@ -220,7 +220,9 @@ TrackingCampaignCommand::TrackingCampaignCommand(CLI::App& app) {
   sub_->add_option("--out", out_,
                    "Output folder: campaign.txt, and of run 0 track.csv, track.png (first 0.25 day), track_all.png "
                    "(default: none)");
-  sub_->footer("The plots show the constant filter, the last --rw tuning and the smoother; list the tuning to plot last.");
+  // After the exit codes the subcommand inherited from calib-ground's footer.
+  sub_->footer(sub_->get_footer() +
+               "\nThe plots show the constant filter, the last --rw tuning and the smoother; list the tuning to plot last.");
 }
 
 int TrackingCampaignCommand::run() {

@@ -320,7 +320,7 @@ class Monitor {
   }
 
   void adopt_run(std::uint32_t id) {
-    if (id == 0 || id == run_) return;
+    if (id == 0 || id == run_ || ended_before_join_.count(id) > 0) return;
     runs_seen_.push_back(id);
     if (run_ != 0) std::cout << "monitor: new run " << run_hex(id) << " (previous " << run_hex(run_) << ")\n";
     run_ = id;
@@ -445,7 +445,25 @@ class Monitor {
     }
   }
 
+  // --next-run: a run first seen ended is dropped (its samples stay in the CSV logs).
+  void skip_if_ended_before_join(const calib_msg_TaskHealth& m) {
+    if (!opt_.next_run || m.run_id == 0) return;
+    if (!m.end_of_run) {
+      live_runs_.insert(m.run_id);
+      return;
+    }
+    if (live_runs_.count(m.run_id) > 0 || !ended_before_join_.insert(m.run_id).second) return;
+    std::cout << "monitor: run " << run_hex(m.run_id) << " had ended before the monitor joined; waiting for the next run\n";
+    if (run_ == m.run_id) {
+      run_ = 0;
+      estimates_.clear();
+      have_health_ = false;
+      runs_seen_.pop_back();
+    }
+  }
+
   void on_health(const calib_msg_TaskHealth& m) {
+    skip_if_ended_before_join(m);
     adopt_run(m.run_id);
     ++health_samples_;
     if (!warned_counts_ && (m.task_reason_count != static_cast<std::uint32_t>(kTaskRejectReasonCount) ||
@@ -734,6 +752,8 @@ class Monitor {
   WriterWatch health_writers_{"calib_health"};
   WriterWatch ack_writers_{"calib_tick_ack"};
   std::vector<std::uint32_t> runs_seen_;  // run ids of the task's samples, in order
+  std::set<std::uint32_t> live_runs_;          // --next-run: runs seen before their end
+  std::set<std::uint32_t> ended_before_join_;  // --next-run: runs not followed
   std::uint32_t run_{0};
   std::vector<EstimateRow> estimates_;
   std::map<std::uint32_t, calib_msg_Truth> truth_;

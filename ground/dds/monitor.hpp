@@ -19,6 +19,11 @@ struct MonitorOptions {
   double truth_wait_s{1.0};      // at the end, wait this long for a missing truth sample
   bool plot{true};
   bool quiet{false};             // no line per estimate
+  // Follow the next run only: a run whose first health seen already says end
+  // of run (the durability-service sample of a run that ended before the
+  // monitor joined a --serve or --linger task) is not followed. Off, a late
+  // monitor summarises that finished run (docs/dds.md "late joiners").
+  bool next_run{false};
 };
 
 // Exit status: 0 the run ended (or SIGINT/SIGTERM), 1 error, 2 timed out

@@ -25,6 +25,9 @@ MonitorCommand::MonitorCommand(CLI::App& app) {
       ->capture_default_str();
   sub_->add_flag("--no-plot", no_plot_, "Do not run gnuplot");
   sub_->add_flag("--quiet", opt_.quiet, "No line per estimate");
+  sub_->add_flag("--next-run", opt_.next_run,
+                 "Follow the next run only: a run that had ended before the monitor joined (a --serve or --linger "
+                 "task's last run) is not summarised");
 }
 
 int MonitorCommand::run() {

@@ -342,6 +342,45 @@ TEST_F(SilE2E, LateJoiningMonitorReceivesLatestEstimate) {
   EXPECT_EQ(*rt, 0) << t.log();
 }
 
+// (b2) `monitor --next-run` against a --serve task: the run that ended before
+// the monitor joined (its durability-service samples) is not followed; the
+// summary is of the next run. Run 1 plays variant 1, run 2 variant 0, so a
+// summary of run 1 would not match the in-process replay of variant 0.
+TEST_F(SilE2E, NextRunMonitorSkipsTheRunThatEndedBeforeItJoined) {
+  const int domain = 217;
+  Process t = task(domain, {"--serve", "--idle-timeout-s", "60"});
+  Process s1({CALIB_SIM_EXE, "--domain", std::to_string(domain), "--progress-every", "0", "--variant", "1",
+              "--discovery-timeout-s", "30"},
+             log("sim1"));
+  const auto r1 = s1.wait_for(90.0);
+  ASSERT_TRUE(r1.has_value()) << s1.log();
+  ASSERT_EQ(*r1, 0) << s1.log();
+
+  Process m({CALIB_GROUND_EXE, "monitor", "--domain", std::to_string(domain), "--out", (out_ / "monitor").string(),
+             "--timeout", "60", "--quiet", "--no-plot", "--next-run"},
+            log("monitor"));
+  Process s2({CALIB_SIM_EXE, "--domain", std::to_string(domain), "--progress-every", "0", "--variant", "0",
+              "--wait-monitors", "1", "--discovery-timeout-s", "30"},
+             log("sim2"));
+  const auto r2 = s2.wait_for(90.0);
+  ASSERT_TRUE(r2.has_value()) << s2.log();
+  EXPECT_EQ(*r2, 0) << s2.log();
+  const auto rm = m.wait_for(30.0);
+  ASSERT_TRUE(rm.has_value()) << m.log();
+  EXPECT_EQ(*rm, 0) << m.log();
+  EXPECT_NE(m.log().find("had ended before the monitor joined; waiting for the next run"), std::string::npos)
+      << m.log();
+  const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
+  ASSERT_FALSE(summary.is_null()) << m.log();
+  EXPECT_EQ(summary["ended"], "end_of_run") << m.log();
+  expect_final_matches_replay(summary);
+
+  t.signal(SIGTERM);
+  const auto rt = t.wait_for(10.0);
+  ASSERT_TRUE(rt.has_value()) << t.log();
+  EXPECT_EQ(*rt, 0) << t.log();
+}
+
 // (c) Killing the sim mid-run leaves the task alive, publishing health that
 // reports the stalled link; SIGTERM then ends it cleanly.
 TEST_F(SilE2E, KilledSimLeavesTaskAliveAndReporting) {

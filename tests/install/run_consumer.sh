@@ -28,6 +28,7 @@ if [ "$MAN" = man ]; then
   # A page per program and per calib-ground subcommand, made from its --help: its
   # options and exit codes, the installed data directories, no build or source path.
   for p in calib-task calib-sim calib-ground calib-ground-paper calib-ground-montecarlo calib-ground-convergence calib-ground-faults \
+           calib-ground-export calib-ground-solve calib-ground-campaign \
            calib-ground-monitor calib-ground-record; do
     page=$PREFIX/share/man/man1/$p.1
     [ -s "$page" ] || { echo "install: man page $p.1 missing"; exit 1; }
