@@ -115,7 +115,9 @@ inline std::vector<TickParts> breakdown(const std::vector<dds::TraceStamp>& stam
 
   std::vector<TickParts> out;
   std::size_t missing = 0;
-  for (const auto& [key, m] : by_tick) {
+  for (const auto& tick : by_tick) {
+    const auto& key = tick.first;
+    const auto& m = tick.second;  // not a structured binding: the lambda below captures it (clang 14)
     const auto get = [&](TracePoint p) -> std::optional<std::int64_t> {
       const auto it = m.find(p);
       if (it == m.end()) return std::nullopt;

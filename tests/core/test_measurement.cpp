@@ -213,7 +213,8 @@ TEST(Measurement, PsiMatchesFiniteDifferencesForIntersectingRays) {
   // Rays through the true C_EK intersect: the method.md form and the exact form agree.
   const auto s = make_scene(kTheta);
   for (auto [i, j] : {std::pair{0, 6}, std::pair{2, 9}, std::pair{5, 6}}) {
-    const auto f = [&](const Vec3& th) -> Vec3 {
+    // Init-captures: clang 14 cannot capture a structured binding.
+    const auto f = [&, i = i, j = j](const Vec3& th) -> Vec3 {
       const LineOfSight l[2] = {make_los(s, i, 0, s.C_EK_true, th), make_los(s, j, 0, s.C_EK_true, th)};
       return triangulate(l, 2).value;
     };

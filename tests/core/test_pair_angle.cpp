@@ -54,7 +54,8 @@ TEST(PairAngle, SensitivitiesMatchFiniteDifferences) {
   for (const auto& [i, a, b] : {std::tuple{0, 0, 15}, std::tuple{5, 3, 12}, std::tuple{11, 1, 2}}) {
     const PairInputs p0 = pair_of(s, i, a, b);
     const MarkerPairAngle g = marker_pair_angle(p0.camera, p0.ca, p0.cb, p0.R, p0.ra, p0.rb, table3_noise()).value;
-    const auto check = [&](const char* what, double analytic, auto&& perturb, double h) {
+    // Init-captures: clang 14 cannot capture a structured binding.
+    const auto check = [&, i = i, a = a, b = b](const char* what, double analytic, auto&& perturb, double h) {
       PairInputs plus = p0, minus = p0;
       perturb(plus, h);
       perturb(minus, -h);

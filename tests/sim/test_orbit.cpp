@@ -73,9 +73,9 @@ TEST(Orbit, DefaultStepIsWithin1mmOfAFineIntegration) {
 
 TEST(Orbit, StateAtNodesIsExactAndOutOfRangeThrows) {
   const Orbit orbit = default_orbit(OrbitConfig{}.step_s, 100.0);
-  EXPECT_NO_THROW(orbit.state(orbit.t_end()));
-  EXPECT_THROW(orbit.state(-1e-3), std::out_of_range);
-  EXPECT_THROW(orbit.state(orbit.t_end() + 1.0), std::out_of_range);
+  EXPECT_NO_THROW((void)orbit.state(orbit.t_end()));
+  EXPECT_THROW((void)orbit.state(-1e-3), std::out_of_range);
+  EXPECT_THROW((void)orbit.state(orbit.t_end() + 1.0), std::out_of_range);
   const OrbitState s0 = orbit.state(0.0);
   const OrbitState i0 = initial_state(OrbitConfig{}, orbit.pole());
   EXPECT_EQ(s0.R_I, i0.R_I);
