@@ -68,6 +68,26 @@ std::string number(double x) {
   return buf;
 }
 
+// The harmonic-state filters: two harmonics at the orbital period (the time
+// model's t_ref 0, as the smoother's), each prior sigma with each random walk and rate prior.
+void harmonic_methods(const TrackingCampaignOptions& opt, const OnboardConfig& base, double period_s,
+                      std::vector<Method>& m) {
+  for (const double s : opt.harmonic_sigma_arcsec) {
+    for (const double q : opt.harmonic_rw_arcsec_per_sqrt_hour) {
+      for (const double rate : opt.harmonic_rate_sigma_arcsec_per_day) {
+        OnboardConfig c = base;
+        c.motion = MotionModel{period_s, 0.0, 2, s * kRadPerArcsec, rate * kRadPerArcsec / 86400.0};
+        const double r = q * kRadPerArcsec;
+        c.theta_random_walk = Vec3::Constant(r * r / 3600.0);
+        std::string name = "h=" + number(s);
+        if (q > 0.0) name += ",rw=" + number(q);
+        if (rate > 0.0) name += ",rate=" + number(rate);
+        m.push_back({name, c});
+      }
+    }
+  }
+}
+
 std::vector<Method> onboard_methods(const sim::ScenarioConfig& cfg, const TrackingCampaignOptions& opt,
                                     const sim::VariantData& v) {
   const SensorNoise noise = sensor_noise(cfg);
@@ -89,6 +109,7 @@ std::vector<Method> onboard_methods(const sim::ScenarioConfig& cfg, const Tracki
     c.theta_random_walk = Vec3::Constant(r * r / 3600.0);
     m.push_back({"rw=" + number(s), c});
   }
+  harmonic_methods(opt, base, sim::motion_period_s(cfg), m);
   return m;
 }
 
@@ -217,10 +238,23 @@ TrackingCampaignCommand::TrackingCampaignCommand(CLI::App& app) {
   sub_->add_option("--w", opt_.w, "W values of the paper's inflation to try")->capture_default_str();
   sub_->add_option("--rw", opt_.rw_arcsec_per_sqrt_hour,
                    "Random-walk tunings of the onboard filter to try, arcsec/sqrt(hour) (default: the truth's)");
+  sub_->add_option("--harmonic", opt_.harmonic_sigma_arcsec,
+                   "Harmonic-state filters to try: prior sigma of each harmonic coefficient, arcsec (two harmonics at "
+                   "the orbital period; default: none)")
+      ->check(CLI::PositiveNumber);
+  sub_->add_option("--harmonic-rw", opt_.harmonic_rw_arcsec_per_sqrt_hour,
+                   "Random walks combined with each --harmonic filter, arcsec/sqrt(hour)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub_->add_option("--harmonic-rate", opt_.harmonic_rate_sigma_arcsec_per_day,
+                   "Rate states for each --harmonic filter: prior sigma, arcsec/day (0 = no rate state)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   sub_->add_option("--out", out_,
                    "Output folder: campaign.txt, and of run 0 track.csv, track.png (first 0.25 day), track_all.png "
                    "(default: none)");
-  sub_->footer("The plots show the constant filter, the last --rw tuning and the smoother; list the tuning to plot last.");
+  sub_->footer("The plots show the constant filter, the last --rw tuning, the last --harmonic filter and the smoother; "
+               "list the tuning to plot last.");
 }
 
 int TrackingCampaignCommand::run() {
@@ -236,11 +270,16 @@ int TrackingCampaignCommand::run() {
   if (!out_.empty()) {
     std::ofstream txt(out_ + "/campaign.txt");
     print_tracking_campaign(txt, r);
-    // Blocks: 0 smoother, 1 fit, 2 constant, ..., the last random-walk tuning last.
-    const int last = static_cast<int>(r.methods.size()) - 1;
+    // Blocks: 0 smoother, 1 fit, 2 constant, ..., the random-walk tunings, the harmonic filters.
+    int last_rw = 2, last_harmonic = -1;
+    for (int i = 0; i < static_cast<int>(r.methods.size()); ++i) {
+      if (r.methods[i].name.rfind("rw=", 0) == 0) last_rw = i;
+      if (r.methods[i].name.rfind("h=", 0) == 0) last_harmonic = i;
+    }
     // The first quarter day (about four orbits) and the whole campaign.
-    const std::vector<std::pair<int, std::string>> shown{
-        {2, r.methods[2].name}, {last, r.methods.back().name}, {0, "smoother"}};
+    std::vector<std::pair<int, std::string>> shown{{2, r.methods[2].name}, {last_rw, r.methods[last_rw].name}};
+    if (last_harmonic >= 0) shown.emplace_back(last_harmonic, r.methods[last_harmonic].name);
+    shown.emplace_back(0, "smoother");
     const std::string what = "theta_hat(t) and +-3 sigma against the truth, run 0 of " + r.scenario;
     write_tracking_plot(track, out_ + "/track.png", what + ", first 0.25 day", shown, 0.0, 0.25);
     write_tracking_plot(track, out_ + "/track_all.png", what, shown, 0.0, std::ceil(r.span_days * 10.0) / 10.0 + 0.1);

@@ -5,6 +5,9 @@
 //   constant     the flight filter as today (theta constant)
 //   W=w          the same with the paper's fuzzy inflation W = (w, w, w)
 //   rw=s         the flight filter with the random-walk time update, s arcsec/sqrt(h)
+//   h=s[,rw=q][,rate=r]  the flight filter with the harmonic states (two harmonics
+//                at the orbital period, prior sigma s arcsec), optionally a random
+//                walk q arcsec/sqrt(h) and rate states of prior sigma r arcsec/day
 //   smoother     the ground KF + RTS smoother at the true model (the floor)
 //   fit          the ground batch fit of the time model (the smoother with q = 0)
 // Per method and axis: the RMS of rot_log(C_true(t) C_hat(t)^T) over every
@@ -29,6 +32,9 @@ struct TrackingCampaignOptions {
   std::uint64_t seed{1};
   std::vector<double> w{1e-3, 1e-2};                 // W values of the paper's inflation tried
   std::vector<double> rw_arcsec_per_sqrt_hour{};     // random-walk tunings tried; empty = the truth's (or 1 if none)
+  std::vector<double> harmonic_sigma_arcsec{};       // harmonic-state filters tried (prior sigma); empty = none
+  std::vector<double> harmonic_rw_arcsec_per_sqrt_hour{0.0};  // each combined with these random walks
+  std::vector<double> harmonic_rate_sigma_arcsec_per_day{0.0};  // and these rate priors (0 = no rate state)
 };
 
 struct TrackingStats {

@@ -64,6 +64,7 @@ struct Linearisation {
   double focal_length_m;
   bool nuisances;
   int slot;                // the marker's catalogue-error slot, -1 = none
+  const MotionJacobian* J;  // J(t) of the motion states, nullptr = none
 };
 
 template <int R>
@@ -71,6 +72,10 @@ Status state_rows(const Eigen::Matrix<double, 3, R>& B, const Linearisation& l, 
   out.Ht.setZero();
   out.Ht.template middleRows<3>(kThetaIndex) = (B.transpose() * l.rows.H).transpose();
   out.y = B.transpose() * l.y;
+  if (l.J != nullptr) {
+    const Eigen::Matrix<double, R, 3> BtH = B.transpose() * l.rows.H;
+    out.Ht.template middleRows<kMotionStates>(kMotionIndex) = motion_rows<R>(BtH, *l.J).transpose();
+  }
   if (!l.nuisances) return Status::kOk;
   const Vec3 p_K(l.obs.x_m, l.obs.y_m, l.focal_length_m);
   const Result<KnownMarkerSensitivities<R>> sens =
@@ -120,12 +125,33 @@ bool NuisanceModel::any() const {
          catalogue_sigma_m > 0.0;
 }
 
+Status MotionModel::validate() const {
+  if (!std::isfinite(period_s) || !std::isfinite(t_ref_s) || !std::isfinite(harmonic_sigma_rad) ||
+      !std::isfinite(rate_sigma_rad_per_s)) {
+    return Status::kNonFinite;
+  }
+  if (harmonics < 0 || harmonics > kMaxMotionHarmonics || harmonic_sigma_rad < 0.0 || rate_sigma_rad_per_s < 0.0) {
+    return Status::kBadParameter;
+  }
+  // J(t) divides by the period even for the rate alone (its harmonic columns then meet zero variance).
+  return on() && !(period_s > 0.0) ? Status::kBadParameter : Status::kOk;
+}
+
+MotionStates MotionModel::prior_variance() const {
+  MotionStates v = MotionStates::Zero();
+  v.head<3>().setConstant(rate_sigma_rad_per_s * rate_sigma_rad_per_s);
+  v.segment(3, 6 * harmonics).setConstant(harmonic_sigma_rad * harmonic_sigma_rad);  // cos k, sin k for k <= harmonics
+  return v;
+}
+
 Status OnboardConfig::validate() const {
   Status s = camera.validate();
   if (s != Status::kOk) return s;
   s = observer.validate();
   if (s != Status::kOk) return s;
   s = nuisance.validate();
+  if (s != Status::kOk) return s;
+  s = motion.validate();
   if (s != Status::kOk) return s;
   if (!C_EK_model.allFinite() || !P0.allFinite()) return Status::kNonFinite;
   const double orth = (C_EK_model * C_EK_model.transpose() - Mat3::Identity()).cwiseAbs().maxCoeff();
@@ -154,6 +180,11 @@ Status OnboardCalibrator::init(const OnboardConfig& config) {
     const double var = config.nuisance.focal_rel_sigma * config.nuisance.focal_rel_sigma;
     r = observer_.add_block<1>(kFocalIndex, Eigen::Matrix<double, 1, 1>::Constant(var));
   }
+  if (r == Status::kOk && config.motion.on()) {
+    // Last in the layout: from here on every state is in use (docs/tracking.md section 2).
+    const MotionStates var = config.motion.prior_variance();
+    r = observer_.add_block<kMotionStates>(kMotionIndex, Eigen::Matrix<double, kMotionStates, kMotionStates>(var.asDiagonal()));
+  }
   if (r != Status::kOk) return r;  // not reached: validate() accepted P0 and the sigmas
   config_ = config;
   C_EK_ = config.C_EK_model;
@@ -175,7 +206,17 @@ Status OnboardCalibrator::reject(Status s) {
   return s;
 }
 
-Vec3 OnboardCalibrator::theta_hat() const { return rot_log(C_EK_ * config_.C_EK_model.transpose()); }
+Vec3 OnboardCalibrator::theta_hat() const { return rot_log(C_EK() * config_.C_EK_model.transpose()); }
+
+Mat3 OnboardCalibrator::C_EK() const {
+  if (!config_.motion.on()) return C_EK_;
+  return orthonormalize(motion_C_EK(C_EK_, motion_jacobian(config_.motion, last_t_s_), motion()));
+}
+
+Mat3 OnboardCalibrator::covariance() const {
+  if (!config_.motion.on()) return observer_.theta_covariance();
+  return observer_.projected_covariance<3>(theta_at_selector(motion_jacobian(config_.motion, last_t_s_)));
+}
 
 Status OnboardCalibrator::update(const MarkerObservation& obs) {
   if (!initialised_) return reject(Status::kNotInitialised);
@@ -191,6 +232,10 @@ Status OnboardCalibrator::update(const MarkerObservation& obs) {
   draft.use_clock = use_clock_;
   draft.slot = -1;
   draft.recycled = false;
+  if (config_.motion.on()) {
+    if (!std::isfinite(obs.t_s)) return reject(Status::kNonFinite);
+    draft.J = motion_jacobian(config_.motion, obs.t_s);
+  }
   s = time_update(obs, draft.prior);
   if (s != Status::kOk) return reject(s);
   s = renew_nuisances(obs, draft);
@@ -245,33 +290,39 @@ Status OnboardCalibrator::take_marker_slot(std::uint32_t marker_id, Draft& d) co
 
 Status OnboardCalibrator::iterate(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, Observer& trial,
                                   Passes& out) const {
-  // Iterated update: delta is the provisional correction of C_EK_, the
-  // linearisation point of the next pass; each pass restarts from the prior.
-  Vec3 delta = Vec3::Zero();
+  // Iterated update: lin is the provisional correction of C_EK(t) (theta0's
+  // and, with motion states, J(t) m's), the linearisation point of the next
+  // pass; each pass restarts from the prior.
+  const bool motion = config_.motion.on();
+  Vec3 lin = motion ? Vec3(d.J * d.prior.state().segment<kMotionStates>(kMotionIndex)) : Vec3::Zero();
   for (int it = 0; it < config_.max_iterations; ++it) {
-    const Status s = pass(obs, e_K, d, delta, it == 0, trial);
+    const Status s = pass(obs, e_K, d, lin, it == 0, trial);
     if (s != Status::kOk) return s;
     ++out.iterations;
-    const double step = (trial.theta() - delta).norm();
-    delta = trial.theta();
+    const Vec3 next = motion ? Vec3(trial.theta() + d.J * trial.state().segment<kMotionStates>(kMotionIndex))
+                             : trial.theta();
+    const double step = (next - lin).norm();
+    lin = next;
     if (step <= config_.iteration_tolerance_rad) {
       out.converged = true;
       break;
     }
   }
-  if (!delta.allFinite()) return Status::kNonFinite;
-  out.delta = delta;
+  if (!lin.allFinite()) return Status::kNonFinite;
+  out.delta = motion ? trial.theta() : lin;  // the motion states stay in the observer
   return Status::kOk;
 }
 
 Status OnboardCalibrator::pass(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, const Vec3& delta,
                                bool first, Observer& trial) const {
+  // delta: the linearisation point as a correction of C_EK_ (theta0 + J(t) m
+  // with motion states, docs/tracking.md section 2).
   const Mat3 C_lin = rot_exp(delta) * C_EK_;
   const Result<KnownMarkerRows> rows = known_marker_rows(obs.C_JE, C_lin, e_K, obs.R_J, obs.r_J);
   if (!rows.ok()) return rows.status;
   // The theta part of the state has its prior centred at zero (the current C_EK_).
   const Linearisation l{obs,  e_K, C_lin, rows.value, rows.value.z + rows.value.H * delta, config_.camera.focal_length_m,
-                        config_.nuisance.any(), d.slot};
+                        config_.nuisance.any(), d.slot, config_.motion.on() ? &d.J : nullptr};
   StateRows<2> tangent;
   Status s = state_rows<2>(tangent_basis(rows.value.e_model_J.normalized()), l, tangent);
   if (s != Status::kOk) return s;

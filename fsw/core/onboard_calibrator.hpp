@@ -27,21 +27,85 @@
 
 #include "calib/core/camera.hpp"
 #include "calib/core/fuzzy_observer.hpp"
+#include "calib/core/rotations.hpp"
 #include "calib/core/status.hpp"
+#include "calib/core/time_model.hpp"
 #include "calib/core/types.hpp"
 
 namespace calib {
 
 // Catalogue-error slots: markers whose catalogue error is tracked at once.
 inline constexpr int kMaxMarkerSlots = 16;
-// State layout: tracker(3), GPS(3), theta(3), focal scale(1), markers(3 each).
-// The per-image states lead so that renewing them at each image is O(N).
+// State layout: tracker(3), GPS(3), theta(3), focal scale(1), markers(3 each),
+// motion(15: rate, cos 1, sin 1, cos 2, sin 2 of the time model, 3 axes each).
+// The per-image states lead so that renewing them at each image is O(N). The
+// motion states come last: with them off they stay past the states in use and
+// cost nothing (docs/tracking.md section 2).
 inline constexpr int kTrackerIndex = 0;
 inline constexpr int kGpsIndex = 3;
 inline constexpr int kThetaIndex = 6;
 inline constexpr int kFocalIndex = 9;
 inline constexpr int kMarkerIndex = 10;
-inline constexpr int kOnboardStates = kMarkerIndex + 3 * kMaxMarkerSlots;
+inline constexpr int kMotionIndex = kMarkerIndex + 3 * kMaxMarkerSlots;
+inline constexpr int kMotionTerms = kTimeModelTerms - 1;  // the time model's terms after the constant
+inline constexpr int kMotionStates = 3 * kMotionTerms;
+inline constexpr int kOnboardStates = kMotionIndex + kMotionStates;
+inline constexpr int kMaxMotionHarmonics = 2;
+
+using MotionStates = Eigen::Matrix<double, kMotionStates, 1>;
+using MotionJacobian = Eigen::Matrix<double, 3, kMotionStates>;
+using OnboardSelector = Eigen::Matrix<double, 3, kOnboardStates>;
+
+// The onboard model of a moving theta (docs/tracking.md section 2): the
+// current misalignment is theta(t) = theta0 + J(t) m, theta0 the observer's
+// theta (folded into C_EK after every marker), m the motion states, J(t) the
+// shared time model's columns after the constant (time_model.hpp). A term
+// whose prior sigma is zero is switched off (zero variance, never moved);
+// all sigmas zero = no motion states, the constant (or random-walk) filter.
+struct MotionModel {
+  double period_s{0.0};              // of the harmonics (the orbital period), > 0 when any term is on
+  double t_ref_s{0.0};               // origin of the rate and the phases, s of the task's clock
+  int harmonics{0};                  // harmonics carried, 0..kMaxMotionHarmonics
+  double harmonic_sigma_rad{0.0};    // prior sigma of each cosine and sine coefficient, per axis
+  double rate_sigma_rad_per_s{0.0};  // prior sigma of the rate, per axis; 0 = no rate state
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.period_s, s.t_ref_s, s.harmonics, s.harmonic_sigma_rad, s.rate_sigma_rad_per_s);
+  }
+
+  [[nodiscard]] bool on() const { return (harmonics > 0 && harmonic_sigma_rad > 0.0) || rate_sigma_rad_per_s > 0.0; }
+  [[nodiscard]] Status validate() const;
+  // Prior variances of the 15 motion states (zero for the terms switched off).
+  [[nodiscard]] MotionStates prior_variance() const;
+};
+
+// d theta(t) / d m: the columns of time_model_jacobian() after the constant.
+inline MotionJacobian motion_jacobian(const MotionModel& m, double t_s) {
+  return time_model_jacobian(TimeModel{m.period_s, m.t_ref_s}, t_s).rightCols<kMotionStates>();
+}
+
+// The rows of (11) on the motion states, from the rows B^T H on theta: a
+// perturbation dm moves theta(t) by J dm, so its rows are (B^T H) J.
+template <int R>
+Eigen::Matrix<double, R, kMotionStates> motion_rows(const Eigen::Matrix<double, R, 3>& BtH, const MotionJacobian& J) {
+  return BtH * J;
+}
+
+// The published C_EK(t): the motion at t applied to the constant part, rot_exp(J m) C_EK0.
+inline Mat3 motion_C_EK(const Mat3& C_EK0, const MotionJacobian& J, const MotionStates& m) {
+  return rot_exp(J * m) * C_EK0;
+}
+
+// d (error rotation of the published C_EK(t)) / d (observer state): identity
+// on theta, J(t) on the motion states, zero elsewhere. Its P projection is
+// the covariance of theta(t), A P A^T.
+inline OnboardSelector theta_at_selector(const MotionJacobian& J) {
+  OnboardSelector A = OnboardSelector::Zero();
+  A.middleCols<3>(kThetaIndex) = Mat3::Identity();
+  A.middleCols<kMotionStates>(kMotionIndex) = J;
+  return A;
+}
 
 // Prior sigmas of the nuisance states; zero switches a nuisance off.
 struct NuisanceModel {
@@ -72,11 +136,12 @@ struct OnboardConfig {
   // exposure time between two markers, per axis, rad^2/s. Zero = theta is
   // constant, the paper's model (no time update at all).
   Vec3 theta_random_walk{Vec3::Zero()};
+  MotionModel motion{};                     // harmonic (and rate) states; off by default
   // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
     io(s.camera, s.C_EK_model, s.P0, s.observer, s.nuisance, s.max_iterations, s.iteration_tolerance_rad, s.gate_nis,
-       s.theta_random_walk);
+       s.theta_random_walk, s.motion);
   }
 
   [[nodiscard]] Status validate() const;
@@ -119,9 +184,15 @@ class OnboardCalibrator {
   // observer are unchanged and the rejection is counted.
   Status update(const MarkerObservation& obs);
 
+  // The published estimate, at the exposure of the last accepted marker: with
+  // motion states, C_EK(t) = rot_exp(J(t) m) C_EK0 and the covariance of
+  // theta(t), A P A^T (theta_at_selector); without, C_EK0 and theta's block.
   [[nodiscard]] Vec3 theta_hat() const;          // rot_log(C_EK C*_EK^T), rad
-  [[nodiscard]] const Mat3& C_EK() const { return C_EK_; }
-  [[nodiscard]] Mat3 covariance() const { return observer_.theta_covariance(); }
+  [[nodiscard]] Mat3 C_EK() const;
+  [[nodiscard]] Mat3 covariance() const;
+  [[nodiscard]] const Mat3& C_EK0() const { return C_EK_; }  // the constant part (theta0)
+  [[nodiscard]] MotionStates motion() const { return observer_.state().segment<kMotionStates>(kMotionIndex); }
+  [[nodiscard]] const Observer& observer() const { return observer_; }
   [[nodiscard]] const OnboardCounters& counters() const { return counters_; }
   [[nodiscard]] const OnboardConfig& config() const { return config_; }
   [[nodiscard]] bool initialised() const { return initialised_; }
@@ -142,10 +213,11 @@ class OnboardCalibrator {
     std::uint32_t use_clock{0};
     int slot{-1};           // the marker's catalogue-error slot, -1 = none
     bool recycled{false};   // the slot was taken from another marker
+    MotionJacobian J{MotionJacobian::Zero()};  // J(t) at the exposure (motion states on)
   };
   // Outcome of the iterated update of one marker.
   struct Passes {
-    Vec3 delta{Vec3::Zero()};  // the correction of C_EK_
+    Vec3 delta{Vec3::Zero()};  // the correction of C_EK_ (theta0)
     std::uint32_t iterations{0};
     bool converged{false};
   };

@@ -106,6 +106,10 @@ void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib
   m.gate_nis = s.gate_nis;
   m.theta_random_walk = s.theta_random_walk;
   m.pair_gate = s.pair_gate;
+  m.harmonics = s.harmonics > 0 ? static_cast<std::uint32_t>(s.harmonics) : 0u;
+  m.harmonic_period = s.harmonic_period_s;
+  m.harmonic_sigma = s.harmonic_sigma_rad;
+  m.theta_rate_sigma = s.theta_rate_sigma_rad_per_s;
   m.catalogue_count = s.catalogue_count;
   std::memset(m.scenario, 0, sizeof m.scenario);
   if (scenario != nullptr) std::strncpy(m.scenario, scenario, sizeof m.scenario - 1);
@@ -121,10 +125,12 @@ bool all_finite(const double* v, int n) {
 bool same_bits(const double* a, const double* b, std::size_t n) { return std::memcmp(a, b, n * sizeof(double)) == 0; }
 
 // The scalar doubles of a configuration, in IDL order.
-std::array<double, 15> scalars(const calib_msg_CalibrationConfig& m) {
-  return {m.focal_length, m.half_width_x, m.half_width_y,    m.epoch_jd_utc, m.tai_minus_utc,
-          m.ut1_minus_utc, m.xp,          m.yp,              m.gps_sigma,    m.catalogue_sigma,
-          m.image_sigma,   m.focal_rel_sigma, m.gate_nis,    m.theta_random_walk, m.pair_gate};
+constexpr std::size_t kConfigScalars = 18;
+std::array<double, kConfigScalars> scalars(const calib_msg_CalibrationConfig& m) {
+  return {m.focal_length,    m.half_width_x,    m.half_width_y,     m.epoch_jd_utc, m.tai_minus_utc,
+          m.ut1_minus_utc,   m.xp,              m.yp,               m.gps_sigma,    m.catalogue_sigma,
+          m.image_sigma,     m.focal_rel_sigma, m.gate_nis,         m.theta_random_walk, m.pair_gate,
+          m.harmonic_period, m.harmonic_sigma,  m.theta_rate_sigma};
 }
 
 // The field of m outside its physical range (kConfigLimits), or nullptr.
@@ -151,12 +157,19 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
                 {"focal_rel_sigma", m.focal_rel_sigma, l.focal_rel_sigma},
                 {"gate_nis", m.gate_nis, l.gate_nis},
                 {"theta_random_walk", m.theta_random_walk, l.theta_random_walk_rad2_per_s},
-                {"pair_gate", m.pair_gate, l.pair_gate}};
+                {"pair_gate", m.pair_gate, l.pair_gate},
+                {"harmonic_period", m.harmonic_period, l.harmonic_period_s},
+                {"harmonic_sigma", m.harmonic_sigma, l.harmonic_sigma_rad},
+                {"theta_rate_sigma", m.theta_rate_sigma, l.theta_rate_sigma_rad_per_s}};
   for (const auto& c : checks) {
     if (!c.r.contains(c.v)) return c.field;
   }
   // A field of view of at most 90 degrees across each axis.
   if (m.half_width_x > m.focal_length || m.half_width_y > m.focal_length) return "half_width over focal_length";
+  if (m.harmonics > static_cast<std::uint32_t>(kMaxMotionHarmonics)) return "harmonics";
+  // With motion states on (MotionModel::on) the period places every marker on the time model.
+  const bool motion = (m.harmonics > 0 && m.harmonic_sigma > 0.0) || m.theta_rate_sigma > 0.0;
+  if (motion && !(m.harmonic_period >= kMinHarmonicPeriodS)) return "harmonic_period";
   if (m.n_trackers < 1 || m.n_trackers > static_cast<std::uint32_t>(kMaxTrackers)) return "n_trackers";
   if (m.catalogue_count > static_cast<std::uint32_t>(calib_msg_MAX_CATALOGUE)) return "catalogue_count";
   return nullptr;
@@ -164,7 +177,7 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
 }  // namespace
 
 Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char** refused) {
-  const std::array<double, 15> v = scalars(m);
+  const std::array<double, kConfigScalars> v = scalars(m);
   if (!all_finite(v.data(), static_cast<int>(v.size())) || !all_finite(m.C_EK_model, 9) ||
       !all_finite(m.star_tracker_sigma, 3)) {
     if (refused != nullptr) *refused = "non-finite value";
@@ -194,14 +207,19 @@ Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char*
   s.gate_nis = m.gate_nis;
   s.theta_random_walk = m.theta_random_walk;
   s.pair_gate = m.pair_gate;
+  s.harmonics = static_cast<int>(m.harmonics);
+  s.harmonic_period_s = m.harmonic_period;
+  s.harmonic_sigma_rad = m.harmonic_sigma;
+  s.theta_rate_sigma_rad_per_s = m.theta_rate_sigma;
   s.catalogue_count = m.catalogue_count;
   out = s;
   return Status::kOk;
 }
 
 bool same_content(const calib_msg_CalibrationConfig& a, const calib_msg_CalibrationConfig& b) {
-  const std::array<double, 15> va = scalars(a), vb = scalars(b);
+  const std::array<double, kConfigScalars> va = scalars(a), vb = scalars(b);
   return a.run_id == b.run_id && a.n_trackers == b.n_trackers && a.catalogue_count == b.catalogue_count &&
+         a.harmonics == b.harmonics &&
          same_bits(va.data(), vb.data(), va.size()) && same_bits(a.C_EK_model, b.C_EK_model, 9) &&
          same_bits(a.star_tracker_sigma, b.star_tracker_sigma, 3) &&
          std::strncmp(a.scenario, b.scenario, sizeof a.scenario) == 0;
@@ -213,6 +231,8 @@ TaskConfig task_config(const RunSetup& s) {
   tuning.gate_nis = s.gate_nis;
   c.onboard = make_onboard_config(s.noise, s.camera, s.C_EK_model, tuning);
   c.onboard.theta_random_walk = Vec3::Constant(s.theta_random_walk);
+  c.onboard.motion = MotionModel{s.harmonic_period_s, 0.0, s.harmonics, s.harmonic_sigma_rad,
+                                 s.theta_rate_sigma_rad_per_s};
   c.eop = s.eop;
   c.num_trackers = s.n_trackers;
   c.pair_check.gate = s.pair_gate;

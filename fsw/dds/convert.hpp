@@ -43,6 +43,11 @@ struct RunSetup {
   double gate_nis{OnboardTuning{}.gate_nis};  // the onboard filter's innovation gate (0 = off)
   double theta_random_walk{0.0};         // rad^2/s per axis, the time update of a moving theta (0 = constant)
   double pair_gate{MarkerPairCheck{}.gate};   // the task's marker-pair angle check (0 = off)
+  // Motion states of the onboard filter (docs/tracking.md section 2, MotionModel); all zero = none.
+  int harmonics{0};                      // harmonics carried per axis, 0..kMaxMotionHarmonics
+  double harmonic_period_s{0.0};         // the orbital period
+  double harmonic_sigma_rad{0.0};        // prior sigma of each cosine and sine coefficient
+  double theta_rate_sigma_rad_per_s{0.0};  // prior sigma of a rate state
   std::uint32_t catalogue_count{0};      // entries of the run's MarkerCatalogue
 };
 
@@ -74,9 +79,15 @@ struct ConfigLimits {
   Range gate_nis{0.0, 1e4};                           // 0 = off; 27.6 is a false alarm in 10^6
   Range theta_random_walk_rad2_per_s{0.0, 1e-10};     // 0 = constant; 1e-10 is 124 arcsec/sqrt(hour)
   Range pair_gate{0.0, kMaxPairGate};                 // 0 = off; 23.9 is a false alarm in 10^6 pairs
+  Range harmonic_period_s{0.0, 1e6};                  // and at least kMinHarmonicPeriodS with motion states on
+  Range harmonic_sigma_rad{0.0, 1e-3};                // 0 = none; 1e-3 is 206 arcsec
+  Range theta_rate_sigma_rad_per_s{0.0, 1e-8};        // 0 = none; 1e-8 is 178 arcsec/day
   Range marker_radius_m{6.35e6, 6.39e6};              // |r_J| of a catalogue marker: on the Earth's surface
 };
 inline constexpr ConfigLimits kConfigLimits{};
+// The shortest harmonic period accepted with motion states on: a low orbit's
+// is ~5300 s; the phase of anything much shorter is lost between passes.
+inline constexpr double kMinHarmonicPeriodS = 600.0;
 
 // scenario may be null; it is truncated to the message's bound.
 void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib_msg_CalibrationConfig& m);

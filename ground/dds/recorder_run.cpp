@@ -315,6 +315,14 @@ void RunRecording::check_setup(std::vector<std::string>& refusals) const {
                        "; the data-set format has no random-walk tuning and calib-sim --replay sends 0: a replay "
                        "would not be this run");
   }
+  // Nor the motion states (docs/tracking.md section 2): a replay sends none.
+  if (cfg.harmonics != 0 || cfg.harmonic_period != 0.0 || cfg.harmonic_sigma != 0.0 || cfg.theta_rate_sigma != 0.0) {
+    refusals.push_back("calib_config: harmonics = " + std::to_string(cfg.harmonics) + ", harmonic_period = " +
+                       number(cfg.harmonic_period) + ", harmonic_sigma = " + number(cfg.harmonic_sigma) +
+                       ", theta_rate_sigma = " + number(cfg.theta_rate_sigma) +
+                       "; the data-set format has no motion states and calib-sim --replay sends none: a replay "
+                       "would not be this run");
+  }
   const double replay_pair_gate = dds::RunSetup{}.pair_gate;
   if (!same_bits(&cfg.pair_gate, &replay_pair_gate, 1)) {
     refusals.push_back("calib_config: pair_gate = " + number(cfg.pair_gate) +

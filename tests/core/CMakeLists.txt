@@ -10,6 +10,7 @@ add_executable(test_core
   test_counters.cpp
   test_boundaries.cpp
   test_time_model.cpp
+  test_motion_states.cpp
 )
 # calib_sim for the portable RNG (sim/random.hpp, header-only) the property tests draw from.
 target_link_libraries(test_core PRIVATE calib_core calib_sim GTest::gtest_main)

@@ -195,6 +195,10 @@ RunSetup distinct_setup() {
   s.gate_nis = 19.5;
   s.theta_random_walk = 2.5e-15;
   s.pair_gate = 17.25;
+  s.harmonics = 2;
+  s.harmonic_period_s = 5891.5;
+  s.harmonic_sigma_rad = 4.5e-5;
+  s.theta_rate_sigma_rad_per_s = 3.25e-10;
   s.catalogue_count = 77;
   return s;
 }
@@ -220,6 +224,10 @@ void expect_same_setup(const RunSetup& a, const RunSetup& b) {
   EXPECT_EQ(bits(a.gate_nis), bits(b.gate_nis));
   EXPECT_EQ(bits(a.theta_random_walk), bits(b.theta_random_walk));
   EXPECT_EQ(bits(a.pair_gate), bits(b.pair_gate));
+  EXPECT_EQ(a.harmonics, b.harmonics);
+  EXPECT_EQ(bits(a.harmonic_period_s), bits(b.harmonic_period_s));
+  EXPECT_EQ(bits(a.harmonic_sigma_rad), bits(b.harmonic_sigma_rad));
+  EXPECT_EQ(bits(a.theta_rate_sigma_rad_per_s), bits(b.theta_rate_sigma_rad_per_s));
   EXPECT_EQ(a.catalogue_count, b.catalogue_count);
 }
 
@@ -247,6 +255,10 @@ TEST(ConfigTable, EveryFieldCrossesTheWireToItsOwnField) {
   EXPECT_EQ(bits(m.gate_nis), bits(s.gate_nis));
   EXPECT_EQ(bits(m.theta_random_walk), bits(s.theta_random_walk));
   EXPECT_EQ(bits(m.pair_gate), bits(s.pair_gate));
+  EXPECT_EQ(m.harmonics, 2u);
+  EXPECT_EQ(bits(m.harmonic_period), bits(s.harmonic_period_s));
+  EXPECT_EQ(bits(m.harmonic_sigma), bits(s.harmonic_sigma_rad));
+  EXPECT_EQ(bits(m.theta_rate_sigma), bits(s.theta_rate_sigma_rad_per_s));
   EXPECT_EQ(m.catalogue_count, 77u);
   EXPECT_STREQ(m.scenario, "distinct");
 
@@ -263,7 +275,8 @@ TEST(ConfigTable, EveryNonFiniteFieldIsRefused) {
   double M::*const fields[] = {&M::focal_length, &M::half_width_x,  &M::half_width_y, &M::epoch_jd_utc,
                                &M::tai_minus_utc, &M::ut1_minus_utc, &M::xp,           &M::yp,
                                &M::gps_sigma,     &M::catalogue_sigma, &M::image_sigma, &M::focal_rel_sigma,
-                               &M::gate_nis,      &M::theta_random_walk, &M::pair_gate};
+                               &M::gate_nis,      &M::theta_random_walk, &M::pair_gate,
+                               &M::harmonic_period, &M::harmonic_sigma, &M::theta_rate_sigma};
   const auto nan = std::numeric_limits<double>::quiet_NaN();
   int k = 0;
   for (double M::*f : fields) {
@@ -320,6 +333,10 @@ std::vector<LimitRow> documented_limits() {
       {"gate_nis", [](M& m) -> double& { return m.gate_nis; }, 0.0, 1e4},
       {"theta_random_walk", [](M& m) -> double& { return m.theta_random_walk; }, 0.0, 1e-10},
       {"pair_gate", [](M& m) -> double& { return m.pair_gate; }, 0.0, 1e4},
+      // With motion states on (distinct_setup's): at least 600 s.
+      {"harmonic_period", [](M& m) -> double& { return m.harmonic_period; }, 600.0, 1e6},
+      {"harmonic_sigma", [](M& m) -> double& { return m.harmonic_sigma; }, 0.0, 1e-3},
+      {"theta_rate_sigma", [](M& m) -> double& { return m.theta_rate_sigma; }, 0.0, 1e-8},
   };
 }
 
@@ -367,6 +384,20 @@ TEST(ConfigTable, EveryFieldHasItsDocumentedPhysicalRange) {
     EXPECT_EQ(from_msg(m, out, &why), Status::kBadParameter);
     EXPECT_STREQ(why, "n_trackers");
   }
+  // Harmonics: 0..2 per axis.
+  m = good;
+  m.harmonics = 3;
+  EXPECT_EQ(from_msg(m, out, &why), Status::kBadParameter);
+  EXPECT_STREQ(why, "harmonics");
+  // Without motion states the period is not used: 0 is fine; with the rate alone it is needed.
+  m = good;
+  m.harmonic_sigma = 0.0;
+  m.theta_rate_sigma = 0.0;
+  m.harmonic_period = 0.0;
+  EXPECT_EQ(from_msg(m, out, &why), Status::kOk) << why;
+  m.theta_rate_sigma = 1e-10;
+  EXPECT_EQ(from_msg(m, out, &why), Status::kBadParameter);
+  EXPECT_STREQ(why, "harmonic_period");
 }
 
 TEST(ConfigTable, CatalogueMarkersMustBeOnTheEarthsSurface) {
@@ -409,6 +440,7 @@ TEST(ConfigTable, SameContentSeesEveryField) {
   differs("run_id", [](M& m) { ++m.run_id; });
   differs("n_trackers", [](M& m) { ++m.n_trackers; });
   differs("catalogue_count", [](M& m) { ++m.catalogue_count; });
+  differs("harmonics", [](M& m) { --m.harmonics; });
   differs("scenario", [](M& m) { m.scenario[0] = 'D'; });
 
   static calib_msg_MarkerCatalogue c{}, d{};
@@ -456,6 +488,13 @@ TEST(ConfigTable, TaskConfigTakesEveryTravellingField) {
   EXPECT_EQ(bits(c.onboard.gate_nis), bits(s.gate_nis));
   EXPECT_TRUE(c.onboard.theta_random_walk == Vec3::Constant(s.theta_random_walk));
   EXPECT_EQ(RunSetup{}.theta_random_walk, 0.0);  // the constant filter unless tuned
+  const MotionModel& mm = c.onboard.motion;
+  EXPECT_EQ(mm.harmonics, 2);
+  EXPECT_EQ(bits(mm.period_s), bits(s.harmonic_period_s));
+  EXPECT_EQ(bits(mm.harmonic_sigma_rad), bits(s.harmonic_sigma_rad));
+  EXPECT_EQ(bits(mm.rate_sigma_rad_per_s), bits(s.theta_rate_sigma_rad_per_s));
+  EXPECT_EQ(mm.t_ref_s, 0.0);  // the task's clock origin
+  EXPECT_FALSE(task_config(RunSetup{}).onboard.motion.on());  // no motion states unless tuned
   // The flight default gate, when the sim sends it: a false alarm in 10^6 per marker.
   EXPECT_NEAR(RunSetup{}.gate_nis, 27.631021115928547, 1e-12);
   EXPECT_NEAR(std::exp(-RunSetup{}.gate_nis / 2.0), kFlightGateFalseAlarm, 1e-18);

@@ -307,6 +307,18 @@ TEST_F(Recording, AConfigTheFormatOrTheTaskCannotTakeIsRefused) {
   pair.config.pair_gate = 0.0;
   EXPECT_TRUE(mentions(refusals(pair), "pair_gate = 0;")) << joined(refusals(pair));
 
+  Published motion = publish(table3(), kRun);
+  motion.config.harmonics = 2;
+  motion.config.harmonic_period = 5880.0;
+  motion.config.harmonic_sigma = 0x1p-14;  // printed exactly by %.17g
+  EXPECT_TRUE(mentions(refusals(motion), "calib_config: harmonics = 2, harmonic_period = 5880, harmonic_sigma = "
+                                         "6.103515625e-05, "
+                                         "theta_rate_sigma = 0; the data-set format has no motion states"))
+      << joined(refusals(motion));
+  Published rate = publish(table3(), kRun);
+  rate.config.theta_rate_sigma = 0x1p-34;
+  EXPECT_TRUE(mentions(refusals(rate), "theta_rate_sigma = 5.8207660913467407e-11;")) << joined(refusals(rate));
+
   Published count = publish(table3(), kRun);
   ++count.config.catalogue_count;
   EXPECT_TRUE(mentions(refusals(count), "calib_catalogue: " + std::to_string(table3().v.catalogue.size()) +

@@ -92,14 +92,15 @@ TEST(WarmRestart, ImageSizeDependsOnlyOnTheCapacities) {
 
 // Restarts at every 7th tick of the run, each time into a task that was
 // running another variant: the final state image equals the uninterrupted run's.
-TEST(WarmRestart, EveryTickOfATable3RunResumesBitIdentical) {
-  const Table3Run& r = table3();
-  const auto reference = uninterrupted_run(r);
+void expect_every_7th_tick_resumes(const Table3Run& r, const TaskConfig& config) {
+  auto reference = started_task(r.v, config);
+  sim::PlaybackCursor reference_cursor;
+  play(*reference, r.v, r.ticks, 0, r.ticks.size(), reference_cursor);
   const std::vector<std::uint8_t> final_image = image_of(*reference);
   ASSERT_GT(reference->estimate().accepted, 50u);  // Table 3: 72 markers
 
   // One pass that snapshots the state after every tick, then restores each snapshot.
-  auto live = started_task(r.v, r.config);
+  auto live = started_task(r.v, config);
   sim::PlaybackCursor live_cursor;
   auto dirty = started_task(r.other, r.config);
   sim::PlaybackCursor dirty_cursor;
@@ -121,6 +122,20 @@ TEST(WarmRestart, EveryTickOfATable3RunResumesBitIdentical) {
     ++checked;
   }
   EXPECT_GT(checked, 10);
+}
+
+TEST(WarmRestart, EveryTickOfATable3RunResumesBitIdentical) { expect_every_7th_tick_resumes(table3(), table3().config); }
+
+// The same with the motion states and the random walk on (docs/tracking.md
+// section 2): their tuning and the 73-state observer are in the image, and
+// the dirty task runs without them, so a field the image forgot would show.
+TEST(WarmRestart, WithMotionStatesEveryTickResumesBitIdentical) {
+  TaskConfig config = table3().config;
+  config.onboard.motion = MotionModel{5880.0, 0.0, 2, 10.0 * kRadPerArcsec, 10.0 * kRadPerArcsec / 86400.0};
+  config.onboard.theta_random_walk = Vec3::Constant(1e-16);
+  expect_every_7th_tick_resumes(table3(), config);
+  auto task = started_task(table3().v, config);
+  EXPECT_EQ(task->calibrator().observer().used(), kOnboardStates);
 }
 
 // A cut in the middle of an image's centroids: half of a tick's samples
