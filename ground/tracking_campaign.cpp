@@ -80,8 +80,8 @@ void harmonic_methods(const TrackingCampaignOptions& opt, const OnboardConfig& b
         const double r = q * kRadPerArcsec;
         c.theta_random_walk = Vec3::Constant(r * r / 3600.0);
         std::string name = "h=" + number(s);
-        if (q > 0.0) name += ",rw=" + number(q);
-        if (rate > 0.0) name += ",rate=" + number(rate);
+        if (q > 0.0) name += "+rw=" + number(q);
+        if (rate > 0.0) name += "+rate=" + number(rate);
         m.push_back({name, c});
       }
     }

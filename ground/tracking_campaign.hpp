@@ -5,7 +5,7 @@
 //   constant     the flight filter as today (theta constant)
 //   W=w          the same with the paper's fuzzy inflation W = (w, w, w)
 //   rw=s         the flight filter with the random-walk time update, s arcsec/sqrt(h)
-//   h=s[,rw=q][,rate=r]  the flight filter with the harmonic states (two harmonics
+//   h=s[+rw=q][+rate=r]  the flight filter with the harmonic states (two harmonics
 //                at the orbital period, prior sigma s arcsec), optionally a random
 //                walk q arcsec/sqrt(h) and rate states of prior sigma r arcsec/day
 //   smoother     the ground KF + RTS smoother at the true model (the floor)

@@ -8,7 +8,7 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 "$ground" campaign --scenario "$src/sim/scenarios/campaign_smoke.toml" --runs 1 --rw 0.2 20 --harmonic 10 --harmonic-rw 0 0.2 \
   --harmonic-rate 0 20 --out "$out" > "$out/stdout.txt"
-for row in smoother fit constant "W=0.001" "W=0.01" "rw=0.2" "rw=20" "h=10 " "h=10,rw=0.2 " "h=10,rate=20 " "h=10,rw=0.2,rate=20 " \
+for row in smoother fit constant "W=0.001" "W=0.01" "rw=0.2" "rw=20" "h=10 " "h=10+rw=0.2 " "h=10+rate=20 " "h=10+rw=0.2+rate=20 " \
   "c2 cos 1"; do
   grep -q "^ *$row" "$out/stdout.txt" || { echo "missing row $row"; cat "$out/stdout.txt"; exit 1; }
 done
@@ -16,8 +16,8 @@ for f in campaign.txt track.csv track.png; do
   test -s "$out/$f" || { echo "missing $f"; exit 1; }
 done
 # The harmonic filter is in the track (and so in the plot).
-grep -q "^h=10,rw=0.2,rate=20," "$out/track.csv" || { echo "no harmonic track"; exit 1; }
-grep -q "h=10,rw=0.2,rate=20 +-3 sigma" "$out/track.png.gp" || { echo "harmonic filter not plotted"; exit 1; }
+grep -q "^h=10+rw=0.2+rate=20," "$out/track.csv" || { echo "no harmonic track"; exit 1; }
+grep -q "h=10+rw=0.2+rate=20 +-3 sigma" "$out/track.png.gp" || { echo "harmonic filter not plotted"; exit 1; }
 # A harmonic prior must be positive.
 if "$ground" campaign --scenario "$src/sim/scenarios/campaign_smoke.toml" --runs 1 --harmonic 0 2> "$out/err.txt"; then
   echo "zero harmonic prior accepted"; exit 1
