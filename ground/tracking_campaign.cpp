@@ -166,6 +166,7 @@ TrackingCampaignResult run_tracking_campaign(const sim::ScenarioConfig& cfg, con
     const std::vector<Method> methods = onboard_methods(cfg, opt, v);
     std::vector<std::string> names{"smoother", "fit"};
     for (const Method& m : methods) names.push_back(m.name);
+    if (opt.causal_floor) names.push_back("kf causal");
     if (r.methods.empty()) {
       for (const std::string& n : names) r.methods.push_back(TrackingMethodResult{n, {}, {}});
     }
@@ -175,6 +176,7 @@ TrackingCampaignResult run_tracking_campaign(const sim::ScenarioConfig& cfg, con
     tracks.push_back(smooth.smoothed);
     tracks.push_back(fit.smoothed);
     for (const Method& m : methods) tracks.push_back(onboard_track(v, m.onboard, model.noise));
+    if (opt.causal_floor) tracks.push_back(smooth.filtered);
     for (std::size_t i = 0; i < tracks.size(); ++i) score(v, tracks[i], t_mid, r.methods[i]);
     if (k == 0) {
       r.images_per_run = static_cast<int>(d.images.size());
@@ -250,6 +252,9 @@ TrackingCampaignCommand::TrackingCampaignCommand(CLI::App& app) {
                    "Rate states for each --harmonic filter: prior sigma, arcsec/day (0 = no rate state)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  sub_->add_flag("--kf", opt_.causal_floor,
+                 "Also print the smoother's forward pass (the Kalman filter at the true model, the best causal "
+                 "estimate) as the last row 'kf causal'");
   sub_->add_option("--out", out_,
                    "Output folder: campaign.txt, and of run 0 track.csv, track.png (first 0.25 day), track_all.png "
                    "(default: none)");

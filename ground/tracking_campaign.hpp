@@ -10,6 +10,8 @@
 //                walk q arcsec/sqrt(h) and rate states of prior sigma r arcsec/day
 //   smoother     the ground KF + RTS smoother at the true model (the floor)
 //   fit          the ground batch fit of the time model (the smoother with q = 0)
+//   kf causal    (--kf) the smoother's forward pass, the Kalman filter at the true
+//                model: the best a causal filter can do, printed last
 // Per method and axis: the RMS of rot_log(C_true(t) C_hat(t)^T) over every
 // image of every run, the mean NEES (3 dof: 3 when consistent), the ratio to
 // the smoother's RMS; the same over the second half of the campaign only,
@@ -35,6 +37,7 @@ struct TrackingCampaignOptions {
   std::vector<double> harmonic_sigma_arcsec{};       // harmonic-state filters tried (prior sigma); empty = none
   std::vector<double> harmonic_rw_arcsec_per_sqrt_hour{0.0};  // each combined with these random walks
   std::vector<double> harmonic_rate_sigma_arcsec_per_day{0.0};  // and these rate priors (0 = no rate state)
+  bool causal_floor{false};                          // add the row of the smoother's forward pass
 };
 
 struct TrackingStats {

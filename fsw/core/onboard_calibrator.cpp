@@ -26,19 +26,19 @@ Status check_observation(const MarkerObservation& obs, const CameraModel& camera
   return Status::kOk;
 }
 
-// The slot that holds marker_id's catalogue error, -1 if none (last_use 0 = free).
-int find_slot(const Slots& marker, const Slots& last_use, std::uint32_t marker_id) {
+// The slot of the first n that holds marker_id's catalogue error, -1 if none (last_use 0 = free).
+int find_slot(const Slots& marker, const Slots& last_use, int n, std::uint32_t marker_id) {
   int slot = -1;
-  for (int k = 0; k < kMaxMarkerSlots; ++k) {
+  for (int k = 0; k < n; ++k) {
     if (last_use[k] != 0 && marker[k] == marker_id) slot = k;
   }
   return slot;
 }
 
-// A free slot, else the least recently used one.
-int least_recently_used(const Slots& last_use) {
+// A free slot of the first n, else the least recently used one.
+int least_recently_used(const Slots& last_use, int n) {
   int slot = 0;
-  for (int k = 1; k < kMaxMarkerSlots; ++k) {
+  for (int k = 1; k < n; ++k) {
     if (last_use[k] < last_use[slot]) slot = k;
   }
   return slot;
@@ -181,7 +181,7 @@ Status OnboardCalibrator::init(const OnboardConfig& config) {
     r = observer_.add_block<1>(kFocalIndex, Eigen::Matrix<double, 1, 1>::Constant(var));
   }
   if (r == Status::kOk && config.motion.on()) {
-    // Last in the layout: from here on every state is in use (docs/tracking.md section 2).
+    // Last in the layout, in the place of the last marker slots: every state is in use (docs/tracking.md section 2).
     const MotionStates var = config.motion.prior_variance();
     r = observer_.add_block<kMotionStates>(kMotionIndex, Eigen::Matrix<double, kMotionStates, kMotionStates>(var.asDiagonal()));
   }
@@ -273,10 +273,10 @@ Status OnboardCalibrator::renew_nuisances(const MarkerObservation& obs, Draft& d
 }
 
 Status OnboardCalibrator::take_marker_slot(std::uint32_t marker_id, Draft& d) const {
-  d.slot = find_slot(d.slot_marker, d.slot_last_use, marker_id);
+  d.slot = find_slot(d.slot_marker, d.slot_last_use, marker_slots(), marker_id);
   if (d.slot < 0) {
     // A marker not in view so far: a fresh catalogue error in a free or the least recently used slot.
-    const int k = least_recently_used(d.slot_last_use);
+    const int k = least_recently_used(d.slot_last_use, marker_slots());
     const double sigma = config_.nuisance.catalogue_sigma_m;
     const Status s = d.prior.renew_block<3>(kMarkerIndex + 3 * k, Vec3::Constant(sigma * sigma));
     if (s != Status::kOk) return s;

@@ -36,20 +36,24 @@ namespace calib {
 
 // Catalogue-error slots: markers whose catalogue error is tracked at once.
 inline constexpr int kMaxMarkerSlots = 16;
-// State layout: tracker(3), GPS(3), theta(3), focal scale(1), markers(3 each),
-// motion(15: rate, cos 1, sin 1, cos 2, sin 2 of the time model, 3 axes each).
-// The per-image states lead so that renewing them at each image is O(N). The
-// motion states come last: with them off they stay past the states in use and
-// cost nothing (docs/tracking.md section 2).
+// State layout: tracker(3), GPS(3), theta(3), focal scale(1), markers(3 each).
+// The per-image states lead so that renewing them at each image is O(N).
+// With the motion states on (docs/tracking.md section 2: rate, cos 1, sin 1,
+// cos 2, sin 2 of the time model, 3 axes each) they take the last
+// kMotionStates indices, the place of the last five marker slots: the
+// capacity (and so the cost and the layout with them off) stays that of the
+// constant filter, and 11 slots remain for the markers in view.
 inline constexpr int kTrackerIndex = 0;
 inline constexpr int kGpsIndex = 3;
 inline constexpr int kThetaIndex = 6;
 inline constexpr int kFocalIndex = 9;
 inline constexpr int kMarkerIndex = 10;
-inline constexpr int kMotionIndex = kMarkerIndex + 3 * kMaxMarkerSlots;
+inline constexpr int kOnboardStates = kMarkerIndex + 3 * kMaxMarkerSlots;
 inline constexpr int kMotionTerms = kTimeModelTerms - 1;  // the time model's terms after the constant
 inline constexpr int kMotionStates = 3 * kMotionTerms;
-inline constexpr int kOnboardStates = kMotionIndex + kMotionStates;
+inline constexpr int kMotionIndex = kOnboardStates - kMotionStates;
+inline constexpr int kMarkerSlotsWithMotion = (kMotionIndex - kMarkerIndex) / 3;
+static_assert((kMotionIndex - kMarkerIndex) % 3 == 0, "the motion states replace whole marker slots");
 inline constexpr int kMaxMotionHarmonics = 2;
 
 using MotionStates = Eigen::Matrix<double, kMotionStates, 1>;
@@ -226,6 +230,7 @@ class OnboardCalibrator {
   Status time_update(const MarkerObservation& obs, Observer& prior) const;
   Status renew_nuisances(const MarkerObservation& obs, Draft& d) const;
   Status take_marker_slot(std::uint32_t marker_id, Draft& d) const;
+  [[nodiscard]] int marker_slots() const { return config_.motion.on() ? kMarkerSlotsWithMotion : kMaxMarkerSlots; }
   Status iterate(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, Observer& trial,
                  Passes& out) const;
   Status pass(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, const Vec3& delta, bool first,

@@ -54,7 +54,8 @@ BENCHMARK(BM_OnboardUpdate)->Arg(1)->Arg(6);
 // full each update first recycles the least recently used one (a block in the
 // middle of the state marginalised): the worst case. Each update is timed
 // alone, for the median and the tails.
-void BM_OnboardUpdateFlight(benchmark::State& state) {
+// motion: the 15 motion states on (docs/tracking.md section 2), every state in use.
+void onboard_update(benchmark::State& state, bool motion) {
   using Clock = std::chrono::steady_clock;
   const int markers = static_cast<int>(state.range(0));
   const bool new_ids = state.range(1) == 1;
@@ -74,7 +75,8 @@ void BM_OnboardUpdateFlight(benchmark::State& state) {
   noise.catalogue_sigma_m = 1.0 / std::sqrt(3.0);
   noise.image_sigma_m = 9e-6 / std::sqrt(3.0);
   noise.focal_rel_sigma = 0.0025;
-  const OnboardConfig c = make_onboard_config(noise, s.camera, Mat3::Identity());
+  OnboardConfig c = make_onboard_config(noise, s.camera, Mat3::Identity());
+  if (motion) c.motion = MotionModel{5880.0, 0.0, 2, 10.0 * kRadPerArcsec, 10.0 * kRadPerArcsec / 86400.0};
   OnboardCalibrator cal;
   cal.init(c);
   for (const MarkerObservation& o : obs) cal.update(o);
@@ -86,6 +88,7 @@ void BM_OnboardUpdateFlight(benchmark::State& state) {
     MarkerObservation o = obs[k % obs.size()];
     o.image_id += 100 * round;
     if (new_ids) o.marker_id += 100 * round;
+    o.t_s = 1.0 * static_cast<double>(k);
     const auto t0 = Clock::now();
     benchmark::DoNotOptimize(cal.update(o));
     const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -98,9 +101,13 @@ void BM_OnboardUpdateFlight(benchmark::State& state) {
   state.counters["recycled"] = cal.counters().marker_slots_recycled;
   state.counters["iterations_last"] = cal.counters().last_iterations;
 }
+void BM_OnboardUpdateFlight(benchmark::State& state) { onboard_update(state, false); }
 BENCHMARK(BM_OnboardUpdateFlight)
     ->Args({2, 0})->Args({4, 0})->Args({8, 0})->Args({16, 0})->Args({16, 1})
     ->UseManualTime();
+// The same with the motion states on: all 58 states in use from the start (11 marker slots).
+void BM_OnboardUpdateMotion(benchmark::State& state) { onboard_update(state, true); }
+BENCHMARK(BM_OnboardUpdateMotion)->Args({2, 0})->Args({16, 1})->UseManualTime();
 
 void BM_ObserverScalarStep(benchmark::State& state) {
   FuzzyObserver obs;

@@ -254,3 +254,23 @@ TEST(MotionStates, BadMotionTuningIsRefused) {
   EXPECT_EQ(cal.update(o), Status::kNonFinite);
   EXPECT_EQ(cal.counters().accepted, 0u);
 }
+
+TEST(MotionStates, TakeTheLastFiveMarkerSlots) {
+  // The capacity stays 58: with motion states on, 11 catalogue slots remain,
+  // so a twelfth marker in view recycles one; without them the 16 do.
+  const MovingPasses mp = moving_passes();
+  for (const bool motion : {false, true}) {
+    OnboardConfig c = moving_config(mp, motion ? two_harmonics_and_rate() : MotionModel{});
+    c.nuisance.catalogue_sigma_m = 0.5;
+    OnboardCalibrator cal;
+    ASSERT_EQ(cal.init(c), Status::kOk);
+    for (int k = 0; k < 12; ++k) {
+      MarkerObservation o = mp.observe(0, k, k % 2);
+      o.marker_id = static_cast<std::uint32_t>(1000 + k);
+      ASSERT_EQ(cal.update(o), Status::kOk) << k;
+    }
+    EXPECT_EQ(cal.counters().marker_slots_recycled, motion ? 1u : 0u) << "motion " << motion;
+    EXPECT_EQ(cal.observer().used(), motion ? kOnboardStates : kMarkerIndex + 3 * 12);
+  }
+  static_assert(kOnboardStates == 58 && kMotionIndex == 43 && kMarkerSlotsWithMotion == 11);
+}
