@@ -127,7 +127,7 @@ void expect_every_7th_tick_resumes(const Table3Run& r, const TaskConfig& config)
 TEST(WarmRestart, EveryTickOfATable3RunResumesBitIdentical) { expect_every_7th_tick_resumes(table3(), table3().config); }
 
 // The same with the motion states and the random walk on (docs/tracking.md
-// section 2): their tuning and the 73-state observer are in the image, and
+// section 2): their tuning and the observer with every state in use are in the image, and
 // the dirty task runs without them, so a field the image forgot would show.
 TEST(WarmRestart, WithMotionStatesEveryTickResumesBitIdentical) {
   TaskConfig config = table3().config;
