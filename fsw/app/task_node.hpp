@@ -61,7 +61,7 @@ struct CrashPoint {
 
 // The format of the checkpoint payload: the node's part (NodeResume) then the
 // task's image. Bump it whenever either layout changes.
-inline constexpr std::uint32_t kCheckpointFormat = 5;  // 2: the GPS plausibility anchor; 3: the observer's states in use, the held precession-nutation; 4: the random-walk tuning and the calibrator's clock (docs/tracking.md); 5: the marker-pair check (its config, the inconsistent_pair counters)
+inline constexpr std::uint32_t kCheckpointFormat = 6;  // 2: the GPS plausibility anchor; 3: the observer's states in use, the held precession-nutation; 4: the random-walk tuning and the calibrator's clock (docs/tracking.md); 5: the marker-pair check (its config, the inconsistent_pair counters); 6: the recovery (its config, log, counters; docs/reliability.md)
 
 struct TaskNodeOptions {
   dds_domainid_t domain{0};

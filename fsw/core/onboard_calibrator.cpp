@@ -177,29 +177,70 @@ Status OnboardCalibrator::reject(Status s) {
 
 Vec3 OnboardCalibrator::theta_hat() const { return rot_log(C_EK_ * config_.C_EK_model.transpose()); }
 
-Status OnboardCalibrator::update(const MarkerObservation& obs) {
-  if (!initialised_) return reject(Status::kNotInitialised);
+Status OnboardCalibrator::update(const MarkerObservation& obs) { return apply(obs, true); }
+
+// The copies one update works on (the scratch members, so that no 27 kB
+// observer is constructed per update): the observer with the time update and
+// this observation's nuisance blocks renewed, and the slot bookkeeping.
+Status OnboardCalibrator::prepare(const MarkerObservation& obs, Vec3& e_K, Draft& d) const {
+  const Status s = check_observation(obs, config_.camera, e_K);
+  if (s != Status::kOk) return s;
+  d.prior = observer_;
+  d.slot_marker = slot_marker_;
+  d.slot_last_use = slot_last_use_;
+  d.use_clock = use_clock_;
+  d.slot = -1;
+  d.recycled = false;
+  const Status t = time_update(obs, d.prior);
+  if (t != Status::kOk) return t;
+  return renew_nuisances(obs, d);
+}
+
+// live: a call of update() (gated, counted); else a step of rebuild() (neither).
+Status OnboardCalibrator::apply(const MarkerObservation& obs, bool live) {
+  if (!initialised_) return live ? reject(Status::kNotInitialised) : Status::kNotInitialised;
   Vec3 e_K;
-  Status s = check_observation(obs, config_.camera, e_K);
-  if (s != Status::kOk) return reject(s);
-  // Everything below works on copies (the scratch members, so that no 27 kB
-  // observer is constructed per update); the calibrator changes only on success.
   Draft& draft = scratch_draft_;
-  draft.prior = observer_;
-  draft.slot_marker = slot_marker_;
-  draft.slot_last_use = slot_last_use_;
-  draft.use_clock = use_clock_;
-  draft.slot = -1;
-  draft.recycled = false;
-  s = time_update(obs, draft.prior);
-  if (s != Status::kOk) return reject(s);
-  s = renew_nuisances(obs, draft);
-  if (s != Status::kOk) return reject(s);
+  Status s = prepare(obs, e_K, draft);
+  draft.gate = live;
   Passes passes;
-  s = iterate(obs, e_K, draft, scratch_trial_, passes);
-  if (s != Status::kOk) return reject(s);
-  commit(obs, draft, scratch_trial_, passes);
+  if (s == Status::kOk) s = iterate(obs, e_K, draft, scratch_trial_, passes);
+  if (s != Status::kOk) return live ? reject(s) : s;
+  commit(obs, draft, scratch_trial_, passes, live);
   return Status::kOk;
+}
+
+Status OnboardCalibrator::rebuild(const MarkerObservation* const* obs, int n) {
+  if (!initialised_) return Status::kNotInitialised;
+  if (n < 0 || (obs == nullptr && n > 0)) return Status::kBadParameter;
+  const OnboardCounters kept = counters_;
+  const Status s = init(config_);  // the state before the first update (config_ was validated by init)
+  counters_ = kept;
+  if (s != Status::kOk) return s;
+  for (int i = 0; i < n; ++i) {
+    const Status a = apply(*obs[i], false);
+    if (a != Status::kOk) return a;
+  }
+  ++counters_.rebuilds;
+  return Status::kOk;
+}
+
+Status OnboardCalibrator::innovation_nis(const MarkerObservation& obs, double& nis) {
+  if (!initialised_) return Status::kNotInitialised;
+  Vec3 e_K;
+  Draft& d = scratch_draft_;
+  const Status s = prepare(obs, e_K, d);
+  if (s != Status::kOk) return s;
+  // As the gate does it: the first pass's tangent rows, linearised at C_EK_.
+  const Result<KnownMarkerRows> rows = known_marker_rows(obs.C_JE, C_EK_, e_K, obs.R_J, obs.r_J);
+  if (!rows.ok()) return rows.status;
+  const Linearisation l{obs,  e_K, C_EK_, rows.value, rows.value.z, config_.camera.focal_length_m,
+                        config_.nuisance.any(), d.slot};
+  StateRows<2> tangent;
+  const Status t = state_rows<2>(tangent_basis(rows.value.e_model_J.normalized()), l, tangent);
+  if (t != Status::kOk) return t;
+  nis = normalised_innovation(d.prior, tangent, config_.observer.alpha);
+  return std::isfinite(nis) ? Status::kOk : Status::kNonFinite;
 }
 
 Status OnboardCalibrator::time_update(const MarkerObservation& obs, Observer& prior) const {
@@ -275,7 +316,7 @@ Status OnboardCalibrator::pass(const MarkerObservation& obs, const Vec3& e_K, co
   StateRows<2> tangent;
   Status s = state_rows<2>(tangent_basis(rows.value.e_model_J.normalized()), l, tangent);
   if (s != Status::kOk) return s;
-  if (first && config_.gate_nis > 0.0 &&
+  if (first && d.gate && config_.gate_nis > 0.0 &&
       !(normalised_innovation(d.prior, tangent, config_.observer.alpha) <= config_.gate_nis)) {
     return Status::kInnovationGate;
   }
@@ -290,7 +331,8 @@ Status OnboardCalibrator::pass(const MarkerObservation& obs, const Vec3& e_K, co
   return process_rows<3>(three, config_.observer, trial);
 }
 
-void OnboardCalibrator::commit(const MarkerObservation& obs, const Draft& d, Observer& trial, const Passes& p) {
+void OnboardCalibrator::commit(const MarkerObservation& obs, const Draft& d, Observer& trial, const Passes& p,
+                               bool live) {
   C_EK_ = orthonormalize(rot_exp(p.delta) * C_EK_);
   // The correction is applied: the error state of theta is zero again.
   VecS x = trial.state();
@@ -304,6 +346,7 @@ void OnboardCalibrator::commit(const MarkerObservation& obs, const Draft& d, Obs
   slot_marker_ = d.slot_marker;
   slot_last_use_ = d.slot_last_use;
   use_clock_ = d.use_clock;
+  if (!live) return;
   ++counters_.accepted;
   if (d.recycled) ++counters_.marker_slots_recycled;
   counters_.last_iterations = p.iterations;

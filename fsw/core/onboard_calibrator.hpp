@@ -84,14 +84,20 @@ struct OnboardConfig {
 
 // One marker seen in one image, with the sensor data interpolated to its exposure.
 struct MarkerObservation {
-  Mat3 C_JE;      // star tracker attitude in the Earth-fixed frame at the exposure
-  Vec3 R_J;       // spacecraft position (GPS), m
-  Vec3 r_J;       // catalogue position of the marker, m
-  double x_m;     // focal-plane centroid
-  double y_m;
+  Mat3 C_JE{Mat3::Identity()};  // star tracker attitude in the Earth-fixed frame at the exposure
+  Vec3 R_J{Vec3::Zero()};       // spacecraft position (GPS), m
+  Vec3 r_J{Vec3::Zero()};       // catalogue position of the marker, m
+  double x_m{0.0};              // focal-plane centroid
+  double y_m{0.0};
   std::uint32_t image_id{0};   // a new id renews the per-image nuisances
   std::uint32_t marker_id{0};  // keys the marker's catalogue-error slot
   double t_s{0.0};             // exposure time, s: drives the time update of a moving theta
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp): the
+  // task's recovery log holds observations.
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.C_JE, s.R_J, s.r_J, s.x_m, s.y_m, s.image_id, s.marker_id, s.t_s);
+  }
 };
 
 struct OnboardCounters {
@@ -101,10 +107,12 @@ struct OnboardCounters {
   std::uint32_t last_iterations{0};         // iterations used by the last accepted update
   std::uint32_t unconverged{0};             // accepted updates that hit max_iterations
   std::uint32_t marker_slots_recycled{0};   // catalogue-error slots taken from another marker
+  std::uint32_t rebuilds{0};                // rebuild() calls that succeeded (the task's recovery)
   // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
-    io(s.accepted, s.rejected_total, s.rejected, s.last_iterations, s.unconverged, s.marker_slots_recycled);
+    io(s.accepted, s.rejected_total, s.rejected, s.last_iterations, s.unconverged, s.marker_slots_recycled,
+       s.rebuilds);
   }
 };
 
@@ -118,6 +126,20 @@ class OnboardCalibrator {
   // Processes one marker observation. On any error the estimate, P and the
   // observer are unchanged and the rejection is counted.
   Status update(const MarkerObservation& obs);
+
+  // The task's recovery (fsw/task/README.md "Recovery from a run of gated
+  // markers"). rebuild: back to the state init() gave, then every obs[i]
+  // applied in order as update() would, but without the innovation gate and
+  // without counting them (the counters count the live calls of update(); only
+  // `rebuilds` grows). The same observations in the same order give the same
+  // state bit for bit: update() is deterministic, and a refused update changes
+  // nothing. On an error the calibrator is left at the prefix that succeeded
+  // (the task then rebuilds again from a set that did succeed before).
+  Status rebuild(const MarkerObservation* const* obs, int n);
+  // The normalised innovation squared (2 dof) of obs against the current
+  // estimate, exactly the quantity the innovation gate compares with gate_nis;
+  // nothing changes.
+  Status innovation_nis(const MarkerObservation& obs, double& nis);
 
   [[nodiscard]] Vec3 theta_hat() const;          // rot_log(C_EK C*_EK^T), rad
   [[nodiscard]] const Mat3& C_EK() const { return C_EK_; }
@@ -142,6 +164,7 @@ class OnboardCalibrator {
     std::uint32_t use_clock{0};
     int slot{-1};           // the marker's catalogue-error slot, -1 = none
     bool recycled{false};   // the slot was taken from another marker
+    bool gate{true};        // apply the innovation gate (off in a rebuild)
   };
   // Outcome of the iterated update of one marker.
   struct Passes {
@@ -151,6 +174,8 @@ class OnboardCalibrator {
   };
 
   Status reject(Status s);
+  Status prepare(const MarkerObservation& obs, Vec3& e_K, Draft& d) const;
+  Status apply(const MarkerObservation& obs, bool live);
   Status time_update(const MarkerObservation& obs, Observer& prior) const;
   Status renew_nuisances(const MarkerObservation& obs, Draft& d) const;
   Status take_marker_slot(std::uint32_t marker_id, Draft& d) const;
@@ -158,7 +183,7 @@ class OnboardCalibrator {
                  Passes& out) const;
   Status pass(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, const Vec3& delta, bool first,
               Observer& trial) const;
-  void commit(const MarkerObservation& obs, const Draft& d, Observer& trial, const Passes& p);
+  void commit(const MarkerObservation& obs, const Draft& d, Observer& trial, const Passes& p, bool live);
 
   OnboardConfig config_{};
   Mat3 C_EK_{Mat3::Identity()};

@@ -346,6 +346,11 @@ void to_msg(const TaskHealth& h, const LinkHealth& link, calib_msg_TaskHealth& m
   m.resumed_at_tick = link.resumed_at_tick;
   m.checkpoint_writes = link.checkpoint_writes;
   m.checkpoint_write_errors = link.checkpoint_write_errors;
+  m.gated_runs = h.gated_runs;
+  m.recoveries = h.recoveries;
+  m.recovery_readmitted = h.recovery_readmitted;
+  m.recovery_log_overflow = h.recovery_log_overflow;
+  m.recovery_abandoned = h.recovery_abandoned;
 }
 
 }  // namespace calib::dds

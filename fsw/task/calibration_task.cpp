@@ -39,7 +39,8 @@ Status TaskConfig::validate() const {
   if (ps != Status::kOk) return ps;
   if (num_trackers < 1 || num_trackers > kMaxTrackers || max_wait_s < 0.0 || !(max_lead_s > 0.0) ||
       gps_max_jump_m < 0.0 || precession_nutation_hold_s < 0.0 || precession_nutation_hold_s > 3600.0 ||
-      pair_check.gate < 0.0 || pair_check.gate > kMaxPairGate) {
+      pair_check.gate < 0.0 || pair_check.gate > kMaxPairGate || recovery.gated_markers < 0 ||
+      recovery.gated_markers > kMaxGatedMarkers) {
     return Status::kBadParameter;
   }
   return interpolation.validate();
@@ -77,6 +78,17 @@ void CalibrationTask::forget_state() {
   n_catalogue_ = 0;
   estimate_ = CalibrationEstimate{};
   health_ = TaskHealth{};
+  clear_recovery_log();
+}
+
+void CalibrationTask::clear_recovery_log() {
+  // In place (the log is 23 kB); the whole array, so that the state image
+  // after init() does not depend on an earlier run.
+  recovery_.entries.fill(RecoveryEntry{});
+  recovery_.n = 0;
+  recovery_.n_applied = 0;
+  recovery_.updates = 0;
+  recovery_.overflowed = false;
 }
 
 Status CalibrationTask::init(const TaskConfig& config) {
@@ -101,6 +113,7 @@ Status CalibrationTask::init(const TaskConfig& config) {
   have_tick_ = false;
   have_next_tick_ = false;
   new_estimate_ = false;
+  clear_recovery_log();
 
   estimate_ = CalibrationEstimate{};
   estimate_.theta_hat = calibrator_.theta_hat();
@@ -393,12 +406,153 @@ bool CalibrationTask::apply_image(int first) {
     if (s == Status::kOk) {
       ++health_.centroids_applied;
       mark_resolved(m);
+      log_update(group_.obs[k], false);
     } else {
       ++health_.core_rejected[static_cast<int>(s)];
       reject_pending(TaskRejectReason::kCoreRejected, m);
+      if (s == Status::kInnovationGate) log_update(group_.obs[k], true);
     }
   }
   return called;
+}
+
+void CalibrationTask::log_update(const MarkerObservation& obs, bool gated) {
+  RecoveryLog& log = recovery_;
+  if (config_.recovery.gated_markers == 0) return;
+  if (!gated && (log.overflowed || log.n_applied >= kRecoveryLogCapacity)) {
+    // Past the log: a rebuild could no longer reproduce the estimate, so no
+    // recovery any more; the gated entries of the window are dropped.
+    log.overflowed = true;
+    ++health_.recovery_log_overflow;
+    log.n = log.n_applied;
+    return;
+  }
+  if (log.overflowed) return;
+  ++log.updates;
+  forget_old_gated();
+  // Room: at most 2 x gated_markers gated entries are in the window.
+  RecoveryEntry& e = log.entries[static_cast<std::size_t>(log.n++)];
+  e.obs = obs;
+  e.update = log.updates;
+  e.gated = gated;
+  if (!gated) {
+    ++log.n_applied;
+    return;
+  }
+  int in_window = 0;
+  for (int i = 0; i < log.n; ++i) in_window += log.entries[static_cast<std::size_t>(i)].gated ? 1 : 0;
+  if (in_window >= config_.recovery.gated_markers) recover();
+}
+
+void CalibrationTask::forget_old_gated() {
+  // The window: the last 2 x gated_markers updates, this one included.
+  RecoveryLog& log = recovery_;
+  const std::uint32_t window = 2u * static_cast<std::uint32_t>(config_.recovery.gated_markers);
+  for (int i = 0; i < log.n; ++i) {
+    RecoveryEntry& e = log.entries[static_cast<std::size_t>(i)];
+    recovery_scratch_.keep[static_cast<std::size_t>(i)] = !e.gated || log.updates - e.update < window;
+  }
+  compact_recovery_log();
+}
+
+void CalibrationTask::compact_recovery_log() {
+  // Keeps the entries marked in recovery_scratch_.keep, in their order.
+  RecoveryLog& log = recovery_;
+  int w = 0;
+  int applied = 0;
+  for (int i = 0; i < log.n; ++i) {
+    if (!recovery_scratch_.keep[static_cast<std::size_t>(i)]) continue;
+    if (w != i) log.entries[static_cast<std::size_t>(w)] = log.entries[static_cast<std::size_t>(i)];
+    applied += log.entries[static_cast<std::size_t>(w)].gated ? 0 : 1;
+    ++w;
+  }
+  log.n = w;
+  log.n_applied = applied;
+}
+
+int CalibrationTask::keep_list(bool applied_only) {
+  // The kept entries (or only the applied ones), in order, for rebuild().
+  RecoveryScratch& rs = recovery_scratch_;
+  int m = 0;
+  for (int i = 0; i < recovery_.n; ++i) {
+    const RecoveryEntry& e = recovery_.entries[static_cast<std::size_t>(i)];
+    if (applied_only ? !e.gated : rs.keep[static_cast<std::size_t>(i)]) rs.kept[static_cast<std::size_t>(m++)] = &e.obs;
+  }
+  return m;
+}
+
+void CalibrationTask::recover() {
+  ++health_.gated_runs;
+  RecoveryScratch& rs = recovery_scratch_;
+  for (int i = 0; i < recovery_.n; ++i) rs.keep[static_cast<std::size_t>(i)] = true;
+  if (find_consensus()) {
+    settle_recovery();
+    return;
+  }
+  // Back to the estimate before the recovery: the applied entries are what
+  // the live updates applied, in their order, so this is that state bit for
+  // bit. It cannot fail (the same calls succeeded live); if it did, the log
+  // would no longer match the estimate: no recovery any more.
+  ++health_.recovery_abandoned;
+  if (calibrator_.rebuild(rs.kept.data(), keep_list(true)) != Status::kOk) recovery_.overflowed = true;
+  for (int i = 0; i < recovery_.n; ++i) rs.keep[static_cast<std::size_t>(i)] = !recovery_.entries[static_cast<std::size_t>(i)].gated;
+  compact_recovery_log();  // the gated ones stay refused
+}
+
+bool CalibrationTask::find_consensus() {
+  // Each round: the calibrator rebuilt from the entries still kept, then the
+  // one with the largest residual against it dropped if that is above the gate.
+  RecoveryScratch& rs = recovery_scratch_;
+  for (int round = 0; round <= kMaxRecoveryDrops; ++round) {
+    if (calibrator_.rebuild(rs.kept.data(), keep_list(false)) != Status::kOk) return false;
+    int worst = -1;
+    double worst_nis = config_.onboard.gate_nis;
+    for (int i = 0; i < recovery_.n; ++i) {
+      if (!rs.keep[static_cast<std::size_t>(i)]) continue;
+      double nis = 0.0;
+      if (calibrator_.innovation_nis(recovery_.entries[static_cast<std::size_t>(i)].obs, nis) != Status::kOk) {
+        return false;
+      }
+      if (nis > worst_nis) {
+        worst = i;
+        worst_nis = nis;
+      }
+    }
+    if (worst < 0) return true;  // every entry kept is consistent with their estimate
+    if (round == kMaxRecoveryDrops) break;
+    rs.keep[static_cast<std::size_t>(worst)] = false;
+  }
+  return false;  // more gross errors than kMaxRecoveryDrops: no consensus
+}
+
+void CalibrationTask::settle_recovery() {
+  // The calibrator holds the consensus; the log and the counters follow it.
+  int changed = 0;
+  for (int i = 0; i < recovery_.n; ++i) {
+    RecoveryEntry& e = recovery_.entries[static_cast<std::size_t>(i)];
+    const bool keep = recovery_scratch_.keep[static_cast<std::size_t>(i)];
+    if (!e.gated && !keep) {
+      --health_.centroids_applied;
+      reject(health_.centroid, TaskRejectReason::kRolledBack);
+      ++changed;
+    } else if (e.gated && keep) {
+      readmit();
+      e.gated = false;
+      ++changed;
+    }
+  }
+  compact_recovery_log();  // a gated entry not kept stays refused by the gate
+  if (changed > 0) ++health_.recoveries;
+  if (recovery_.n_applied > kRecoveryLogCapacity) recovery_.overflowed = true;  // readmitted past it: as full
+}
+
+void CalibrationTask::readmit() {
+  // Its refusal by the gate is taken back: it is applied now.
+  --health_.centroid.rejected_total;
+  --health_.centroid.rejected[static_cast<int>(TaskRejectReason::kCoreRejected)];
+  --health_.core_rejected[static_cast<int>(Status::kInnovationGate)];
+  ++health_.centroids_applied;
+  ++health_.recovery_readmitted;
 }
 
 void CalibrationTask::take_snapshot(double tick) {

@@ -59,6 +59,67 @@ struct MarkerPairCheck {
 };
 static_assert(kMaxTrackers <= kMaxAveragedTrackers, "attitude_at() bound");
 
+// The recovery from a run of gated markers (fsw/task/README.md "Recovery",
+// docs/reliability.md "Fault campaigns"). While the prior is still the
+// misalignment's spread the innovation gate cannot refuse a gross centroid
+// error, and one the marker-pair check cannot see (perpendicular to the pair)
+// pulls theta: P shrinks around the wrong value and good markers after it are
+// gated. So `gated_markers` innovation-gate refusals among the last
+// 2 x gated_markers updates are taken as evidence against the estimate: the
+// task rebuilds the calibrator from its state after init() with every marker
+// applied since and the gated ones (the recovery log, in their order), drops
+// the one whose residual against that consensus is largest while it is above
+// the gate, and keeps the rebuilt estimate. The log holds the first
+// kRecoveryLogCapacity markers applied after init(); once one does not fit, no
+// recovery is possible any more (counted: recovery_log_overflow).
+inline constexpr int kRecoveryLogCapacity = 128;  // Table 3 applies 72 in a run
+inline constexpr int kMaxGatedMarkers = 8;
+// Log entries: the applied markers plus the gated ones of the window.
+inline constexpr int kRecoveryLogEntries = kRecoveryLogCapacity + 2 * kMaxGatedMarkers;  // 144 x 160 B = 23 kB
+// Drops per recovery, at most; each costs one rebuild (at most
+// kRecoveryLogEntries updates) and one residual per entry.
+inline constexpr int kMaxRecoveryDrops = kMaxGatedMarkers + 4;
+struct RecoveryConfig {
+  // Innovation-gate refusals among the last 2 x gated_markers updates (applied
+  // or gated) that start a recovery; 0 = off; 0 .. kMaxGatedMarkers. 4: Table 3
+  // has two catalogued markers an image, and a wrong estimate there gates one
+  // of them an image (the other, seen from the same side, passes). On clean
+  // data the gate refuses 1e-6 of the markers.
+  int gated_markers{4};
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.gated_markers);
+  }
+};
+
+// One marker of the recovery log: applied, or gated and still in the window.
+struct RecoveryEntry {
+  MarkerObservation obs{};
+  std::uint32_t update{0};  // RecoveryLog::updates when it was processed
+  bool gated{false};
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.obs, s.update, s.gated);
+  }
+};
+
+// What a recovery needs: the markers processed since init(), in their order.
+struct RecoveryLog {
+  std::array<RecoveryEntry, kRecoveryLogEntries> entries{};
+  int n{0};                // entries in use
+  int n_applied{0};        // of which applied (the rest gated, in the window)
+  std::uint32_t updates{0};  // updates logged since init() (applied or gated)
+  bool overflowed{false};  // an applied marker did not fit: no recovery any more
+  // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
+  template <class Io, class Self>
+  static void state_fields(Io& io, Self& s) {
+    io(s.entries, s.n, s.n_applied, s.updates, s.overflowed);
+    io.require(s.n >= 0 && s.n <= kRecoveryLogEntries && s.n_applied >= 0 && s.n_applied <= s.n);
+  }
+};
+
 struct TaskConfig {
   OnboardConfig onboard{};
   EarthOrientationParams eop{};
@@ -90,13 +151,14 @@ struct TaskConfig {
   // 0 .. 3600 s.
   double precession_nutation_hold_s{kPrecessionNutationStepS};
   MarkerPairCheck pair_check{};
+  RecoveryConfig recovery{};
 
   [[nodiscard]] Status validate() const;
   // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
     io(s.onboard, s.eop, s.num_trackers, s.interpolation, s.max_wait_s, s.max_lead_s, s.gps_max_jump_m, s.precession_nutation_hold_s,
-       s.pair_check);
+       s.pair_check, s.recovery);
   }
 };
 
@@ -148,6 +210,14 @@ struct TaskHealth {
   std::array<std::int32_t, kMaxTrackers> tracker_buffer_fill{};
   std::int32_t gps_buffer_fill{0};
   std::int32_t catalogue_size{0};
+  // The recovery (TaskConfig::recovery). A recovery moves counts: a marker it
+  // drops from centroids_applied to centroid.rejected[kRolledBack], a gated
+  // marker it readmits from core_rejected[kInnovationGate] to centroids_applied.
+  std::uint32_t gated_runs{0};             // windows with gated_markers gated markers: recoveries started
+  std::uint32_t recoveries{0};             // of which changed the estimate (a marker dropped or readmitted)
+  std::uint32_t recovery_readmitted{0};    // gated markers applied by a recovery
+  std::uint32_t recovery_log_overflow{0};  // markers applied that did not fit the recovery log
+  std::uint32_t recovery_abandoned{0};     // no consensus within kMaxRecoveryDrops drops, or a calibrator error: the estimate kept
 
   // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
   template <class Io, class Self>
@@ -155,7 +225,8 @@ struct TaskHealth {
     io(s.state, s.star_tracker, s.gps, s.centroid, s.centroids_applied, s.centroids_pending, s.marker_pairs_checked,
        s.core_rejected,
        s.core_unconverged, s.ticks, s.ticks_rejected, s.last_tick_s, s.tracker_buffer_fill, s.gps_buffer_fill,
-       s.catalogue_size);
+       s.catalogue_size, s.gated_runs, s.recoveries, s.recovery_readmitted, s.recovery_log_overflow,
+       s.recovery_abandoned);
     io.require(s.state <= TaskState::kRunning);
   }
 };
@@ -247,13 +318,14 @@ class CalibrationTask {
     io(s.config_, s.calibrator_, s.initialised_, s.order_, s.trackers_, s.gps_, s.gps_anchor_, s.have_gps_anchor_,
        s.pending_, s.n_pending_,
        s.last_resolved_, s.have_resolved_, s.catalogue_, s.n_catalogue_, s.cji_, s.cji_t_, s.have_cji_, s.q_, s.q_t_, s.have_q_, s.have_tick_,
-       s.next_tick_s_, s.have_next_tick_, s.new_estimate_, s.estimate_, s.health_);
+       s.next_tick_s_, s.have_next_tick_, s.new_estimate_, s.estimate_, s.health_, s.recovery_);
     io.require(s.n_pending_ >= 0 && s.n_pending_ <= kMaxPendingCentroids && s.n_catalogue_ >= 0 &&
                s.n_catalogue_ <= kMaxCatalogueEntries);
   }
 
  private:
   void forget_state();
+  void clear_recovery_log();
   TaskRejectReason reject(InputCounters& c, TaskRejectReason r);
   [[nodiscard]] bool too_far_ahead(double t) const;
   // Per input: its own checks (before the common time checks of on_input), and
@@ -275,6 +347,14 @@ class CalibrationTask {
   void check_marker_pairs();
   void refuse_worst_markers();
   bool apply_image(int first);
+  void log_update(const MarkerObservation& obs, bool gated);
+  void forget_old_gated();
+  void recover();
+  int keep_list(bool applied_only);
+  bool find_consensus();
+  void settle_recovery();
+  void readmit();
+  void compact_recovery_log();
   void refresh_levels();
   void take_snapshot(double tick);
 
@@ -322,6 +402,15 @@ class CalibrationTask {
     int n{0};
   };
   ImageGroup group_{};
+
+  RecoveryLog recovery_{};
+  // Working copies of one recovery (not state: filled before every use):
+  // which log entries are kept, and the kept ones in order for rebuild().
+  struct RecoveryScratch {
+    std::array<bool, kRecoveryLogEntries> keep{};
+    std::array<const MarkerObservation*, kRecoveryLogEntries> kept{};
+  };
+  RecoveryScratch recovery_scratch_{};
 };
 
 // Hands every sample to task.on_input(): the sink of sim::deliver_until for the

@@ -39,6 +39,8 @@ enum class TaskRejectReason : std::uint8_t {
   kImplausible,          // a GPS fix farther than gps_max_jump_m from the previous one propagated
   kInconsistentPair,     // a centroid whose angle to another marker of its image disagrees with
                          // the catalogue's (TaskConfig::pair_check)
+  kRolledBack,           // applied, then taken out again by a recovery (TaskConfig::recovery): its
+                         // residual against the consensus of the run's markers is gross
   kCount                 // number of codes; keep last
 };
 
@@ -66,6 +68,7 @@ constexpr const char* to_string(TaskRejectReason r) {
     case TaskRejectReason::kBadArgument: return "bad_argument";
     case TaskRejectReason::kImplausible: return "implausible";
     case TaskRejectReason::kInconsistentPair: return "inconsistent_pair";
+    case TaskRejectReason::kRolledBack: return "rolled_back";
     case TaskRejectReason::kCount: break;
   }
   return "unknown";

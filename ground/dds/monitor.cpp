@@ -282,13 +282,14 @@ class Monitor {
         std::fprintf(f, ",%s_rej_%s", kind, to_string(static_cast<TaskRejectReason>(r)));
       }
     });
-    std::fprintf(f, ",centroids_applied,centroids_pending");
+    std::fprintf(f, ",centroids_applied,centroids_pending,marker_pairs_checked");
     for (int s = 1; s < kStatusCount; ++s) std::fprintf(f, ",core_rej_%s", to_string(static_cast<Status>(s)));
     std::fprintf(f, ",core_unconverged,gps_buffer_fill,catalogue_size");
     for (int r = 1; r < dds::kLinkRejectReasonCount; ++r) {
       std::fprintf(f, ",link_rej_%s", dds::to_string(static_cast<dds::LinkRejectReason>(r)));
     }
-    std::fprintf(f, ",input_writers_matched,estimate_readers\n");
+    std::fprintf(f, ",input_writers_matched,estimate_readers,gated_runs,recoveries,recovery_readmitted,"
+                    "recovery_log_overflow,recovery_abandoned\n");
 
     f = truth_csv_->get();
     std::fprintf(f, "run_id,scenario,scenario_sha256,seed,variant,n_trackers,theta1_rad,theta2_rad,theta3_rad,theta1_arcsec,"
@@ -478,6 +479,7 @@ class Monitor {
     });
     put_u(f, m.centroids_applied);
     put_u(f, m.centroids_pending);
+    put_u(f, m.marker_pairs_checked);
     for (int s = 1; s < kStatusCount; ++s) put_u(f, m.core_rejected[s]);
     put_u(f, m.core_unconverged);
     put_u(f, static_cast<unsigned long long>(m.gps_buffer_fill));
@@ -485,6 +487,11 @@ class Monitor {
     for (int r = 1; r < dds::kLinkRejectReasonCount; ++r) put_u(f, m.link_rejected[r]);
     put_u(f, m.input_writers_matched);
     put_u(f, m.estimate_readers);
+    put_u(f, m.gated_runs);
+    put_u(f, m.recoveries);
+    put_u(f, m.recovery_readmitted);
+    put_u(f, m.recovery_log_overflow);
+    put_u(f, m.recovery_abandoned);
     std::fprintf(f, "\n");
     if (m.run_id == run_ && (!have_health_ || m.seq >= health_.seq)) {
       health_ = m;

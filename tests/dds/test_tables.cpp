@@ -499,6 +499,11 @@ TEST(HealthTable, EveryCounterReachesItsOwnWireField) {
   for (int k = 0; k < kMaxTrackers; ++k) h.tracker_buffer_fill[static_cast<std::size_t>(k)] = static_cast<int>(++v);
   h.gps_buffer_fill = static_cast<int>(++v);
   h.catalogue_size = static_cast<int>(++v);
+  h.gated_runs = ++v;
+  h.recoveries = ++v;
+  h.recovery_readmitted = ++v;
+  h.recovery_log_overflow = ++v;
+  h.recovery_abandoned = ++v;
   LinkHealth l;
   l.run_id = ++v;
   l.seq = ++v;
@@ -558,6 +563,11 @@ TEST(HealthTable, EveryCounterReachesItsOwnWireField) {
   EXPECT_EQ(m.link_reason_count, static_cast<std::uint32_t>(kLinkRejectReasonCount));
   EXPECT_EQ(m.input_writers_matched, l.input_writers_matched);
   EXPECT_EQ(m.estimate_readers, l.estimate_readers);
+  EXPECT_EQ(m.gated_runs, h.gated_runs);
+  EXPECT_EQ(m.recoveries, h.recoveries);
+  EXPECT_EQ(m.recovery_readmitted, h.recovery_readmitted);
+  EXPECT_EQ(m.recovery_log_overflow, h.recovery_log_overflow);
+  EXPECT_EQ(m.recovery_abandoned, h.recovery_abandoned);
 }
 
 TEST(EstimateTable, EveryFieldRoundTrips) {

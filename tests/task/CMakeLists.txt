@@ -5,6 +5,7 @@ add_executable(test_task
   test_calibration_task.cpp
   test_task_e2e.cpp
   test_task_counters.cpp
+  test_task_recovery.cpp
 )
 target_link_libraries(test_task PRIVATE calib_task GTest::gtest_main)
 target_include_directories(test_task PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
