@@ -100,6 +100,9 @@ struct RunOutcome {
   std::array<std::array<std::uint64_t, kTaskRejectReasonCount>, kInputCount> rejected{};
   std::array<std::uint64_t, kStatusCount> core_rejected{};
   std::uint64_t applied{0};
+  std::uint64_t gated_runs{0};
+  std::uint64_t recoveries{0};
+  std::uint64_t readmitted{0};
   Vec3 sigma_arcsec{Vec3::Zero()};
   Vec3 error_rad{Vec3::Zero()};
   double nees{0.0};
@@ -118,6 +121,9 @@ RunOutcome replay(const sim::VariantData& v, const TaskConfig& config, const sim
   });
   std::copy(r.health.core_rejected.begin(), r.health.core_rejected.end(), o.core_rejected.begin());
   o.applied = r.health.centroids_applied;
+  o.gated_runs = r.health.gated_runs;
+  o.recoveries = r.health.recoveries;
+  o.readmitted = r.health.recovery_readmitted;
   o.sigma_arcsec = sigma_arcsec(r.estimate.P);
   o.error_rad = calibration_residual(v.truth.C_EK, r.estimate.C_EK);
   o.nees = o.error_rad.dot(r.estimate.P.ldlt().solve(o.error_rad));
@@ -139,6 +145,9 @@ CampaignRowResult total(const std::string& name, const FaultConfig& f, const std
     }
     for (std::size_t j = 0; j < o.core_rejected.size(); ++j) t.core_rejected[j] += o.core_rejected[j];
     t.applied += o.applied;
+    t.gated_runs += o.gated_runs;
+    t.recoveries += o.recoveries;
+    t.readmitted += o.readmitted;
     t.sigma_arcsec += o.sigma_arcsec;
     e2 += o.error_rad.cwiseAbs2();
     t.mean_nees += o.nees;
@@ -247,7 +256,8 @@ nlohmann::json row_json(const CampaignRowResult& t) {
   }
   return {{"name", t.name},           {"injected_samples", injected},     {"injected_images", events},
           {"rejected", rejected},     {"core_rejected", core},            {"gated", t.gated()},
-          {"centroids_applied", t.applied}, {"sigma_arcsec", vec_json(t.sigma_arcsec)},
+          {"centroids_applied", t.applied}, {"recovery", {{"started", t.gated_runs}, {"changed_the_estimate", t.recoveries}, {"readmitted", t.readmitted}}},
+          {"sigma_arcsec", vec_json(t.sigma_arcsec)},
           {"error_rms_arcsec", vec_json(t.error_rms_arcsec)}, {"mean_nees", t.mean_nees},
           {"runs_nees_above_99_9_percent", t.runs_inconsistent}};
 }
@@ -294,6 +304,12 @@ std::string refused_text(const CampaignRowResult& t, const CampaignRowResult& cl
   for (int j = 0; j < kStatusCount; ++j) {
     const auto b = static_cast<std::size_t>(j);
     add(std::string("of which ") + to_string(static_cast<Status>(j)), t.core_rejected[b], clean.core_rejected[b]);
+  }
+  // The task's recovery (TaskConfig::recovery), rare: totals over the runs, not per run.
+  if (t.gated_runs != clean.gated_runs || t.recoveries != clean.recoveries || t.readmitted != clean.readmitted) {
+    if (!s.empty()) s += "; ";
+    s += "recoveries in all runs: " + std::to_string(t.gated_runs) + " started, " + std::to_string(t.recoveries) +
+         " changed the estimate, " + std::to_string(t.readmitted) + " gated markers readmitted";
   }
   return s.empty() ? "none" : s;
 }

@@ -59,6 +59,9 @@ struct CampaignRowResult {
   std::array<std::array<std::uint64_t, kTaskRejectReasonCount>, kInputCount> rejected{};  // by input, reason
   std::array<std::uint64_t, kStatusCount> core_rejected{};     // centroids, by calib::Status
   std::uint64_t applied{0};                                    // centroids the calibrator took
+  std::uint64_t gated_runs{0};   // the task's recovery (TaskHealth): started,
+  std::uint64_t recoveries{0};   // of which changed the estimate,
+  std::uint64_t readmitted{0};   // gated markers it applied
   Vec3 sigma_arcsec{Vec3::Zero()};     // mean over runs of sqrt(diag P)
   Vec3 error_rms_arcsec{Vec3::Zero()};
   double mean_nees{0.0};

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <vector>
 
 #include "calib/core/measurement.hpp"
 #include "calib/core/onboard_calibrator.hpp"
@@ -174,6 +176,75 @@ TEST(OnboardCalibrator, InnovationGateRejectsAnOutlier) {
   EXPECT_EQ(cal.update(outlier), Status::kInnovationGate);
   EXPECT_EQ(cal.C_EK(), C);
   EXPECT_EQ(cal.update(synth::observation(s, 6, 0)), Status::kOk);
+}
+
+// The task's recovery (fsw/task/README.md "Recovery"): rebuild() from the
+// observations applied live gives the live state bit for bit, and
+// innovation_nis() is exactly the quantity the gate compares with gate_nis.
+TEST(OnboardCalibrator, RebuildFromTheAppliedObservationsIsBitIdentical) {
+  const auto s = make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerArcmin, 12, 50e3, 5e3, 16);
+  OnboardConfig c = config_for(s, 5.0 * kRadPerArcsec, 20.0 * kRadPerArcmin);
+  c.nuisance = NuisanceModel{Vec3(5, 5, 12) * kRadPerArcsec, 3.0, 0.0025, 0.58};
+  c.gate_nis = 25.0;
+  OnboardCalibrator live;
+  ASSERT_EQ(live.init(c), Status::kOk);
+  std::vector<MarkerObservation> applied;
+  for (int i = 0; i < 4; ++i) {
+    for (int m = 0; m < 16; ++m) {
+      MarkerObservation o = synth::observation(s, i, m);
+      o.image_id = static_cast<std::uint32_t>(100 + i);
+      o.marker_id = static_cast<std::uint32_t>(m + 1);
+      if (m == 5 && i == 3) o.r_J += Vec3(3000.0, 0.0, 0.0);  // gated: changes nothing
+      if (live.update(o) == Status::kOk) applied.push_back(o);
+    }
+  }
+  ASSERT_EQ(live.counters().rejected[static_cast<int>(Status::kInnovationGate)], 1u);
+  std::vector<const MarkerObservation*> list;
+  for (const MarkerObservation& o : applied) list.push_back(&o);
+  OnboardCalibrator rebuilt;
+  ASSERT_EQ(rebuilt.init(c), Status::kOk);
+  ASSERT_EQ(rebuilt.update(synth::observation(s, 5, 0)), Status::kOk);  // state to be thrown away
+  ASSERT_EQ(rebuilt.rebuild(list.data(), static_cast<int>(list.size())), Status::kOk);
+  EXPECT_EQ(std::memcmp(rebuilt.C_EK().data(), live.C_EK().data(), sizeof(Mat3)), 0);
+  const Mat3 P1 = rebuilt.covariance(), P2 = live.covariance();
+  EXPECT_EQ(std::memcmp(P1.data(), P2.data(), sizeof(Mat3)), 0);
+  EXPECT_EQ(rebuilt.counters().accepted, 1u);  // the replays are not counted as updates
+  EXPECT_EQ(rebuilt.counters().rebuilds, 1u);
+  // Without the last one it differs: the list is what is applied.
+  list.pop_back();
+  ASSERT_EQ(rebuilt.rebuild(list.data(), static_cast<int>(list.size())), Status::kOk);
+  EXPECT_NE(std::memcmp(rebuilt.C_EK().data(), live.C_EK().data(), sizeof(Mat3)), 0);
+  EXPECT_EQ(rebuilt.rebuild(nullptr, 1), Status::kBadParameter);
+  OnboardCalibrator fresh;
+  EXPECT_EQ(fresh.rebuild(list.data(), 0), Status::kNotInitialised);
+}
+
+TEST(OnboardCalibrator, InnovationNisIsWhatTheGateCompares) {
+  const auto s = make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerArcmin);
+  OnboardConfig c = config_for(s, 5.0 * kRadPerArcsec, 20.0 * kRadPerArcmin);
+  OnboardCalibrator cal;
+  ASSERT_EQ(cal.init(c), Status::kOk);
+  for (int i = 0; i < 6; ++i)
+    for (int m = 0; m < 2; ++m) ASSERT_EQ(cal.update(synth::observation(s, i, m)), Status::kOk);
+  MarkerObservation o = synth::observation(s, 6, 0);
+  o.r_J += Vec3(300.0, 0.0, 0.0);
+  double nis = 0.0;
+  ASSERT_EQ(cal.innovation_nis(o, nis), Status::kOk);
+  ASSERT_GT(nis, 1.0);
+  const Mat3 C = cal.C_EK();
+  for (const double gate : {std::nextafter(nis, 0.0), nis}) {
+    OnboardConfig g = c;
+    g.gate_nis = gate;
+    OnboardCalibrator gated;
+    ASSERT_EQ(gated.init(g), Status::kOk);
+    for (int i = 0; i < 6; ++i)
+      for (int m = 0; m < 2; ++m) ASSERT_EQ(gated.update(synth::observation(s, i, m)), Status::kOk);
+    EXPECT_EQ(gated.update(o), gate < nis ? Status::kInnovationGate : Status::kOk) << gate;
+  }
+  EXPECT_EQ(cal.C_EK(), C);  // nothing changed
+  EXPECT_EQ(cal.counters().accepted, 12u);
+  o.R_J(0) = NAN;
+  EXPECT_EQ(cal.innovation_nis(o, nis), Status::kNonFinite);
 }
 
 TEST(OnboardCalibrator, RecoversThetaWithNuisanceStates) {

@@ -12,6 +12,7 @@
 #include <cstring>
 #include <memory>
 #include <numeric>
+#include <utility>
 #include <vector>
 
 #include "calib/core/camera.hpp"
@@ -58,6 +59,7 @@ class RecoveryTest : public ::testing::Test {
   StreamOptions opts;
   std::vector<Event> events;
   RecoveryConfig recovery{};  // the default: on
+  double pair_check_gate{MarkerPairCheck{}.gate};
 
   RecoveryTest() {
     // Only markers 1 and 16 in each image: the pair check sees only an error's component along the pair.
@@ -73,6 +75,7 @@ class RecoveryTest : public ::testing::Test {
     cfg.onboard.observer.alpha = kSigmaRad * kSigmaRad;  // the flight filter's row variance
     cfg.onboard.gate_nis = innovation_gate_for(kFlightGateFalseAlarm);
     cfg.pair_check.noise = PairAngleNoise{kSigmaRad * sc.camera.focal_length_m, 0.0, 0.0, 0.0};
+    cfg.pair_check.gate = pair_check_gate;
     cfg.recovery = recovery;
     return cfg;
   }
@@ -193,6 +196,51 @@ TEST_F(RecoveryTest, WarmRestartAtAnyTickIsBitIdentical) {
     EXPECT_EQ(got, end) << "restart at tick " << restart_at;
   }
   EXPECT_TRUE(seen_run_under_way);  // one restart fell inside a run of gated markers
+}
+
+// Every marker of every image (16), with 20-sigma outliers (along x) on the
+// given (image, marker) pairs; the marker-pair check off, so that the gate sees them.
+std::vector<Event> all_markers_with_outliers(const Scenario& sc, const StreamOptions& opts,
+                                             const std::vector<std::pair<std::uint32_t, std::uint32_t>>& bad) {
+  std::vector<Event> ev = test::make_events(sc, opts);
+  for (Event& e : ev) {
+    if (e.kind != Event::Kind::kCentroid) continue;
+    for (const auto& [image, marker] : bad) {
+      if (e.c.image_id == image && e.c.marker_id == marker) e.c.x_m += 20.0 * kSigmaRad * sc.camera.focal_length_m;
+    }
+  }
+  return ev;
+}
+
+// Once converged, the gate refuses outliers one by one: gated markers further
+// apart than the window start nothing.
+TEST_F(RecoveryTest, GatedMarkersFarApartStartNothing) {
+  pair_check_gate = 0.0;
+  const auto ev = all_markers_with_outliers(sc, opts, {{4, 3}, {5, 7}, {6, 10}, {7, 14}});
+  const auto on = run(ev);
+  recovery.gated_markers = 0;
+  const auto off = run(ev);
+  EXPECT_EQ(on->health().core_rejected[static_cast<int>(Status::kInnovationGate)], 4u);
+  EXPECT_EQ(on->health().gated_runs, 0u);
+  EXPECT_TRUE(same_state(on->estimate(), off->estimate()));
+}
+
+// Gated markers close together start a recovery; when they are the wrong ones
+// the consensus drops them all, and the estimate is the one without the recovery.
+TEST_F(RecoveryTest, ARecoveryThatFindsTheGatedMarkersWrongChangesNothing) {
+  pair_check_gate = 0.0;
+  const auto ev = all_markers_with_outliers(sc, opts, {{5, 2}, {5, 3}, {5, 6}, {5, 7}});
+  const auto on = run(ev);
+  recovery.gated_markers = 0;
+  const auto off = run(ev);
+  const TaskHealth& h = on->health();
+  EXPECT_EQ(h.gated_runs, 1u);
+  EXPECT_EQ(h.recoveries, 0u);
+  EXPECT_EQ(h.recovery_readmitted, 0u);
+  EXPECT_EQ(count(h.centroid, R::kRolledBack), 0u);
+  EXPECT_EQ(h.core_rejected[static_cast<int>(Status::kInnovationGate)], 4u);
+  EXPECT_EQ(on->calibrator().counters().rebuilds, 5u);  // the consensus with 4, 3, 2, 1, 0 of them
+  EXPECT_TRUE(same_state(on->estimate(), off->estimate()));
 }
 
 TEST_F(RecoveryTest, AFullLogIsCountedAndChangesNothing) {
