@@ -108,6 +108,52 @@ TEST(NoHeap, TenThousandTaskStepsAfterInit) {
   EXPECT_LT(res.norm() * kArcsecPerRad, 0.01);
 }
 
+// A recovery from a run of gated markers (TaskConfig::recovery) allocates
+// nothing either: the pass of tests/task/test_task_recovery.cpp, markers 1 and
+// 16, a 20-sigma outlier perpendicular to the pair in the first image.
+CalibrationTask g_recovering;
+
+TEST(NoHeap, ARecoveryDoesNotAllocate) {
+  const test::Scenario sc;
+  const test::StreamOptions opts;
+  const double sigma = 2.4e-5;
+  std::vector<test::Event> ev;
+  for (const test::Event& e : test::make_events(sc, opts)) {
+    if (e.kind != test::Event::Kind::kCentroid || e.c.marker_id == 1 || e.c.marker_id == 16) ev.push_back(e);
+  }
+  // The first image's two centroids: marker 1's moved across the pair.
+  test::Event* a = nullptr;
+  const test::Event* b = nullptr;
+  for (test::Event& e : ev) {
+    if (e.kind != test::Event::Kind::kCentroid || e.c.image_id != 1) continue;
+    (e.c.marker_id == 1 ? a : b) = &e;
+  }
+  ASSERT_TRUE(a != nullptr && b != nullptr);
+  const Vec2 along = (Vec2(b->c.x_m, b->c.y_m) - Vec2(a->c.x_m, a->c.y_m)).normalized();
+  a->c.x_m -= 20.0 * sigma * sc.camera.focal_length_m * along.y();
+  a->c.y_m += 20.0 * sigma * sc.camera.focal_length_m * along.x();
+
+  TaskConfig cfg = test::make_config(sc, 1);
+  cfg.onboard.observer.alpha = sigma * sigma;
+  cfg.onboard.gate_nis = innovation_gate_for(kFlightGateFalseAlarm);
+  cfg.pair_check.noise = PairAngleNoise{sigma * sc.camera.focal_length_m, 0.0, 0.0, 0.0};
+  ASSERT_EQ(g_recovering.init(cfg), Status::kOk);
+  ASSERT_EQ(g_recovering.load_catalogue(sc.markers.data(), static_cast<int>(sc.markers.size())), Status::kOk);
+
+  testing_support::start_counting_allocations();
+  std::size_t next = 0;
+  for (int i = 0; i < 700; ++i) {
+    const double T = sc.t_c + opts.t_begin + i * 0.1;
+    g_recovering.begin_tick(T);
+    while (next < ev.size() && ev[next].t <= T) test::feed(g_recovering, ev[next++]);
+    g_recovering.step(T);
+  }
+  const long allocations = testing_support::stop_counting_allocations();
+  EXPECT_EQ(allocations, 0);
+  EXPECT_EQ(g_recovering.health().recoveries, 1u);  // the recovery really ran
+  EXPECT_EQ(g_recovering.health().centroid.rejected[static_cast<int>(TaskRejectReason::kRolledBack)], 1u);
+}
+
 }  // namespace
 }  // namespace calib
 
