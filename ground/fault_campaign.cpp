@@ -256,7 +256,8 @@ nlohmann::json row_json(const CampaignRowResult& t) {
   }
   return {{"name", t.name},           {"injected_samples", injected},     {"injected_images", events},
           {"rejected", rejected},     {"core_rejected", core},            {"gated", t.gated()},
-          {"centroids_applied", t.applied}, {"recovery", {{"started", t.gated_runs}, {"changed_the_estimate", t.recoveries}, {"readmitted", t.readmitted}}},
+          {"centroids_applied", t.applied},
+          {"recovery", {{"started", t.gated_runs}, {"changed_the_estimate", t.recoveries}, {"readmitted", t.readmitted}}},
           {"sigma_arcsec", vec_json(t.sigma_arcsec)},
           {"error_rms_arcsec", vec_json(t.error_rms_arcsec)}, {"mean_nees", t.mean_nees},
           {"runs_nees_above_99_9_percent", t.runs_inconsistent}};

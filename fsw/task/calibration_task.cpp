@@ -424,7 +424,7 @@ void CalibrationTask::log_update(const MarkerObservation& obs, bool gated) {
     // recovery any more; the gated entries of the window are dropped.
     log.overflowed = true;
     ++health_.recovery_log_overflow;
-    log.n = log.n_applied;
+    drop_gated_entries();
     return;
   }
   if (log.overflowed) return;
@@ -470,6 +470,13 @@ void CalibrationTask::compact_recovery_log() {
   log.n_applied = applied;
 }
 
+void CalibrationTask::drop_gated_entries() {
+  for (int i = 0; i < recovery_.n; ++i) {
+    recovery_scratch_.keep[static_cast<std::size_t>(i)] = !recovery_.entries[static_cast<std::size_t>(i)].gated;
+  }
+  compact_recovery_log();
+}
+
 int CalibrationTask::keep_list(bool applied_only) {
   // The kept entries (or only the applied ones), in order, for rebuild().
   RecoveryScratch& rs = recovery_scratch_;
@@ -495,8 +502,7 @@ void CalibrationTask::recover() {
   // would no longer match the estimate: no recovery any more.
   ++health_.recovery_abandoned;
   if (calibrator_.rebuild(rs.kept.data(), keep_list(true)) != Status::kOk) recovery_.overflowed = true;
-  for (int i = 0; i < recovery_.n; ++i) rs.keep[static_cast<std::size_t>(i)] = !recovery_.entries[static_cast<std::size_t>(i)].gated;
-  compact_recovery_log();  // the gated ones stay refused
+  drop_gated_entries();  // the gated ones stay refused
 }
 
 bool CalibrationTask::find_consensus() {

@@ -217,7 +217,8 @@ struct TaskHealth {
   std::uint32_t recoveries{0};             // of which changed the estimate (a marker dropped or readmitted)
   std::uint32_t recovery_readmitted{0};    // gated markers applied by a recovery
   std::uint32_t recovery_log_overflow{0};  // markers applied that did not fit the recovery log
-  std::uint32_t recovery_abandoned{0};     // no consensus within kMaxRecoveryDrops drops, or a calibrator error: the estimate kept
+  std::uint32_t recovery_abandoned{0};     // no consensus within kMaxRecoveryDrops drops (or a calibrator
+                                           // error): the estimate kept
 
   // The fields a warm-restart image keeps (calib/task/state_archive.hpp).
   template <class Io, class Self>
@@ -355,6 +356,7 @@ class CalibrationTask {
   void settle_recovery();
   void readmit();
   void compact_recovery_log();
+  void drop_gated_entries();
   void refresh_levels();
   void take_snapshot(double tick);
 

@@ -126,7 +126,11 @@ TEST(NoHeap, ARecoveryDoesNotAllocate) {
   const test::Event* b = nullptr;
   for (test::Event& e : ev) {
     if (e.kind != test::Event::Kind::kCentroid || e.c.image_id != 1) continue;
-    (e.c.marker_id == 1 ? a : b) = &e;
+    if (e.c.marker_id == 1) {
+      a = &e;
+    } else {
+      b = &e;
+    }
   }
   ASSERT_TRUE(a != nullptr && b != nullptr);
   const Vec2 along = (Vec2(b->c.x_m, b->c.y_m) - Vec2(a->c.x_m, a->c.y_m)).normalized();

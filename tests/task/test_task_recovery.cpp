@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <memory>
 #include <numeric>
@@ -176,6 +177,7 @@ TEST_F(RecoveryTest, NeverFiresOnCleanDataAndChangesNothing) {
 TEST_F(RecoveryTest, WarmRestartAtAnyTickIsBitIdentical) {
   const std::vector<Event> ev = with_outlier(false);
   const auto straight = run(ev);
+  std::printf("task state image %zu bytes, CalibrationTask %zu bytes\n", straight->state_size(), sizeof(CalibrationTask));
   std::vector<std::uint8_t> end(straight->state_size());
   ASSERT_EQ(straight->save_state(end.data(), end.size()), end.size());
   bool seen_run_under_way = false;
