@@ -10,8 +10,8 @@
 // See fsw/task/README.md for the state machine, ordering rules, capacities and
 // the rejection reasons.
 //
-// Memory: everything is a member of fixed size (about 150 kB with the default
-// capacities): give the task static storage (or allocate it once before the
+// Memory: everything is a member of fixed size (263 kB with the default
+// capacities, the recovery log's 23 kB included): give the task static storage (or allocate it once before the
 // run), not a small thread stack. No member function allocates.
 #include <array>
 #include <cstddef>
@@ -314,12 +314,13 @@ class CalibrationTask {
   // task uninitialised (every input rejected until init()): a cold start.
   Status restore_state(const std::uint8_t* in, std::size_t size);
 
+  // TaskHealth stays last: tests/ground/test_warm_restart.cpp forges its first byte.
   template <class Io, class Self>
   static void state_fields(Io& io, Self& s) {
     io(s.config_, s.calibrator_, s.initialised_, s.order_, s.trackers_, s.gps_, s.gps_anchor_, s.have_gps_anchor_,
        s.pending_, s.n_pending_,
        s.last_resolved_, s.have_resolved_, s.catalogue_, s.n_catalogue_, s.cji_, s.cji_t_, s.have_cji_, s.q_, s.q_t_, s.have_q_, s.have_tick_,
-       s.next_tick_s_, s.have_next_tick_, s.new_estimate_, s.estimate_, s.health_, s.recovery_);
+       s.next_tick_s_, s.have_next_tick_, s.new_estimate_, s.estimate_, s.recovery_, s.health_);
     io.require(s.n_pending_ >= 0 && s.n_pending_ <= kMaxPendingCentroids && s.n_catalogue_ >= 0 &&
                s.n_catalogue_ <= kMaxCatalogueEntries);
   }
