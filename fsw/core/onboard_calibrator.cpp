@@ -106,6 +106,23 @@ Status process_rows(const StateRows<R>& rows, const FuzzyObserverParams& params,
   }
   return Status::kOk;
 }
+
+// The rows of one pass, linearised at C_lin = rot_exp(delta) C_EK (delta: the
+// correction of theta0 and, with motion states, J(t) m; docs/tracking.md
+// section 2): the two tangent rows, and the three rows of (11) if `three`.
+// One implementation for the update's passes and for innovation_nis().
+Status pass_rows(const OnboardConfig& c, const Mat3& C_EK, const MarkerObservation& obs, const Vec3& e_K, int slot,
+                 const MotionJacobian* J, const Vec3& delta, StateRows<2>& tangent, StateRows<3>* three) {
+  const Mat3 C_lin = rot_exp(delta) * C_EK;
+  const Result<KnownMarkerRows> rows = known_marker_rows(obs.C_JE, C_lin, e_K, obs.R_J, obs.r_J);
+  if (!rows.ok()) return rows.status;
+  // The theta part of the state has its prior centred at zero (the current C_EK).
+  const Linearisation l{obs, e_K, C_lin, rows.value, rows.value.z + rows.value.H * delta, c.camera.focal_length_m,
+                        c.nuisance.any(), slot, J};
+  const Status s = state_rows<2>(tangent_basis(rows.value.e_model_J.normalized()), l, tangent);
+  if (s != Status::kOk || three == nullptr) return s;
+  return state_rows<3>(Mat3::Identity(), l, *three);
+}
 }  // namespace
 
 Status NuisanceModel::validate() const {
@@ -218,33 +235,71 @@ Mat3 OnboardCalibrator::covariance() const {
   return observer_.projected_covariance<3>(theta_at_selector(motion_jacobian(config_.motion, last_t_s_)));
 }
 
-Status OnboardCalibrator::update(const MarkerObservation& obs) {
-  if (!initialised_) return reject(Status::kNotInitialised);
-  Vec3 e_K;
-  Status s = check_observation(obs, config_.camera, e_K);
-  if (s != Status::kOk) return reject(s);
-  // Everything below works on copies (the scratch members, so that no 27 kB
-  // observer is constructed per update); the calibrator changes only on success.
-  Draft& draft = scratch_draft_;
-  draft.prior = observer_;
-  draft.slot_marker = slot_marker_;
-  draft.slot_last_use = slot_last_use_;
-  draft.use_clock = use_clock_;
-  draft.slot = -1;
-  draft.recycled = false;
+Status OnboardCalibrator::update(const MarkerObservation& obs) { return apply(obs, true); }
+
+// The copies one update works on (the scratch members, so that no 27 kB
+// observer is constructed per update): the observer with the time update and
+// this observation's nuisance blocks renewed, and the slot bookkeeping.
+Status OnboardCalibrator::prepare(const MarkerObservation& obs, Vec3& e_K, Draft& d) const {
+  const Status s = check_observation(obs, config_.camera, e_K);
+  if (s != Status::kOk) return s;
+  d.prior = observer_;
+  d.slot_marker = slot_marker_;
+  d.slot_last_use = slot_last_use_;
+  d.use_clock = use_clock_;
+  d.slot = -1;
+  d.recycled = false;
   if (config_.motion.on()) {
-    if (!std::isfinite(obs.t_s)) return reject(Status::kNonFinite);
-    draft.J = motion_jacobian(config_.motion, obs.t_s);
+    if (!std::isfinite(obs.t_s)) return Status::kNonFinite;
+    d.J = motion_jacobian(config_.motion, obs.t_s);
   }
-  s = time_update(obs, draft.prior);
-  if (s != Status::kOk) return reject(s);
-  s = renew_nuisances(obs, draft);
-  if (s != Status::kOk) return reject(s);
+  const Status t = time_update(obs, d.prior);
+  if (t != Status::kOk) return t;
+  return renew_nuisances(obs, d);
+}
+
+// live: a call of update() (gated, counted); else a step of rebuild() (neither).
+Status OnboardCalibrator::apply(const MarkerObservation& obs, bool live) {
+  if (!initialised_) return live ? reject(Status::kNotInitialised) : Status::kNotInitialised;
+  Vec3 e_K;
+  Draft& draft = scratch_draft_;
+  Status s = prepare(obs, e_K, draft);
+  draft.gate = live;
   Passes passes;
-  s = iterate(obs, e_K, draft, scratch_trial_, passes);
-  if (s != Status::kOk) return reject(s);
-  commit(obs, draft, scratch_trial_, passes);
+  if (s == Status::kOk) s = iterate(obs, e_K, draft, scratch_trial_, passes);
+  if (s != Status::kOk) return live ? reject(s) : s;
+  commit(obs, draft, scratch_trial_, passes, live);
   return Status::kOk;
+}
+
+Status OnboardCalibrator::rebuild(const MarkerObservation* const* obs, int n) {
+  if (!initialised_) return Status::kNotInitialised;
+  if (n < 0 || (obs == nullptr && n > 0)) return Status::kBadParameter;
+  const OnboardCounters kept = counters_;
+  const Status s = init(config_);  // the state before the first update (config_ was validated by init)
+  counters_ = kept;
+  if (s != Status::kOk) return s;
+  for (int i = 0; i < n; ++i) {
+    const Status a = apply(*obs[i], false);
+    if (a != Status::kOk) return a;
+  }
+  ++counters_.rebuilds;
+  return Status::kOk;
+}
+
+Status OnboardCalibrator::innovation_nis(const MarkerObservation& obs, double& nis) {
+  if (!initialised_) return Status::kNotInitialised;
+  Vec3 e_K;
+  Draft& d = scratch_draft_;
+  const Status s = prepare(obs, e_K, d);
+  if (s != Status::kOk) return s;
+  // As the gate does it: the first pass's tangent rows, at the prior's linearisation point.
+  StateRows<2> tangent;
+  const Status t = pass_rows(config_, C_EK_, obs, e_K, d.slot, config_.motion.on() ? &d.J : nullptr,
+                             linearisation_point(d), tangent, nullptr);
+  if (t != Status::kOk) return t;
+  nis = normalised_innovation(d.prior, tangent, config_.observer.alpha);
+  return std::isfinite(nis) ? Status::kOk : Status::kNonFinite;
 }
 
 Status OnboardCalibrator::time_update(const MarkerObservation& obs, Observer& prior) const {
@@ -294,7 +349,7 @@ Status OnboardCalibrator::iterate(const MarkerObservation& obs, const Vec3& e_K,
   // and, with motion states, J(t) m's), the linearisation point of the next
   // pass; each pass restarts from the prior.
   const bool motion = config_.motion.on();
-  Vec3 lin = motion ? Vec3(d.J * d.prior.state().segment<kMotionStates>(kMotionIndex)) : Vec3::Zero();
+  Vec3 lin = linearisation_point(d);
   for (int it = 0; it < config_.max_iterations; ++it) {
     const Status s = pass(obs, e_K, d, lin, it == 0, trial);
     if (s != Status::kOk) return s;
@@ -315,33 +370,33 @@ Status OnboardCalibrator::iterate(const MarkerObservation& obs, const Vec3& e_K,
 
 Status OnboardCalibrator::pass(const MarkerObservation& obs, const Vec3& e_K, const Draft& d, const Vec3& delta,
                                bool first, Observer& trial) const {
-  // delta: the linearisation point as a correction of C_EK_ (theta0 + J(t) m
-  // with motion states, docs/tracking.md section 2).
-  const Mat3 C_lin = rot_exp(delta) * C_EK_;
-  const Result<KnownMarkerRows> rows = known_marker_rows(obs.C_JE, C_lin, e_K, obs.R_J, obs.r_J);
-  if (!rows.ok()) return rows.status;
-  // The theta part of the state has its prior centred at zero (the current C_EK_).
-  const Linearisation l{obs,  e_K, C_lin, rows.value, rows.value.z + rows.value.H * delta, config_.camera.focal_length_m,
-                        config_.nuisance.any(), d.slot, config_.motion.on() ? &d.J : nullptr};
+  // With W = 0 the two tangent rows give the same update as the three rows of
+  // (11) (the noise alpha I is isotropic) for two thirds of the work. The
+  // paper's inflation acts row by row, so with W > 0 its three rows are kept.
+  const bool paper_rows = !(config_.observer.W.array() == 0.0).all();
   StateRows<2> tangent;
-  Status s = state_rows<2>(tangent_basis(rows.value.e_model_J.normalized()), l, tangent);
+  StateRows<3> three;
+  const Status s = pass_rows(config_, C_EK_, obs, e_K, d.slot, config_.motion.on() ? &d.J : nullptr, delta, tangent,
+                             paper_rows ? &three : nullptr);
   if (s != Status::kOk) return s;
-  if (first && config_.gate_nis > 0.0 &&
+  if (first && d.gate && config_.gate_nis > 0.0 &&
       !(normalised_innovation(d.prior, tangent, config_.observer.alpha) <= config_.gate_nis)) {
     return Status::kInnovationGate;
   }
   trial = d.prior;
-  // With W = 0 the two tangent rows give the same update as the three rows of
-  // (11) (the noise alpha I is isotropic) for two thirds of the work. The
-  // paper's inflation acts row by row, so with W > 0 its three rows are kept.
-  if ((config_.observer.W.array() == 0.0).all()) return process_rows<2>(tangent, config_.observer, trial);
-  StateRows<3> three;
-  s = state_rows<3>(Mat3::Identity(), l, three);
-  if (s != Status::kOk) return s;
+  if (!paper_rows) return process_rows<2>(tangent, config_.observer, trial);
   return process_rows<3>(three, config_.observer, trial);
 }
 
-void OnboardCalibrator::commit(const MarkerObservation& obs, const Draft& d, Observer& trial, const Passes& p) {
+// The first pass starts at the prior: theta0's correction zero (the prior is
+// centred at the current C_EK_) and, with motion states, J(t) m.
+Vec3 OnboardCalibrator::linearisation_point(const Draft& d) const {
+  if (!config_.motion.on()) return Vec3::Zero();
+  return d.J * d.prior.state().segment<kMotionStates>(kMotionIndex);
+}
+
+void OnboardCalibrator::commit(const MarkerObservation& obs, const Draft& d, Observer& trial, const Passes& p,
+                               bool live) {
   C_EK_ = orthonormalize(rot_exp(p.delta) * C_EK_);
   // The correction is applied: the error state of theta is zero again.
   VecS x = trial.state();
@@ -355,6 +410,7 @@ void OnboardCalibrator::commit(const MarkerObservation& obs, const Draft& d, Obs
   slot_marker_ = d.slot_marker;
   slot_last_use_ = d.slot_last_use;
   use_clock_ = d.use_clock;
+  if (!live) return;
   ++counters_.accepted;
   if (d.recycled) ++counters_.marker_slots_recycled;
   counters_.last_iterations = p.iterations;
