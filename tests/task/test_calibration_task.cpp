@@ -12,6 +12,7 @@
 
 #include "calib/core/rotations.hpp"
 #include "synthetic_scenario.hpp"
+#include "task_checks.hpp"
 #include "calib/task/calibration_task.hpp"
 
 namespace calib {
@@ -22,14 +23,8 @@ using test::Scenario;
 using test::StreamOptions;
 using R = TaskRejectReason;
 
-std::uint32_t count(const InputCounters& c, R r) { return c.rejected[static_cast<int>(r)]; }
-
-// The estimate proper (theta, C_EK, P) bit for bit.
-bool same_state(const CalibrationEstimate& a, const CalibrationEstimate& b) {
-  return std::memcmp(a.theta_hat.data(), b.theta_hat.data(), sizeof(Vec3)) == 0 &&
-         std::memcmp(a.C_EK.data(), b.C_EK.data(), sizeof(Mat3)) == 0 &&
-         std::memcmp(a.P.data(), b.P.data(), sizeof(Mat3)) == 0;
-}
+using test::count;
+using test::same_state;
 
 void expect_health_invariants(const TaskHealth& h) {
   for (const InputCounters* c : {&h.star_tracker, &h.gps, &h.centroid}) {

@@ -20,6 +20,7 @@
 #include "calib/core/rotations.hpp"
 #include "calib/task/calibration_task.hpp"
 #include "synthetic_scenario.hpp"
+#include "task_checks.hpp"
 
 namespace calib {
 namespace {
@@ -33,13 +34,8 @@ constexpr std::uint32_t kMarkerA = 1;   // the pair of Table 3: two opposite cor
 constexpr std::uint32_t kMarkerB = 16;
 constexpr double kSigmaRad = 2.4e-5;    // centroid error, ~5 arcsec (Table 3's order)
 
-std::uint32_t count(const InputCounters& c, R r) { return c.rejected[static_cast<int>(r)]; }
-
-bool same_state(const CalibrationEstimate& a, const CalibrationEstimate& b) {
-  return std::memcmp(a.theta_hat.data(), b.theta_hat.data(), sizeof(Vec3)) == 0 &&
-         std::memcmp(a.C_EK.data(), b.C_EK.data(), sizeof(Mat3)) == 0 &&
-         std::memcmp(a.P.data(), b.P.data(), sizeof(Mat3)) == 0;
-}
+using test::count;
+using test::same_state;
 
 void expect_invariants(const TaskHealth& h) {
   const InputCounters& c = h.centroid;
