@@ -110,6 +110,7 @@ void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib
   m.harmonic_period = s.harmonic_period_s;
   m.harmonic_sigma = s.harmonic_sigma_rad;
   m.theta_rate_sigma = s.theta_rate_sigma_rad_per_s;
+  m.recovery_gated_markers = s.recovery_gated_markers > 0 ? static_cast<std::uint32_t>(s.recovery_gated_markers) : 0u;
   m.catalogue_count = s.catalogue_count;
   std::memset(m.scenario, 0, sizeof m.scenario);
   if (scenario != nullptr) std::strncpy(m.scenario, scenario, sizeof m.scenario - 1);
@@ -167,6 +168,7 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
   // A field of view of at most 90 degrees across each axis.
   if (m.half_width_x > m.focal_length || m.half_width_y > m.focal_length) return "half_width over focal_length";
   if (m.harmonics > static_cast<std::uint32_t>(kMaxMotionHarmonics)) return "harmonics";
+  if (m.recovery_gated_markers > static_cast<std::uint32_t>(kMaxGatedMarkers)) return "recovery_gated_markers";
   // With motion states on (MotionModel::on) the period places every marker on the time model.
   const bool motion = (m.harmonics > 0 && m.harmonic_sigma > 0.0) || m.theta_rate_sigma > 0.0;
   if (motion && !(m.harmonic_period >= kMinHarmonicPeriodS)) return "harmonic_period";
@@ -211,6 +213,7 @@ Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char*
   s.harmonic_period_s = m.harmonic_period;
   s.harmonic_sigma_rad = m.harmonic_sigma;
   s.theta_rate_sigma_rad_per_s = m.theta_rate_sigma;
+  s.recovery_gated_markers = static_cast<int>(m.recovery_gated_markers);
   s.catalogue_count = m.catalogue_count;
   out = s;
   return Status::kOk;
@@ -219,7 +222,7 @@ Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char*
 bool same_content(const calib_msg_CalibrationConfig& a, const calib_msg_CalibrationConfig& b) {
   const std::array<double, kConfigScalars> va = scalars(a), vb = scalars(b);
   return a.run_id == b.run_id && a.n_trackers == b.n_trackers && a.catalogue_count == b.catalogue_count &&
-         a.harmonics == b.harmonics &&
+         a.harmonics == b.harmonics && a.recovery_gated_markers == b.recovery_gated_markers &&
          same_bits(va.data(), vb.data(), va.size()) && same_bits(a.C_EK_model, b.C_EK_model, 9) &&
          same_bits(a.star_tracker_sigma, b.star_tracker_sigma, 3) &&
          std::strncmp(a.scenario, b.scenario, sizeof a.scenario) == 0;
@@ -236,6 +239,7 @@ TaskConfig task_config(const RunSetup& s) {
   c.eop = s.eop;
   c.num_trackers = s.n_trackers;
   c.pair_check.gate = s.pair_gate;
+  c.recovery.gated_markers = s.recovery_gated_markers;
   c.pair_check.noise = pair_angle_noise(s.noise);
   return c;
 }

@@ -48,6 +48,7 @@ struct RunSetup {
   double harmonic_period_s{0.0};         // the orbital period
   double harmonic_sigma_rad{0.0};        // prior sigma of each cosine and sine coefficient
   double theta_rate_sigma_rad_per_s{0.0};  // prior sigma of a rate state
+  int recovery_gated_markers{RecoveryConfig{}.gated_markers};  // the task's recovery (0 = off), 0..kMaxGatedMarkers
   std::uint32_t catalogue_count{0};      // entries of the run's MarkerCatalogue
 };
 

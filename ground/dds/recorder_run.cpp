@@ -329,6 +329,12 @@ void RunRecording::check_setup(std::vector<std::string>& refusals) const {
                        "; the data-set format has no marker-pair gate and calib-sim --replay sends the flight default " +
                        number(replay_pair_gate) + ": a replay would not be this run");
   }
+  const auto replay_recovery = static_cast<std::uint32_t>(dds::RunSetup{}.recovery_gated_markers);
+  if (cfg.recovery_gated_markers != replay_recovery) {
+    refusals.push_back("calib_config: recovery_gated_markers = " + std::to_string(cfg.recovery_gated_markers) +
+                       "; the data-set format has no recovery setting and calib-sim --replay sends the flight "
+                       "default " + std::to_string(replay_recovery) + ": a replay would not be this run");
+  }
   const CatalogueMsg& cat = stream<CatalogueMsg>().rows.begin()->second;
   std::vector<CatalogueEntry> entries(kMaxCatalogueEntries);
   const char* why = nullptr;

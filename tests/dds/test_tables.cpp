@@ -196,6 +196,7 @@ RunSetup distinct_setup() {
   s.theta_random_walk = 2.5e-15;
   s.pair_gate = 17.25;
   s.harmonics = 2;
+  s.recovery_gated_markers = 6;
   s.harmonic_period_s = 5891.5;
   s.harmonic_sigma_rad = 4.5e-5;
   s.theta_rate_sigma_rad_per_s = 3.25e-10;
@@ -225,6 +226,7 @@ void expect_same_setup(const RunSetup& a, const RunSetup& b) {
   EXPECT_EQ(bits(a.theta_random_walk), bits(b.theta_random_walk));
   EXPECT_EQ(bits(a.pair_gate), bits(b.pair_gate));
   EXPECT_EQ(a.harmonics, b.harmonics);
+  EXPECT_EQ(a.recovery_gated_markers, b.recovery_gated_markers);
   EXPECT_EQ(bits(a.harmonic_period_s), bits(b.harmonic_period_s));
   EXPECT_EQ(bits(a.harmonic_sigma_rad), bits(b.harmonic_sigma_rad));
   EXPECT_EQ(bits(a.theta_rate_sigma_rad_per_s), bits(b.theta_rate_sigma_rad_per_s));
@@ -256,6 +258,7 @@ TEST(ConfigTable, EveryFieldCrossesTheWireToItsOwnField) {
   EXPECT_EQ(bits(m.theta_random_walk), bits(s.theta_random_walk));
   EXPECT_EQ(bits(m.pair_gate), bits(s.pair_gate));
   EXPECT_EQ(m.harmonics, 2u);
+  EXPECT_EQ(m.recovery_gated_markers, 6u);
   EXPECT_EQ(bits(m.harmonic_period), bits(s.harmonic_period_s));
   EXPECT_EQ(bits(m.harmonic_sigma), bits(s.harmonic_sigma_rad));
   EXPECT_EQ(bits(m.theta_rate_sigma), bits(s.theta_rate_sigma_rad_per_s));
@@ -389,6 +392,13 @@ TEST(ConfigTable, EveryFieldHasItsDocumentedPhysicalRange) {
   m.harmonics = 3;
   EXPECT_EQ(from_msg(m, out, &why), Status::kBadParameter);
   EXPECT_STREQ(why, "harmonics");
+  // The recovery: 0 (off) .. kMaxGatedMarkers.
+  m = good;
+  m.recovery_gated_markers = static_cast<std::uint32_t>(kMaxGatedMarkers) + 1u;
+  EXPECT_EQ(from_msg(m, out, &why), Status::kBadParameter);
+  EXPECT_STREQ(why, "recovery_gated_markers");
+  m.recovery_gated_markers = static_cast<std::uint32_t>(kMaxGatedMarkers);
+  EXPECT_EQ(from_msg(m, out, &why), Status::kOk);
   // Without motion states the period is not used: 0 is fine; with the rate alone it is needed.
   m = good;
   m.harmonic_sigma = 0.0;
@@ -441,6 +451,7 @@ TEST(ConfigTable, SameContentSeesEveryField) {
   differs("n_trackers", [](M& m) { ++m.n_trackers; });
   differs("catalogue_count", [](M& m) { ++m.catalogue_count; });
   differs("harmonics", [](M& m) { --m.harmonics; });
+  differs("recovery_gated_markers", [](M& m) { ++m.recovery_gated_markers; });
   differs("scenario", [](M& m) { m.scenario[0] = 'D'; });
 
   static calib_msg_MarkerCatalogue c{}, d{};
@@ -507,6 +518,9 @@ TEST(ConfigTable, TaskConfigTakesEveryTravellingField) {
   // Its flight default: chi-square 1 dof, a false alarm in 10^6 pairs (4.89 sigma).
   EXPECT_NEAR(RunSetup{}.pair_gate, 23.928, 1e-3);
   EXPECT_NEAR(std::erfc(std::sqrt(RunSetup{}.pair_gate / 2.0)), kFlightGateFalseAlarm, 1e-15);
+  // The recovery's setting travels; its flight default is the task's.
+  EXPECT_EQ(c.recovery.gated_markers, s.recovery_gated_markers);
+  EXPECT_EQ(RunSetup{}.recovery_gated_markers, RecoveryConfig{}.gated_markers);
   // The flight defaults that do not travel.
   const TaskConfig d{};
   EXPECT_EQ(bits(c.max_wait_s), bits(d.max_wait_s));

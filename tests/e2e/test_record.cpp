@@ -307,6 +307,12 @@ TEST_F(Recording, AConfigTheFormatOrTheTaskCannotTakeIsRefused) {
   pair.config.pair_gate = 0.0;
   EXPECT_TRUE(mentions(refusals(pair), "pair_gate = 0;")) << joined(refusals(pair));
 
+  Published recovery = publish(table3(), kRun);
+  recovery.config.recovery_gated_markers = 0;
+  EXPECT_TRUE(mentions(refusals(recovery), "calib_config: recovery_gated_markers = 0; the data-set format has no "
+                                           "recovery setting"))
+      << joined(refusals(recovery));
+
   Published motion = publish(table3(), kRun);
   motion.config.harmonics = 2;
   motion.config.harmonic_period = 5880.0;
