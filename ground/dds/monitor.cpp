@@ -454,7 +454,8 @@ class Monitor {
       return;
     }
     if (live_runs_.count(m.run_id) > 0 || !ended_before_join_.insert(m.run_id).second) return;
-    std::cout << "monitor: run " << run_hex(m.run_id) << " had ended before the monitor joined; waiting for the next run\n";
+    std::cout << "monitor: run " << run_hex(m.run_id) << " had ended before the monitor joined; waiting for the next run"
+              << std::endl;  // at once: a rig script may wait for it
     if (run_ == m.run_id) {
       run_ = 0;
       estimates_.clear();

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <bit>
+#include <chrono>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "calib/common/build_info.hpp"
@@ -359,6 +361,14 @@ TEST_F(SilE2E, NextRunMonitorSkipsTheRunThatEndedBeforeItJoined) {
   Process m({CALIB_GROUND_EXE, "monitor", "--domain", std::to_string(domain), "--out", (out_ / "monitor").string(),
              "--timeout", "60", "--quiet", "--no-plot", "--next-run"},
             log("monitor"));
+  // Run 1's end reaches the monitor (the task's last health, transient-local)
+  // only while no other run has replaced it: run 2 starts after it was seen.
+  const char* const skipped = "had ended before the monitor joined; waiting for the next run";
+  const double deadline = now_s() + 20.0;
+  while (m.log().find(skipped) == std::string::npos && now_s() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_NE(m.log().find(skipped), std::string::npos) << m.log();
   Process s2({CALIB_SIM_EXE, "--domain", std::to_string(domain), "--progress-every", "0", "--variant", "0",
               "--wait-monitors", "1", "--discovery-timeout-s", "30"},
              log("sim2"));
@@ -368,8 +378,6 @@ TEST_F(SilE2E, NextRunMonitorSkipsTheRunThatEndedBeforeItJoined) {
   const auto rm = m.wait_for(30.0);
   ASSERT_TRUE(rm.has_value()) << m.log();
   EXPECT_EQ(*rm, 0) << m.log();
-  EXPECT_NE(m.log().find("had ended before the monitor joined; waiting for the next run"), std::string::npos)
-      << m.log();
   const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
   ASSERT_FALSE(summary.is_null()) << m.log();
   EXPECT_EQ(summary["ended"], "end_of_run") << m.log();
