@@ -150,8 +150,11 @@ class FuzzyObserverN {
   }
 
   // One step of eq. (9) for the measurement y of h^T x. On error the state is
-  // left unchanged.
-  Status update(const VecN& h, double y, const FuzzyObserverParams& params) {
+  // left unchanged. nis, if given, receives z^2 / (alpha + h^T P- h): over
+  // rows with independent noise processed in turn with W = 0, these terms add
+  // up to the normalised innovation squared of the rows taken together
+  // (the sequential form of z^T S^-1 z; docs/performance.md).
+  Status update(const VecN& h, double y, const FuzzyObserverParams& params, double* nis = nullptr) {
     if (!initialised_) return Status::kNotInitialised;
     if (!h.allFinite() || !std::isfinite(y)) return Status::kNonFinite;
     const Status ps = params.validate();
@@ -183,6 +186,7 @@ class FuzzyObserverN {
     if (!D.head(n).allFinite() || (D.head(n).array() < 0.0).any() || !std::isfinite(a) || !g.allFinite()) {
       return Status::kSingularGeometry;
     }
+    if (nis != nullptr) *nis = z * z / a;
     if (n == 0) return Status::kOk;  // nothing in use: nothing to update
     VecN b;  // ends as P- h
     b(0) = v(0);

@@ -88,23 +88,35 @@ Status state_rows(const Eigen::Matrix<double, 3, R>& B, const Linearisation& l, 
   return Status::kOk;
 }
 
-// Normalised innovation squared of the tangent rows against the prior. Along
-// e* the residual of two unit vectors is -|z|^2/2, second order, and H has no
-// component there: the tangent rows carry all of it (2 degrees of freedom).
-double normalised_innovation(const OnboardCalibrator::Observer& prior, const StateRows<2>& t, double alpha) {
-  const Vec2 innovation = t.y - t.Ht.transpose() * prior.state();
-  const Eigen::Matrix2d S = prior.projected_covariance<2>(t.Ht.transpose()) + alpha * Eigen::Matrix2d::Identity();
-  return innovation.dot(S.ldlt().solve(innovation));
+// Processes the rows one scalar at a time (eq. 9). nis, if given, receives
+// the sum of the rows' z^2 / (alpha + h^T P- h).
+template <int R>
+Status process_rows(const StateRows<R>& rows, const FuzzyObserverParams& params, OnboardCalibrator::Observer& trial,
+                    double* nis = nullptr) {
+  double sum = 0.0;
+  for (int r = 0; r < R; ++r) {
+    double term = 0.0;
+    const Status s = trial.update(rows.Ht.col(r), rows.y(r), params, &term);
+    if (s != Status::kOk) return s;
+    sum += term;
+  }
+  if (nis != nullptr) *nis = sum;
+  return Status::kOk;
 }
 
-// Processes the rows one scalar at a time (eq. 9).
-template <int R>
-Status process_rows(const StateRows<R>& rows, const FuzzyObserverParams& params, OnboardCalibrator::Observer& trial) {
-  for (int r = 0; r < R; ++r) {
-    const Status s = trial.update(rows.Ht.col(r), rows.y(r), params);
-    if (s != Status::kOk) return s;
-  }
-  return Status::kOk;
+// The innovation gate's quantity: the normalised innovation squared of the
+// tangent rows against the prior, z^T S^-1 z with S = H P- H^T + alpha I (2
+// degrees of freedom: along e* the residual of two unit vectors is -|z|^2/2,
+// second order, and H has no component there, so the tangent rows carry all
+// of it). The rows' noise is independent (alpha I), so processing them in
+// turn without inflation (W = 0) gives it as the sum of their z^2 / a at no
+// cost beyond the update itself; trial (a copy of the prior on entry) ends as
+// the prior updated by the two rows, which is the pass's result when W = 0.
+Status tangent_nis(const StateRows<2>& tangent, const FuzzyObserverParams& params, OnboardCalibrator::Observer& trial,
+                   double& nis) {
+  FuzzyObserverParams no_inflation = params;
+  no_inflation.W = Vec3::Zero();
+  return process_rows<2>(tangent, no_inflation, trial, &nis);
 }
 
 // The rows of one pass, linearised at C_lin = rot_exp(delta) C_EK (delta: the
@@ -298,7 +310,9 @@ Status OnboardCalibrator::innovation_nis(const MarkerObservation& obs, double& n
   const Status t = pass_rows(config_, C_EK_, obs, e_K, d.slot, config_.motion.on() ? &d.J : nullptr,
                              linearisation_point(d), tangent, nullptr);
   if (t != Status::kOk) return t;
-  nis = normalised_innovation(d.prior, tangent, config_.observer.alpha);
+  scratch_trial_ = d.prior;
+  const Status g = tangent_nis(tangent, config_.observer, scratch_trial_, nis);
+  if (g != Status::kOk) return g;
   return std::isfinite(nis) ? Status::kOk : Status::kNonFinite;
 }
 
@@ -379,11 +393,15 @@ Status OnboardCalibrator::pass(const MarkerObservation& obs, const Vec3& e_K, co
   const Status s = pass_rows(config_, C_EK_, obs, e_K, d.slot, config_.motion.on() ? &d.J : nullptr, delta, tangent,
                              paper_rows ? &three : nullptr);
   if (s != Status::kOk) return s;
-  if (first && d.gate && config_.gate_nis > 0.0 &&
-      !(normalised_innovation(d.prior, tangent, config_.observer.alpha) <= config_.gate_nis)) {
-    return Status::kInnovationGate;
-  }
   trial = d.prior;
+  if (first && d.gate && config_.gate_nis > 0.0) {
+    double nis = 0.0;
+    const Status g = tangent_nis(tangent, config_.observer, trial, nis);
+    if (g != Status::kOk) return g;
+    if (!(nis <= config_.gate_nis)) return Status::kInnovationGate;
+    if (!paper_rows) return Status::kOk;  // W = 0: the gate's processing was this pass's update
+    trial = d.prior;
+  }
   if (!paper_rows) return process_rows<2>(tangent, config_.observer, trial);
   return process_rows<3>(three, config_.observer, trial);
 }

@@ -372,6 +372,37 @@ TEST(FuzzyObserver, ProjectedCovarianceIsAPAt) {
   EXPECT_LT((obs.projected_covariance<2>(A) - expect).cwiseAbs().maxCoeff(), 1e-13 * expect.cwiseAbs().maxCoeff());
 }
 
+// The innovation gate's quantity (OnboardCalibrator): rows with independent
+// noise alpha processed in turn with W = 0 give, summed, each row's
+// z^2 / (alpha + h^T P- h) = z^T (A P A^T + alpha I)^-1 z of the rows together.
+TEST(FuzzyObserver, SequentialNisTermsAddUpToTheJointNis) {
+  sim::Rng rng(22);
+  constexpr int N = 9;
+  Eigen::Matrix<double, N, N> P = Eigen::Matrix<double, N, N>::Zero();
+  P.topLeftCorner<7, 7>() = random_spd_n<7>(rng);  // two unused states
+  Eigen::Matrix<double, N, 1> x0 = Eigen::Matrix<double, N, 1>::Zero();
+  x0.head<7>() = random_vector<7>(rng);
+  const FuzzyObserverParams p{0.3, 1.0, Vec3::Zero()};
+  for (int trial = 0; trial < 20; ++trial) {
+    FuzzyObserverN<N, 0> obs;
+    ASSERT_EQ(obs.reset(x0, P), Status::kOk);
+    Eigen::Matrix<double, 3, N> A;
+    for (int k = 0; k < 3 * N; ++k) A.data()[k] = rng.normal();
+    const Vec3 y = random_vector<3>(rng) * static_cast<double>(trial + 1);
+    const Vec3 z = y - A * x0;
+    const Mat3 S = A * P * A.transpose() + p.alpha * Mat3::Identity();
+    const double joint = z.dot(S.ldlt().solve(z));
+    double sum = 0.0;
+    for (int r = 0; r < 3; ++r) {
+      double term = -1.0;
+      ASSERT_EQ(obs.update(A.row(r).transpose(), y(r), p, &term), Status::kOk);
+      EXPECT_GE(term, 0.0);
+      sum += term;
+    }
+    EXPECT_NEAR(sum, joint, 1e-12 * joint) << trial;
+  }
+}
+
 TEST(FuzzyObserver, TwoTangentRowsEqualTheThreeRowsOfAUnitVectorResidual) {
   // The onboard filter (W = 0) processes a marker's rows projected on the plane
   // orthogonal to e*: with isotropic noise alpha this is the same update as the

@@ -9,6 +9,7 @@
 #include "calib/core/rotations.hpp"
 #include "calib/core/scoring.hpp"
 #include "synthetic.hpp"
+#include "calib/sim/random.hpp"
 
 using namespace calib;
 using calib::synth::make_scene;
@@ -245,6 +246,33 @@ TEST(OnboardCalibrator, InnovationNisIsWhatTheGateCompares) {
   EXPECT_EQ(cal.counters().accepted, 12u);
   o.R_J(0) = NAN;
   EXPECT_EQ(cal.innovation_nis(o, nis), Status::kNonFinite);
+}
+
+// The gate's quantity is the marker's normalised innovation squared: on
+// markers whose centroid noise is the filter's row variance it is chi-square
+// with 2 degrees of freedom, mean 2 (192 markers: the mean's sigma is 0.14).
+// Summed over one row only it would be ~1; without H P H^T in S, larger.
+TEST(OnboardCalibrator, InnovationNisOfConsistentMarkersHasTheChiSquareMeanOfTwoDof) {
+  const auto s = make_scene(Vec3(1.0, -0.7, 1.5) * kRadPerArcmin, 12, 50e3, 5e3, 16);
+  const double sigma_rad = 5.0 * kRadPerArcsec;
+  OnboardCalibrator cal;
+  ASSERT_EQ(cal.init(config_for(s, sigma_rad, 20.0 * kRadPerArcmin)), Status::kOk);
+  sim::Rng rng(31);
+  double sum = 0.0;
+  int n = 0;
+  for (size_t i = 0; i < s.images.size(); ++i) {
+    for (int m = 0; m < 16; ++m) {
+      MarkerObservation o = synth::observation(s, static_cast<int>(i), m);
+      o.x_m += rng.normal(sigma_rad * s.camera.focal_length_m);
+      o.y_m += rng.normal(sigma_rad * s.camera.focal_length_m);
+      double nis = 0.0;
+      ASSERT_EQ(cal.innovation_nis(o, nis), Status::kOk);
+      sum += nis;
+      ++n;
+      ASSERT_EQ(cal.update(o), Status::kOk);
+    }
+  }
+  EXPECT_NEAR(sum / n, 2.0, 0.4) << n << " markers";
 }
 
 TEST(OnboardCalibrator, RecoversThetaWithNuisanceStates) {
