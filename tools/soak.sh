@@ -12,13 +12,18 @@
 #   sim/scenarios/soak_3days.toml is three days in one run.
 #   SOAK_MONITOR=0 runs without the monitor (sim and task only).
 #
-# Two memory checks, each against 64 kB:
+# Two memory checks:
 # - within a run: the first third of the play (calib-sim's wall time from
 #   "playing" to "done", its log lines time-stamped) is the warm-up: the task's
 #   static buffers and Cyclone's pools become resident as first used; the
-#   resident memory after it stays within 64 kB of its value at that point;
+#   resident memory after it stays within 32 kB (8 pages) of its value at that
+#   point. Before the fix of docs/reliability.md ("Soak") it grew by 20-88 kB
+#   in a three-day run on an idle machine (7 of 8 runs over 32 kB); after it,
+#   0-24 kB in 12 of 14 runs at a load of 6-10 (44 and 112 kB in the other
+#   two: Cyclone's freelists' high-water mark when its threads lag);
 # - across runs: the resident memory at the end of every later run is within
-#   64 kB of the end of run 1 (a new sim process each run).
+#   64 kB of the end of run 1 (a new sim process each run; Cyclone keeps state
+#   per remote participant that came and went: not met, docs/reliability.md).
 # Exit 0 if every run ended with every tick acknowledged OK, an estimate per
 # imaged pair of markers and the monitor's end of run, and both checks hold.
 set -uo pipefail
@@ -32,9 +37,14 @@ rm -rf "$OUT"; mkdir -p "$OUT"
 export CYCLONEDDS_URI=${CYCLONEDDS_URI:-file://$REPO/config/cyclonedds.xml}
 export CALIB_DDS_TAG=soak-$$
 
+# calib-task runs with the glibc malloc tunables of config/calib-task.tunables
+# (the per-thread cache off: docs/reliability.md, "Soak"), as in
+# tools/sil_demo.sh; CALIB_TASK_TUNABLES overrides them (empty: glibc's defaults).
+TUNABLES=${CALIB_TASK_TUNABLES-$(grep -v '^#' "$REPO/config/calib-task.tunables" | tr -s '[:space:]' ':' | sed 's/^://; s/:$//')}
 # SOAK_TASK_WRAPPER: a command put before calib-task, e.g. "heaptrack -o DIR/heap"
 # (the resident-memory figures are then the wrapper's, not calib-task's).
-${SOAK_TASK_WRAPPER:-} "$BUILD/fsw/app/calib-task" --domain $DOMAIN --serve --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
+env ${TUNABLES:+GLIBC_TUNABLES=$TUNABLES} ${SOAK_TASK_WRAPPER:-} "$BUILD/fsw/app/calib-task" --domain $DOMAIN --serve \
+  --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
 TASK_PID=$!
 trap 'kill -TERM $TASK_PID 2>/dev/null; kill -TERM $SAMPLER 2>/dev/null' EXIT
 ( echo "wall_s,rss_kb"
@@ -105,7 +115,7 @@ for d, r in enumerate(rows, 1):
 growth = max(end_rss[1:], default=end_rss[0]) - end_rss[0]
 print(f"within runs: largest growth after the warm-up {max((w for w in within if w is not None), default=-1)} kB")
 print(f"across runs: resident memory at the end of each run (kB): {end_rss}; after run 1: {growth:+d} kB")
-ok = ok and min(end_rss) > 0 and growth < 64 and all(w is not None and w < 64 for w in within)
+ok = ok and min(end_rss) > 0 and growth < 64 and all(w is not None and w < 32 for w in within)
 print("soak: OK" if ok else "soak: FAILED")
 sys.exit(0 if ok else 1)
 PY

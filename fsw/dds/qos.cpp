@@ -6,8 +6,9 @@ namespace calib::dds {
 // |------------------------|---------------------------------|---------------------|-----------------------------
 // | star tracker, GPS,     | reliable, keep-all, volatile    | reliable, keep-all  | lock-step needs every sample;
 // | centroid, sim tick     | (blocks <= 10 s when full)      | volatile            | only the live task matters
-// | tick ack               | reliable, keep-all,             | reliable, keep-all, | a sim that matches after the
-// |                        | transient-local, DS keep-last 1 | transient-local     | task's "ready" (seq 0) still gets it
+// | tick ack               | reliable, keep-last 1,          | reliable, keep-all, | a sim that matches after the
+// |                        | transient-local, DS keep-last 1 | transient-local     | task's "ready" (seq 0) still gets it;
+// |                        |                                 |                     | lock-step: one ack in flight (below)
 // | config, catalogue      | reliable, keep-last 1,          | reliable,           | published once before the run;
 // |                        | transient-local, DS keep-last 1 | keep-last 1, TL     | the task may start after the sim
 // | estimate, health       | reliable, keep-last 32,         | reliable, keep-all, | a slow monitor can never block
@@ -17,8 +18,19 @@ namespace calib::dds {
 // DS = durability service: Cyclone keeps that many samples per instance for
 // late-joining readers of a transient-local writer (its default is keep-last
 // 1; it is set explicitly so that the choice is visible). The task's writers
-// block at most 100 ms (a keep-last writer never blocks; the ack writer could
-// only if the sim stopped acknowledging), the sim's 10 s.
+// are keep-last and never block (the 100 ms bound is Cyclone's reliability
+// setting only), the sim's block at most 10 s.
+//
+// The ack writer keeps the last ack only. In lock-step the task writes ack N
+// only after tick N, which the sim publishes only after it has taken ack N-1,
+// so no ack is ever replaced before the sim has it and keep-all bought
+// nothing. It cost memory: a keep-all writer holds every ack its reader has
+// not yet acknowledged at the protocol level (an ACKNACK answers a
+// heartbeat, not each sample), so a scheduling hiccup piled up hundreds of
+// them, and Cyclone keeps the high-water mark for the process's life (its
+// writer-history hash table never shrinks; freed history nodes and sample
+// buffers go to freelists of up to 8192 entries): calib-task's resident
+// memory crept up during long runs (docs/reliability.md, "Soak").
 QosSpec qos_spec(TopicId id, Role role) {
   QosSpec s;
   switch (id) {
@@ -31,7 +43,8 @@ QosSpec qos_spec(TopicId id, Role role) {
       s.max_blocking = DDS_SECS(10);
       break;
     case TopicId::kAck:
-      s.keep_all = true;
+      s.keep_all = role == Role::kReader;
+      s.depth = 1;
       s.transient_local = true;
       s.max_blocking = DDS_MSECS(100);
       break;

@@ -60,7 +60,7 @@ const Row kTable[] = {
     {TopicId::kGps, "gps", {true, true, 0, false, 0, kSim}, {true, true, 0, false, 0, 0}},
     {TopicId::kCentroid, "centroid", {true, true, 0, false, 0, kSim}, {true, true, 0, false, 0, 0}},
     {TopicId::kTick, "sim tick", {true, true, 0, false, 0, kSim}, {true, true, 0, false, 0, 0}},
-    {TopicId::kAck, "tick ack", {true, true, 0, true, 1, kTask}, {true, true, 0, true, 1, 0}},
+    {TopicId::kAck, "tick ack", {true, false, 1, true, 1, kTask}, {true, true, 0, true, 1, 0}},
     {TopicId::kConfig, "config", {true, false, 1, true, 1, kSim}, {true, false, 1, true, 1, 0}},
     {TopicId::kCatalogue, "catalogue", {true, false, 1, true, 1, kSim}, {true, false, 1, true, 1, 0}},
     {TopicId::kEstimate, "estimate", {true, false, 32, true, 1, kTask}, {true, true, 0, true, 1, 0}},
