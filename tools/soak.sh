@@ -19,9 +19,9 @@
 #   resident memory after it stays within 32 kB (8 pages) of its value at that
 #   point. Before the fix of docs/reliability.md ("Soak") it grew by 20-88 kB
 #   in a three-day run on an idle machine (7 of 8 runs over 32 kB); after it,
-#   0-24 kB in 18 of 21 runs at a load of 5.5-10 (44, 112 and 104 kB in the
-#   other three: Cyclone's freelists' high-water mark when its threads lag,
-#   and one fast run not explained);
+#   0-24 kB in 20 of 24 runs at a load of 5.5-10 (32, 44, 104 and 112 kB in
+#   the other four: Cyclone's freelists' high-water mark when its threads
+#   lag, and one fast run not explained);
 # - across runs: the resident memory at the end of every later run is within
 #   64 kB of the end of run 1 (a new sim process each run; Cyclone keeps state
 #   per remote participant that came and went: not met, docs/reliability.md).
