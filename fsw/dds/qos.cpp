@@ -18,8 +18,8 @@ namespace calib::dds {
 // DS = durability service: Cyclone keeps that many samples per instance for
 // late-joining readers of a transient-local writer (its default is keep-last
 // 1; it is set explicitly so that the choice is visible). The task's writers
-// are keep-last and never block (the 100 ms bound is Cyclone's reliability
-// setting only), the sim's block at most 10 s.
+// are all keep-last, so a full history never blocks them (their 100 ms
+// reliability bound stays as a bound); the sim's block at most 10 s.
 //
 // The ack writer keeps the last ack only. In lock-step the task writes ack N
 // only after tick N, which the sim publishes only after it has taken ack N-1,
