@@ -109,6 +109,52 @@ BENCHMARK(BM_OnboardUpdateFlight)
 void BM_OnboardUpdateMotion(benchmark::State& state) { onboard_update(state, true); }
 BENCHMARK(BM_OnboardUpdateMotion)->Args({2, 0})->Args({16, 1})->UseManualTime();
 
+// One round of the task's recovery over a full log (calib/task/calibration_task.hpp:
+// kRecoveryLogEntries = 144 markers, 9 images of 16 as Table 3's flight filter
+// sees them): rebuild() from init() with every entry, then innovation_nis() of
+// each. A recovery is at most kMaxRecoveryDrops + 1 = 13 such rounds and one
+// rebuild back, all in one step: the task's worst-case tick
+// (docs/performance.md "The recovery's worst case"). range(1) = 0: the
+// rebuild alone (the last step of an abandoned recovery).
+void BM_RecoveryRound(benchmark::State& state) {
+  const int entries = static_cast<int>(state.range(0));
+  const bool residuals = state.range(1) == 1;
+  const auto s = synth::make_scene(Vec3(1.0, -0.7, 1.5) * 10.0 * kRadPerArcmin, 12, 50e3, 5e3, 16);
+  std::vector<MarkerObservation> obs;
+  for (int i = 0; static_cast<int>(obs.size()) < entries; ++i) {
+    for (int m = 0; m < 16 && static_cast<int>(obs.size()) < entries; ++m) {
+      MarkerObservation o = synth::observation(s, i % static_cast<int>(s.images.size()), m);
+      o.image_id = static_cast<std::uint32_t>(i + 1);
+      o.marker_id = static_cast<std::uint32_t>(m + 1);
+      o.t_s = static_cast<double>(obs.size());
+      obs.push_back(o);
+    }
+  }
+  std::vector<const MarkerObservation*> list;
+  for (const MarkerObservation& o : obs) list.push_back(&o);
+  SensorNoise noise;  // Table 3, as BM_OnboardUpdateFlight
+  noise.star_tracker_sigma_rad = Vec3(5.0, 5.0, 12.0) * kRadPerArcsec;
+  noise.gps_sigma_m = 3.0;
+  noise.catalogue_sigma_m = 1.0 / std::sqrt(3.0);
+  noise.image_sigma_m = 9e-6 / std::sqrt(3.0);
+  noise.focal_rel_sigma = 0.0025;
+  OnboardCalibrator cal;
+  cal.init(make_onboard_config(noise, s.camera, Mat3::Identity()));
+  double sum = 0.0;
+  for (auto _ : state) {
+    if (cal.rebuild(list.data(), entries) != Status::kOk) state.SkipWithError("rebuild failed");
+    for (const MarkerObservation* o : list) {
+      if (!residuals) break;
+      double nis = 0.0;
+      if (cal.innovation_nis(*o, nis) != Status::kOk) state.SkipWithError("innovation_nis failed");
+      sum += nis;
+    }
+  }
+  benchmark::DoNotOptimize(sum);
+  state.counters["entries"] = entries;
+}
+BENCHMARK(BM_RecoveryRound)->Args({144, 1})->Args({144, 0})->Unit(benchmark::kMicrosecond);
+
 void BM_ObserverScalarStep(benchmark::State& state) {
   FuzzyObserver obs;
   obs.reset(Vec3::Zero(), Mat3::Identity() * 1e-4);
