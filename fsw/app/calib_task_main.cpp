@@ -1,7 +1,7 @@
 // calib-task: the flight calibration task as a DDS process (fsw/app/task_node.hpp).
 //
 //   calib-task [--domain N] [--security DIR] [--idle-timeout-s S] [--stall-s S]
-//              [--sample-wait-s S] [--health-period-s S] [--linger-s S] [--serve] [--quiet]
+//              [--sample-wait-s S] [--health-period-s S] [--linger-s S] [--serve] [--tick-in-loop] [--quiet]
 //
 // Exit codes: 0 end of run or SIGINT/SIGTERM, 1 DDS or setup error (also a
 // participant refused by DDS Security), 2 bad
@@ -46,6 +46,9 @@ void usage(std::FILE* f) {
       "                       fsync, rename) and resume from it at start when the sim still plays its run;\n"
       "                       a truncated, corrupt or other-version FILE is reported and refused (cold start).\n"
       "                       Default: none (docs/reliability.md \"Warm restart\")\n"
+      "  --tick-in-loop       process each tick in the waitset loop's thread instead of the tick reader's\n"
+      "                       data-available listener on Cyclone's receive thread (the default; same\n"
+      "                       results, one thread hand-off more per tick: docs/dds.md \"Latency\")\n"
       "  --quiet              no progress lines\n"
       "  --version            print the version and git state, then exit\n"
       "Environment: CYCLONEDDS_URI (default: the repository's loopback config; refused if it cannot be read),\n"
@@ -120,10 +123,13 @@ bool parse_argument(int argc, char** argv, int& i, calib::app::TaskNodeOptions& 
   const char* a = arg.name;
   const char* v = arg.value;
   const bool serve = std::strcmp(a, "--serve") == 0;
-  if (serve || std::strcmp(a, "--quiet") == 0) {
+  const bool in_loop = std::strcmp(a, "--tick-in-loop") == 0;
+  if (serve || in_loop || std::strcmp(a, "--quiet") == 0) {
     if (arg.inline_value) return false;  // a flag takes no value
     if (serve) {
       opt.serve = true;
+    } else if (in_loop) {
+      opt.tick_in_listener = false;
     } else {
       opt.verbose = false;
     }

@@ -57,20 +57,19 @@ bool TaskNode::init(const TaskNodeOptions& opt) {
     std::fprintf(stderr, "calib-task: DDS entity creation failed: %s\n", dds_strretcode(rc));
     return false;
   }
-  rc = std::apply(
-      [&](const auto&... in) { return node_.attach({&r_cfg_.data, &r_cat_.data, &in.port.data..., &r_tick_.data}); },
-      inputs_);
-  if (rc == DDS_RETCODE_OK) rc = create_tick_waitset();
+  rc = create_waitsets();
   if (rc != DDS_RETCODE_OK) {
     std::fprintf(stderr, "calib-task: waitset attach failed: %s\n", dds_strretcode(rc));
     return false;
   }
-  if (opt.trace != nullptr) {
+  if (opt.tick_in_listener) {
+    rc = install_tick_listener();  // it also stamps the tick's delivery when tracing
+  } else if (opt.trace != nullptr) {
     rc = dds::install_delivery_stamp(r_tick_.reader.get(), opt.trace, dds::TracePoint::kTaskTickDelivered);
-    if (rc != DDS_RETCODE_OK) {
-      std::fprintf(stderr, "calib-task: trace listener failed: %s\n", dds_strretcode(rc));
-      return false;
-    }
+  }
+  if (rc != DDS_RETCODE_OK) {
+    std::fprintf(stderr, "calib-task: tick listener failed: %s\n", dds_strretcode(rc));
+    return false;
   }
   if (opt.checkpoint_path != nullptr) {
     if (!store_.set_path(opt.checkpoint_path)) {
@@ -81,20 +80,76 @@ bool TaskNode::init(const TaskNodeOptions& opt) {
   }
   start_ = wall_now();
   last_activity_ = start_;
+  log("ticks processed %s", opt.tick_in_listener ? "in the tick reader's listener (Cyclone's receive thread)"
+                                                 : "in the loop's thread (--tick-in-loop)");
   return true;
 }
 
-dds_return_t TaskNode::create_tick_waitset() {
+dds_return_t TaskNode::create_waitsets() {
+  // Loop mode: the tick wakes the loop. Listener mode: the listener takes the
+  // tick, and wakes the loop through wake_ when it needs it; a read condition
+  // of the tick on a waitset would wake the loop's thread on every tick for nothing.
+  const bool listener = opt_.tick_in_listener;
+  if (listener) {
+    wake_ = dds::GuardCondition(node_.participant());
+    if (!wake_.ok()) return wake_.error();
+  }
+  const dds::Entity& tick_or_wake = listener ? static_cast<const dds::Entity&>(wake_) : r_tick_.data;
+  dds_return_t rc = std::apply(
+      [&](const auto&... in) { return node_.attach({&r_cfg_.data, &r_cat_.data, &in.port.data..., &tick_or_wake}); },
+      inputs_);
+  if (rc != DDS_RETCODE_OK) return rc;
   tick_waitset_ = dds::WaitSet(node_.participant());
   if (!tick_waitset_.ok()) return tick_waitset_.error();
-  const std::initializer_list<const dds::Entity*> conditions = {&r_cfg_.data, &r_cat_.data, &r_tick_.data,
+  const std::initializer_list<const dds::Entity*> conditions = {&r_cfg_.data, &r_cat_.data, &tick_or_wake,
                                                                 &node_.guard()};
   dds_attach_t tag = 0;
   for (const dds::Entity* c : conditions) {
-    const dds_return_t rc = tick_waitset_.attach(*c, tag++);
+    rc = tick_waitset_.attach(*c, tag++);
     if (rc != DDS_RETCODE_OK) return rc;
   }
   return DDS_RETCODE_OK;
+}
+
+dds_return_t TaskNode::install_tick_listener() {
+  dds_listener_t* l = dds_create_listener(this);  // at init: the only allocation, Cyclone's
+  if (l == nullptr) return DDS_RETCODE_OUT_OF_RESOURCES;
+  dds_lset_data_available(l, &TaskNode::on_tick_data);
+  const dds_return_t rc = dds_set_listener(r_tick_.reader.get(), l);
+  dds_delete_listener(l);  // the reader keeps its own copy
+  listener_installed_ = rc == DDS_RETCODE_OK;
+  return rc;
+}
+
+void TaskNode::remove_tick_listener() {
+  if (!listener_installed_) return;
+  // Cyclone's dds_set_listener waits for a listener call in progress to return.
+  (void)dds_set_listener(r_tick_.reader.get(), nullptr);
+  listener_installed_ = false;
+}
+
+void TaskNode::on_tick_data(dds_entity_t /*reader*/, void* node) { static_cast<TaskNode*>(node)->tick_listener(); }
+
+void TaskNode::tick_listener() {
+  if (opt_.listener_scope != nullptr) opt_.listener_scope(true);
+  if (opt_.trace != nullptr) opt_.trace->stamp(dds::TracePoint::kTaskTickDelivered, 0, 0);
+  {
+    const std::lock_guard<std::mutex> lock(mu_);
+    if (!stopping_) {
+      trace(dds::TracePoint::kTaskWake, 0);  // the lock taken: the listener's "wake-up"
+      poll_config();
+      drain_inputs();
+      const std::uint32_t queued_before = last_queued_.seq;
+      drain_ticks();
+      if (last_queued_.seq != queued_before) trace(dds::TracePoint::kTaskDrained, last_queued_.seq);
+      listener_exit_ = step_ticks();
+      stopping_ = listener_exit_.has_value();
+      // A tick waiting for its samples: the loop waits on every input until it
+      // is stepped. The end of the run: the loop exits.
+      if (stopping_ || n_ticks_ > 0) (void)wake_.set(true);
+    }
+  }
+  if (opt_.listener_scope != nullptr) opt_.listener_scope(false);
 }
 
 template <class Port, class Fn>
@@ -529,7 +584,6 @@ ExitReason TaskNode::shut_down(int signal_number) {
   link_.state = LinkState::kShutdown;
   log("signal %d: shutting down", signal_number);
   publish_health();
-  flush_outputs(DDS_MSECS(500));
   return ExitReason::kSignal;
 }
 
@@ -550,10 +604,7 @@ std::optional<ExitReason> TaskNode::step_ticks() {
       finished_run_ = link_.run_id;
       break;
     }
-    if (opt_.linger_s <= 0.0) {
-      flush_outputs(DDS_SECS(2));
-      return ExitReason::kEndOfRun;
-    }
+    if (opt_.linger_s <= 0.0) return ExitReason::kEndOfRun;
     log("lingering %.1f s (transient-local estimate and health stay available)", opt_.linger_s);
   }
   return std::nullopt;
@@ -568,7 +619,6 @@ std::optional<ExitReason> TaskNode::housekeeping() {
   }
   if (link_.state == LinkState::kFinished && !opt_.serve && opt_.linger_s > 0.0 &&
       wall - finished_at_ >= opt_.linger_s) {
-    flush_outputs(DDS_SECS(2));
     return ExitReason::kEndOfRun;
   }
   const double since_tick = wall - (have_tick_ ? last_tick_wall_ : start_);
@@ -578,35 +628,62 @@ std::optional<ExitReason> TaskNode::housekeeping() {
     log("no tick for %.1f s: idle timeout", wall - last_activity_);
     link_.state = LinkState::kIdleTimeout;
     publish_health();
-    flush_outputs(DDS_MSECS(500));
     return ExitReason::kIdleTimeout;
   }
   if (wall - last_health_ >= opt_.health_period_s) publish_health();
   return std::nullopt;
 }
 
+std::optional<ExitReason> TaskNode::serve_wake(const dds::SignalWatcher& signals) {
+  trace(dds::TracePoint::kTaskWake, 0);
+  if (signals.requested() || node_.guard().triggered()) return shut_down(signals.signal_number());
+  if (listener_exit_) return listener_exit_;
+  if (opt_.tick_in_listener) (void)wake_.set(false);
+  poll_config();
+  drain_inputs();
+  const std::uint32_t queued_before = last_queued_.seq;
+  drain_ticks();
+  if (last_queued_.seq != queued_before) trace(dds::TracePoint::kTaskDrained, last_queued_.seq);
+  std::optional<ExitReason> exit = step_ticks();
+  if (!exit) exit = housekeeping();
+  return exit;
+}
+
+ExitReason TaskNode::finish(ExitReason why) {
+  remove_tick_listener();
+  // End of run: up to 2 s for the readers' acknowledgements; signal and idle timeout: 0.5 s.
+  if (why == ExitReason::kEndOfRun) flush_outputs(DDS_SECS(2));
+  if (why == ExitReason::kSignal || why == ExitReason::kIdleTimeout) flush_outputs(DDS_MSECS(500));
+  return why;
+}
+
 ExitReason TaskNode::run(const dds::SignalWatcher& signals) {
-  publish_health();
+  bool tick_waiting = false;  // n_ticks_ > 0, read under mu_
+  {
+    const std::lock_guard<std::mutex> lock(mu_);
+    publish_health();
+  }
   for (;;) {
-    // No tick waiting for its samples: wake on a tick (its samples, written
-    // before it, are in their readers by then) or a control message, not on
-    // every sample; a tick waiting for samples: wake on anything.
-    const dds::WaitSet& ws = n_ticks_ > 0 ? node_.waitset() : tick_waitset_;
+    // No tick waiting for its samples: wake on a control message (loop mode:
+    // or a tick; its samples, written before it, are in their readers by
+    // then), not on every sample; a tick waiting for samples: wake on anything.
+    // In listener mode a tick queued incomplete after the last wake sets wake_,
+    // which both waitsets hold.
+    const dds::WaitSet& ws = tick_waiting ? node_.waitset() : tick_waitset_;
     const dds_return_t rc = ws.wait(kLoopTimeout);
-    if (rc < 0) {
-      std::fprintf(stderr, "calib-task: waitset wait failed: %s\n", dds_strretcode(rc));
-      return ExitReason::kError;
+    std::optional<ExitReason> exit;
+    {
+      const std::lock_guard<std::mutex> lock(mu_);
+      if (rc < 0) {
+        std::fprintf(stderr, "calib-task: waitset wait failed: %s\n", dds_strretcode(rc));
+        exit = ExitReason::kError;
+      } else {
+        exit = serve_wake(signals);
+      }
+      stopping_ = exit.has_value();
+      tick_waiting = n_ticks_ > 0;
     }
-    trace(dds::TracePoint::kTaskWake, 0);
-    if (signals.requested() || node_.guard().triggered()) return shut_down(signals.signal_number());
-    poll_config();
-    drain_inputs();
-    const std::uint32_t queued_before = last_queued_.seq;
-    drain_ticks();
-    if (last_queued_.seq != queued_before) trace(dds::TracePoint::kTaskDrained, last_queued_.seq);
-    std::optional<ExitReason> exit = step_ticks();
-    if (!exit) exit = housekeeping();
-    if (exit) return *exit;
+    if (exit) return finish(*exit);
   }
 }
 

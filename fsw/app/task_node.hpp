@@ -1,7 +1,9 @@
 #pragma once
 // calib-task's DDS node: the flight CalibrationTask behind the rig's topics.
 //
-// One waitset loop (no other threads but Cyclone's and the signal watcher):
+// One waitset loop (no other threads but Cyclone's and the signal watcher),
+// and by default the tick's work in the tick reader's data-available listener
+// (Cyclone's receive thread; TaskNodeOptions::tick_in_listener):
 //   - CalibrationConfig + MarkerCatalogue of a run (transient-local) -> init
 //     the task and load the catalogue; while the run is configured its config
 //     and catalogue are fixed (another run_id or content is refused, counted
@@ -16,9 +18,18 @@
 //     counts) have all been received, or after --sample-wait-s (then counted as
 //     incomplete): the inputs (calib/task/input_channels.hpp) are fed in list
 //     order, each in publication order, then step(tick); a new estimate is published, then the ack, then health;
-//   - while no tick waits for its samples the loop waits on tick, config and
-//     catalogue only (the samples, written before their tick, are already in
-//     their readers when it comes); while one waits, on every input;
+//   - listener mode (the default): a tick is drained, stepped and answered
+//     (estimate, ack, health) in the data-available listener of the tick
+//     reader, on Cyclone's receive thread that delivered it, under the node's
+//     mutex; no hand-off to the loop's thread. The loop keeps the rest: config
+//     and catalogue, READY, housekeeping, shutdown, and a tick that found its
+//     samples incomplete (the listener wakes the loop, which then waits on
+//     every sample input until the tick is stepped). Loop mode: the loop's
+//     thread does the tick's work too;
+//   - while no tick waits for its samples the loop waits on config and
+//     catalogue (and in loop mode the tick) only (the samples, written before
+//     their tick, are already in their readers when it comes); while one
+//     waits, on every input;
 //   - health is also published on every state change and every health period,
 //     so a stalled or idle task keeps reporting.
 // Exits at the end of the run (SimTick.last) unless serving, after an optional
@@ -30,6 +41,7 @@
 // the task's own counters). The wall clock is used only for the timeouts and
 // the health report, never by the calibration.
 #include <cstdint>
+#include <mutex>
 #include <optional>
 
 #include "calib_topics.h"
@@ -76,6 +88,13 @@ struct TaskNodeOptions {
   const char* checkpoint_path{nullptr};  // --checkpoint FILE: warm restart (null: none)
   CrashPoint crash{};
   dds::LatencyTrace* trace{nullptr};     // CALIB_DDS_TRACE: stamps of the tick's path (null: off, the default)
+  // Ticks are drained, stepped and answered in the tick reader's
+  // data-available listener (Cyclone's receive thread); false (--tick-in-loop):
+  // in the waitset loop's thread, as before (docs/dds.md "Latency").
+  bool tick_in_listener{true};
+  // Test hook: called with true on entering the listener's body (our code on
+  // Cyclone's thread) and with false on leaving it (tests/dds/test_task_node_no_heap.cpp).
+  void (*listener_scope)(bool entering){nullptr};
 };
 
 enum class ExitReason : std::uint8_t { kEndOfRun, kSignal, kIdleTimeout, kError };
@@ -120,7 +139,21 @@ class TaskNode {
     return std::get<Input<Sample>>(inputs_);
   }
 
-  dds_return_t create_tick_waitset();
+  // The loop's two waitsets (node_'s: every input; tick_waitset_: no sensor
+  // input); in listener mode neither has the tick, both have wake_.
+  dds_return_t create_waitsets();
+  dds_return_t install_tick_listener();
+  // Waits for a running listener call to end; none starts after it.
+  void remove_tick_listener();
+  static void on_tick_data(dds_entity_t reader, void* node);
+  // The listener's body: what the loop does on a wake, minus housekeeping.
+  void tick_listener();
+  // One wake of the loop (under mu_): an exit reason when it is time to go.
+  std::optional<ExitReason> serve_wake(const dds::SignalWatcher& signals);
+  // Ends the run's outputs for an exit: the listener removed, then the
+  // bounded wait for acknowledgements (never under mu_: Cyclone's receive
+  // thread, which the listener may hold waiting for mu_, takes the acks).
+  ExitReason finish(ExitReason why);
   void count(dds::LinkRejectReason r);
   // A port's drain with take errors counted.
   template <class Port, class Fn>
@@ -166,7 +199,7 @@ class TaskNode {
   void feed_tick(const calib_msg_SimTick& t);
   // Discovery, linger, stall, idle timeout and the health period; an exit reason when it is time to go.
   std::optional<ExitReason> housekeeping();
-  ExitReason shut_down(int signal_number);
+  ExitReason shut_down(int signal_number);  // the last health; finish() flushes
   void maybe_send_ready();
   void update_matches();
   void publish_health();
@@ -192,6 +225,16 @@ class TaskNode {
   // The loop's waitset while no tick waits for its samples: config, catalogue,
   // tick and the guard, not the sensor inputs (node_'s waitset has them all).
   dds::WaitSet tick_waitset_;
+  // Listener mode: set by the listener to wake the loop (a tick waits for
+  // its samples, or the run ended and the node should exit).
+  dds::GuardCondition wake_;
+
+  // The loop's thread and the listener's (Cyclone's receive thread) share
+  // everything below; each holds mu_ for its whole work.
+  std::mutex mu_;
+  bool listener_installed_{false};
+  bool stopping_{false};                       // the node is exiting: the listener does nothing
+  std::optional<ExitReason> listener_exit_{};  // the listener ended the run: the loop returns it
 
   calib_msg_SimTick ticks_[dds::kStageTicks]{};
   int n_ticks_{0};

@@ -44,6 +44,11 @@ struct LockStepPlayer::Impl {
   dds::WriterPort<calib_msg_Truth> w_truth;
   dds::ReaderPort<calib_msg_TickAck, 16> r_ack;
   dds::ReaderPort<calib_msg_TaskHealth, 8> r_health;
+  // wait_ack's waitset: the ack and the guard, not the health (node's waitset
+  // has both, for wait_ready). The task writes a tick's health after its ack;
+  // a health arriving while the player waits for the next ack would wake it
+  // for nothing (docs/performance.md "DDS path breakdown").
+  dds::WaitSet ack_ws;
 
   const SilRun* run{nullptr};
   std::uint32_t run_id{0};
@@ -97,6 +102,9 @@ struct LockStepPlayer::Impl {
     dds_write_set_batch(false);
     check(out_rc, "DDS entity creation failed");
     check(node.attach({&r_ack.data, &r_health.data}), "waitset attach failed");
+    ack_ws = dds::WaitSet(p);
+    check(ack_ws.ok() ? ack_ws.attach(r_ack.data, 0) : ack_ws.error(), "waitset attach failed");
+    check(ack_ws.attach(node.guard(), 1), "waitset attach failed");
   }
 
   [[nodiscard]] bool secure() const { return !security_dir.empty(); }
@@ -320,7 +328,7 @@ LockStepPlayer::Wait LockStepPlayer::wait_ack(std::uint32_t seq, double timeout_
     if (d.adopt_resume(seq)) return Wait::kResumed;
     if (d.interrupted(signals)) return Wait::kInterrupted;
     if (dds::wall_now() > deadline) return Wait::kTimeout;
-    (void)d.node.waitset().wait(DDS_MSECS(100));
+    (void)d.ack_ws.wait(DDS_MSECS(100));
     d.stamp(dds::TracePoint::kSimWake, seq);
   }
 }

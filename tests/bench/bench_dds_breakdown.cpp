@@ -12,7 +12,9 @@
 // estimate) the estimate taken, then the ack. At the end calib-task is stopped,
 // its stamps read and joined with ours by (run, seq) (breakdown.hpp), and the
 // median and 90th percentile of each part are printed as a Markdown table.
-// --keep DIR leaves both traces there as CSV.
+// --keep DIR leaves both traces there as CSV. CALIB_BENCH_TICK_IN_LOOP=1
+// runs calib-task with --tick-in-loop (the tick in the loop's thread, the
+// mode before the listener; docs/performance.md "DDS path breakdown").
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -143,9 +145,12 @@ int main(int argc, char** argv) {
   const sil::SilRun run = sil::make_sil_run(sil::SilOptions{});
   const std::vector<bool> image = bench::image_ticks(run);
   auto trace = std::make_unique<dds::LatencyTrace>();
-  test::Process task({CALIB_TASK_EXE, "--domain", std::to_string(kDomain), "--serve", "--quiet", "--idle-timeout-s",
-                      "120"},
-                     "/tmp/bench_dds_breakdown_task.log");
+  std::vector<std::string> task_args{CALIB_TASK_EXE, "--domain", std::to_string(kDomain), "--serve", "--quiet",
+                                     "--idle-timeout-s", "120"};
+  if (const char* loop = std::getenv("CALIB_BENCH_TICK_IN_LOOP"); loop != nullptr && loop[0] == '1') {
+    task_args.emplace_back("--tick-in-loop");
+  }
+  test::Process task(task_args, "/tmp/bench_dds_breakdown_task.log");
   unsetenv("CALIB_DDS_TRACE");
   sil::LockStepPlayer player(kDomain, "", CALIB_SIM_EXE);
   player.set_trace(trace.get());

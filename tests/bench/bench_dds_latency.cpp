@@ -19,6 +19,8 @@
 //     two processes on the same machine, with the same config (the reference).
 //
 // Counters p50_us / p90_us / p99_us / max_us are over every timed iteration.
+// CALIB_BENCH_TICK_IN_LOOP=1 runs calib-task with --tick-in-loop (the tick's
+// work in the loop's thread instead of the tick reader's listener).
 //
 // DDS Security (docs/security.md, "Cost"): with CALIB_DDS_SECURITY=PKI_DIR
 // the player takes role `sim`, calib-task (which inherits the variable) role
@@ -80,6 +82,15 @@ std::string security_dir() {
   return d != nullptr ? d : "";
 }
 
+std::vector<std::string> task_args() {
+  std::vector<std::string> a{CALIB_TASK_EXE, "--domain", std::to_string(kDomain), "--serve", "--quiet",
+                             "--idle-timeout-s", "120"};
+  if (const char* loop = std::getenv("CALIB_BENCH_TICK_IN_LOOP"); loop != nullptr && loop[0] == '1') {
+    a.emplace_back("--tick-in-loop");
+  }
+  return a;
+}
+
 // calib-task serving runs, and the sim side + (plain only) an estimate reader in this process.
 struct Rig {
   test::Process task;
@@ -93,8 +104,7 @@ struct Rig {
   bool ok{false};
 
   Rig()
-      : task({CALIB_TASK_EXE, "--domain", std::to_string(kDomain), "--serve", "--quiet", "--idle-timeout-s", "120"},
-             "/tmp/bench_dds_latency_task.log") {
+      : task(task_args(), "/tmp/bench_dds_latency_task.log") {
     ok = task.started() && (!security_dir().empty() || estimate_reader()) && start();
   }
   ~Rig() {

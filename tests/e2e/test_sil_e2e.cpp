@@ -5,6 +5,7 @@
 // child is killed if a test fails early (Process's destructor).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
 #include <chrono>
 #include <cstdint>
@@ -66,6 +67,9 @@ class SilE2E : public ::testing::Test {
     a.insert(a.end(), extra.begin(), extra.end());
     return Process(a, log("sim"));
   }
+
+  // (a) body: the three processes on `domain`, calib-task with `task_extra`.
+  void expect_run_bit_identical_to_replay(int domain, const std::vector<std::string>& task_extra);
 
   static nlohmann::json read_json(const fs::path& p) {
     std::ifstream f(p);
@@ -179,11 +183,20 @@ void expect_final_matches_replay(const nlohmann::json& s, const calib::ground::R
 
 // (a) The three processes, the Table 3 scenario, variant 0: the task's final
 // theta_hat (and every intermediate estimate) is bit-identical to the
-// in-process replay; the health counters equal the replay's.
-TEST_F(SilE2E, TaskOverDdsIsBitIdenticalToInProcessReplay) {
-  const int domain = 151;
+// in-process replay; the health counters equal the replay's. The default
+// calib-task processes each tick in the tick reader's listener; (a'') the same
+// with --tick-in-loop (the loop's thread).
+TEST_F(SilE2E, TaskOverDdsIsBitIdenticalToInProcessReplay) { expect_run_bit_identical_to_replay(151, {}); }
+
+TEST_F(SilE2E, TickInLoopModeIsBitIdenticalToInProcessReplay) {
+  expect_run_bit_identical_to_replay(219, {"--tick-in-loop"});
+}
+
+void SilE2E::expect_run_bit_identical_to_replay(int domain, const std::vector<std::string>& task_extra) {
+  std::vector<std::string> task_args{"--idle-timeout-s", "60"};
+  task_args.insert(task_args.end(), task_extra.begin(), task_extra.end());
   const Reference& ref = reference();
-  Process t = task(domain, {"--idle-timeout-s", "60"});
+  Process t = task(domain, task_args);
   Process m = monitor(domain, "monitor", 60.0);
   Process s = sim(domain, {"--wait-monitors", "1", "--discovery-timeout-s", "30"});
   ASSERT_TRUE(t.started() && m.started() && s.started());
@@ -205,7 +218,7 @@ TEST_F(SilE2E, TaskOverDdsIsBitIdenticalToInProcessReplay) {
   ASSERT_TRUE(summary.contains("provenance")) << summary.dump(2);
   EXPECT_EQ(summary["provenance"]["scenario_sha256"], ref.run.cfg.source.sha256);
   EXPECT_EQ(ref.run.cfg.source.sha256.size(), 64u);
-  EXPECT_NE(summary["provenance"]["command_line"].get<std::string>().find(" monitor --domain 151 "), std::string::npos);
+  EXPECT_NE(summary["provenance"]["command_line"].get<std::string>().find(" monitor --domain " + std::to_string(domain) + " "), std::string::npos);
   {
     std::ifstream f(out_ / "monitor" / "truth.csv");
     const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -215,6 +228,11 @@ TEST_F(SilE2E, TaskOverDdsIsBitIdenticalToInProcessReplay) {
   }
 
   expect_health_log(out_ / "monitor" / "health.csv");
+  // The mode the task ran in is the one asked for.
+  const bool in_loop = std::find(task_extra.begin(), task_extra.end(), "--tick-in-loop") != task_extra.end();
+  EXPECT_NE(t.log().find(in_loop ? "ticks processed in the loop's thread" : "ticks processed in the tick reader's listener"),
+            std::string::npos)
+      << t.log();
 
   // Every estimate the monitor logged equals the replay's history bit for bit.
   const auto rows = read_estimates(out_ / "monitor" / "estimates.csv");
