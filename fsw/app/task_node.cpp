@@ -680,7 +680,7 @@ ExitReason TaskNode::run(const dds::SignalWatcher& signals) {
       } else {
         exit = serve_wake(signals);
       }
-      stopping_ = exit.has_value();
+      if (exit) stopping_ = true;
       tick_waiting = n_ticks_ > 0;
     }
     if (exit) return finish(*exit);
