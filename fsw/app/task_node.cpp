@@ -137,16 +137,14 @@ void TaskNode::tick_listener() {
     const std::lock_guard<std::mutex> lock(mu_);
     if (!stopping_) {
       trace(dds::TracePoint::kTaskWake, 0);  // the lock taken: the listener's "wake-up"
-      poll_config();
-      drain_inputs();
-      const std::uint32_t queued_before = last_queued_.seq;
-      drain_ticks();
-      if (last_queued_.seq != queued_before) trace(dds::TracePoint::kTaskDrained, last_queued_.seq);
-      listener_exit_ = step_ticks();
+      listener_exit_ = take_and_step();
       stopping_ = listener_exit_.has_value();
       // A tick waiting for its samples: the loop waits on every input until it
-      // is stepped. The end of the run: the loop exits.
-      if (stopping_ || n_ticks_ > 0) (void)wake_.set(true);
+      // is stepped. The end of the run: the loop exits. A run configured but
+      // not yet READY (configured here, from a tick's wake): the loop's
+      // housekeeping sends READY, as promptly as in loop mode, where every
+      // tick wakes the loop.
+      if (stopping_ || n_ticks_ > 0 || (configured_ && !ready_sent_)) (void)wake_.set(true);
     }
   }
   if (opt_.listener_scope != nullptr) opt_.listener_scope(false);
@@ -639,14 +637,18 @@ std::optional<ExitReason> TaskNode::serve_wake(const dds::SignalWatcher& signals
   if (signals.requested() || node_.guard().triggered()) return shut_down(signals.signal_number());
   if (listener_exit_) return listener_exit_;
   if (opt_.tick_in_listener) (void)wake_.set(false);
+  std::optional<ExitReason> exit = take_and_step();
+  if (!exit) exit = housekeeping();
+  return exit;
+}
+
+std::optional<ExitReason> TaskNode::take_and_step() {
   poll_config();
   drain_inputs();
   const std::uint32_t queued_before = last_queued_.seq;
   drain_ticks();
   if (last_queued_.seq != queued_before) trace(dds::TracePoint::kTaskDrained, last_queued_.seq);
-  std::optional<ExitReason> exit = step_ticks();
-  if (!exit) exit = housekeeping();
-  return exit;
+  return step_ticks();
 }
 
 ExitReason TaskNode::finish(ExitReason why) {

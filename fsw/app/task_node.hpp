@@ -146,8 +146,12 @@ class TaskNode {
   // Waits for a running listener call to end; none starts after it.
   void remove_tick_listener();
   static void on_tick_data(dds_entity_t reader, void* node);
-  // The listener's body: what the loop does on a wake, minus housekeeping.
+  // The listener's body: take_and_step, without the loop's housekeeping.
   void tick_listener();
+  // The work of a wake, the loop's and the listener's alike (under mu_):
+  // config and catalogue, every input drained, the ticks queued, the complete
+  // ones stepped and answered. An exit reason when the run ended.
+  std::optional<ExitReason> take_and_step();
   // One wake of the loop (under mu_): an exit reason when it is time to go.
   std::optional<ExitReason> serve_wake(const dds::SignalWatcher& signals);
   // Ends the run's outputs for an exit: the listener removed, then the
