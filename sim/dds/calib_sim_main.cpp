@@ -249,6 +249,19 @@ int main(int argc, char** argv) {
   app.add_option("--progress-every", o.progress_every, "Print a progress line every N ticks (0: never)")
       ->check(CLI::Range(0, 1000000))->capture_default_str();
   app.add_flag("--quiet", o.quiet, "No progress lines");
+  // The onboard filter's tuning for a moving theta (docs/tracking.md), in the
+  // units of calib-ground campaign; the bounds are the config topic's.
+  CLI::Option* rw = app.add_option("--onboard-rw", o.sil.onboard_rw_arcsec_per_sqrt_hour,
+                                   "Onboard filter: random walk of theta, arcsec/sqrt(hour) per axis (0 = constant theta)")
+                        ->check(sim::finite_in(0.0, 120.0))->capture_default_str();
+  CLI::Option* harmonic =
+      app.add_option("--onboard-harmonic", o.sil.onboard_harmonic_sigma_arcsec,
+                     "Onboard filter: two orbital harmonics of theta as states, prior sigma of each coefficient, arcsec "
+                     "(0 = none)")
+          ->check(sim::finite_in(0.0, 200.0))->capture_default_str();
+  CLI::Option* rate = app.add_option("--onboard-harmonic-rate", o.sil.onboard_rate_sigma_arcsec_per_day,
+                                     "Onboard filter: a rate state of theta, prior sigma, arcsec/day (0 = none)")
+                          ->check(sim::finite_in(0.0, 170.0))->capture_default_str();
   app.add_flag("--operator-stdin", o.operator_stdin,
                "Internal (secure runs): publish the run set-up read from stdin as role 'operator', until stdin closes");
   try {
@@ -272,8 +285,9 @@ int main(int argc, char** argv) {
                   o.security_dir.empty() ? "" : (", security " + o.security_dir).c_str());
       std::fflush(stdout);
     }
-    if (!o.replay.empty() && (app.count("--seed") > 0 || app.count("--variant") > 0 || app.count("--n-st") > 0)) {
-      std::fprintf(stderr, "calib-sim: --replay plays a data set as it is: no --seed, --variant or --n-st\n");
+    if (!o.replay.empty() && (app.count("--seed") > 0 || app.count("--variant") > 0 || app.count("--n-st") > 0 ||
+                              rw->count() > 0 || harmonic->count() > 0 || rate->count() > 0)) {
+      std::fprintf(stderr, "calib-sim: --replay plays a data set as it is: no --seed, --variant, --n-st or --onboard-*\n");
       return 2;
     }
     const sil::SilRun run = o.replay.empty() ? sil::make_sil_run(o.sil) : sil::make_replay_run(sim::read_dataset(o.replay));

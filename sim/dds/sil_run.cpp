@@ -6,6 +6,7 @@
 #include "calib/dds/inputs.hpp"
 #include "calib/task/calibration_task.hpp"
 #include "calib/sim/faults.hpp"
+#include "calib/sim/motion.hpp"
 #include "calib/sim/sensor_noise.hpp"
 #include "calib/sim/playback.hpp"
 #include "calib/sim/scenario.hpp"
@@ -30,8 +31,21 @@ SilRun make_sil_run(const SilOptions& opt) {
   r.v = simulator.run_variant(r.seed, opt.variant);
   (void)sim::apply_faults(r.cfg, r.v);  // the scenario's [faults], if any: what ground::replay_task plays too
   r.setup = run_setup(r.v, sim::sensor_noise(r.cfg));
+  apply_onboard_tuning(opt, r.cfg, r.setup);
   r.ticks = sil_tick_times(r.v);
   return r;
+}
+
+void apply_onboard_tuning(const SilOptions& opt, const sim::ScenarioConfig& cfg, dds::RunSetup& s) {
+  const double rw_rad = opt.onboard_rw_arcsec_per_sqrt_hour * kRadPerArcsec;
+  s.theta_random_walk = rw_rad * rw_rad / 3600.0;  // rad^2/s
+  if (opt.onboard_harmonic_sigma_arcsec > 0.0 || opt.onboard_rate_sigma_arcsec_per_day > 0.0) {
+    // As calib-ground campaign's harmonic-state filters (tracking_campaign.cpp).
+    s.harmonic_period_s = sim::motion_period_s(cfg);
+    s.harmonics = opt.onboard_harmonic_sigma_arcsec > 0.0 ? kMaxMotionHarmonics : 0;
+    s.harmonic_sigma_rad = opt.onboard_harmonic_sigma_arcsec * kRadPerArcsec;
+    s.theta_rate_sigma_rad_per_s = opt.onboard_rate_sigma_arcsec_per_day * kRadPerArcsec / 86400.0;
+  }
 }
 
 dds::RunSetup run_setup(const sim::VariantData& v, const SensorNoise& noise) {

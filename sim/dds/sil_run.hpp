@@ -27,6 +27,12 @@ struct SilOptions {
   std::optional<std::uint64_t> seed;   // default: the scenario's seed
   std::uint64_t variant{0};
   std::optional<int> n_st;             // default: the scenario's star_tracker.count
+  // The onboard filter's tuning for a moving theta (docs/tracking.md), sent
+  // on the config topic, in the units of `calib-ground campaign`; all zero
+  // (the default): the constant-theta filter of the paper.
+  double onboard_rw_arcsec_per_sqrt_hour{0.0};    // random walk of theta, per axis
+  double onboard_harmonic_sigma_arcsec{0.0};      // two orbital harmonics per axis: prior sigma of each coefficient
+  double onboard_rate_sigma_arcsec_per_day{0.0};  // a rate state per axis: its prior sigma
 };
 
 struct SilRun {
@@ -48,6 +54,10 @@ SilRun make_replay_run(const sim::DataSet& d);
 
 // What calib_config carries for a variant and a sensor specification.
 dds::RunSetup run_setup(const sim::VariantData& v, const SensorNoise& noise);
+
+// The SilOptions' onboard tuning into s (the harmonics at the scenario's
+// motion period, sim::motion_period_s); nothing when it is all zero.
+void apply_onboard_tuning(const SilOptions& opt, const sim::ScenarioConfig& cfg, dds::RunSetup& s);
 
 // The tick grid of the rig (sim::rig_tick_times) with, for the final flush,
 // the flight default TaskConfig::max_wait_s (the same as ground::replay_task).

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <bit>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
@@ -333,6 +334,45 @@ TEST_F(SilE2E, FaultedScenarioOverDdsIsBitIdenticalToInProcessReplay) {
     EXPECT_EQ(h[input]["rejected"].get<std::uint32_t>(), c.rejected_total) << input;
   }
   EXPECT_EQ(h["centroids_applied"].get<std::uint32_t>(), ref.health.centroids_applied);
+}
+
+// (a3) The onboard tuning for a moving theta travels from calib-sim's
+// options over the config topic to the task (docs/tracking.md): the harmonic
+// and rate states and a random walk on Table 3's data give the in-process
+// replay's estimate with the same tuning bit for bit, and not the
+// constant-theta filter's.
+TEST_F(SilE2E, OnboardMotionTuningFromTheSimIsBitIdenticalToInProcessReplay) {
+  const int domain = 220;
+  calib::sil::SilOptions opt;
+  opt.onboard_rw_arcsec_per_sqrt_hour = 0.5;
+  opt.onboard_harmonic_sigma_arcsec = 5.0;
+  opt.onboard_rate_sigma_arcsec_per_day = 10.0;
+  const calib::sil::SilRun run = calib::sil::make_sil_run(opt);
+  ASSERT_EQ(run.setup.harmonics, calib::kMaxMotionHarmonics);
+  ASSERT_GT(run.setup.harmonic_period_s, 5000.0);  // the Kepler period of Table 3's orbit
+  // The units of calib-ground campaign's --rw, --harmonic, --harmonic-rate.
+  EXPECT_DOUBLE_EQ(run.setup.theta_random_walk, std::pow(0.5 * calib::kRadPerArcsec, 2) / 3600.0);
+  EXPECT_DOUBLE_EQ(run.setup.harmonic_sigma_rad, 5.0 * calib::kRadPerArcsec);
+  EXPECT_DOUBLE_EQ(run.setup.theta_rate_sigma_rad_per_s, 10.0 * calib::kRadPerArcsec / 86400.0);
+  const calib::ground::ReplayResult ref = calib::ground::replay_task(run.v, calib::dds::task_config(run.setup));
+  ASSERT_GT(ref.estimate.accepted, 0u);
+  Process t = task(domain, {"--idle-timeout-s", "60"});
+  Process m = monitor(domain, "monitor", 60.0);
+  Process s = sim(domain, {"--onboard-rw", "0.5", "--onboard-harmonic", "5", "--onboard-harmonic-rate", "10",
+                           "--wait-monitors", "1", "--discovery-timeout-s", "30"});
+  ASSERT_TRUE(t.started() && m.started() && s.started());
+  const auto rs = s.wait_for(90.0);
+  ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
+  EXPECT_EQ(*rs, 0) << s.log();
+  const auto rt = t.wait_for(15.0);
+  ASSERT_TRUE(rt.has_value()) << t.log();
+  EXPECT_EQ(*rt, 0) << t.log();
+  const auto rm = m.wait_for(15.0);
+  ASSERT_TRUE(rm.has_value()) << m.log();
+  const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
+  ASSERT_FALSE(summary.is_null()) << m.log();
+  expect_final_matches_replay(summary, ref);
+  EXPECT_NE(bits(ref.estimate.theta_hat(0)), bits(reference().replay.estimate.theta_hat(0)));  // the tuning acted
 }
 
 // (b) A monitor that joins after the run still gets the latest estimate
