@@ -25,6 +25,9 @@ for v in nan inf -inf 1e400; do
   expect_refused --ack-timeout-s "$SIM" --ack-timeout-s "$v"
   expect_refused --linger-s "$SIM" --linger-s "$v"
   expect_refused --realtime-factor "$SIM" --realtime-factor "$v"
+  for o in --onboard-rw --onboard-harmonic --onboard-harmonic-rate; do
+    expect_refused "$o" "$SIM" "$o" "$v"
+  done
   expect_refused --timeout "$GROUND" monitor --timeout "$v"
   expect_refused --timeout "$GROUND" record --out "$OUT/rec" --timeout "$v"
   for o in --idle-timeout-s --stall-s --sample-wait-s --health-period-s --linger-s; do
@@ -49,6 +52,12 @@ expect_refused --domain "$GROUND" monitor --domain 231
 expect_refused --domain "$GROUND" record --out "$OUT/rec" --domain 231
 expect_refused --out "$GROUND" record --domain 7
 expect_refused --wait-recorders "$SIM" --wait-recorders -1
+for o in --onboard-rw --onboard-harmonic --onboard-harmonic-rate; do
+  expect_refused "$o" "$SIM" "$o" -1
+  expect_refused "$o" "$SIM" "$o" 1000
+done
+# A data set is played as it is: no onboard tuning of the sim's.
+expect_refused --onboard "$SIM" --replay "$(dirname "$0")/../../data/example" --onboard-harmonic 5
 # The same options as --name=value are taken: idle timeout, exit 3.
 timeout 20 "$TASK" --domain=7 --idle-timeout-s=0.3 --quiet >"$OUT/out" 2>"$OUT/err"
 rc=$?
