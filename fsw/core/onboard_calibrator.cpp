@@ -96,7 +96,7 @@ Status process_rows(const StateRows<R>& rows, const FuzzyObserverParams& params,
   double sum = 0.0;
   for (int r = 0; r < R; ++r) {
     double term = 0.0;
-    const Status s = trial.update(rows.Ht.col(r), rows.y(r), params, &term);
+    const Status s = trial.update(rows.Ht.col(r), rows.y(r), params, nis != nullptr ? &term : nullptr);
     if (s != Status::kOk) return s;
     sum += term;
   }

@@ -72,6 +72,27 @@ class SilE2E : public ::testing::Test {
   // (a) body: the three processes on `domain`, calib-task with `task_extra`.
   void expect_run_bit_identical_to_replay(int domain, const std::vector<std::string>& task_extra);
 
+  // The three processes on `domain`, calib-sim with `sim_args` waiting for one
+  // monitor: each must end with exit 0; summary is the monitor's summary.json.
+  // Call it under ASSERT_NO_FATAL_FAILURE.
+  void run_rig(int domain, std::vector<std::string> sim_args, nlohmann::json& summary) const {
+    Process t = task(domain, {"--idle-timeout-s", "60"});
+    Process m = monitor(domain, "monitor", 60.0);
+    sim_args.insert(sim_args.end(), {"--wait-monitors", "1", "--discovery-timeout-s", "30"});
+    Process s = sim(domain, sim_args);
+    ASSERT_TRUE(t.started() && m.started() && s.started());
+    const auto rs = s.wait_for(90.0);
+    ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
+    EXPECT_EQ(*rs, 0) << s.log();
+    const auto rt = t.wait_for(15.0);
+    ASSERT_TRUE(rt.has_value()) << t.log();
+    EXPECT_EQ(*rt, 0) << t.log();
+    const auto rm = m.wait_for(15.0);
+    ASSERT_TRUE(rm.has_value()) << m.log();
+    summary = read_json(out_ / "monitor" / "summary.json");
+    ASSERT_FALSE(summary.is_null()) << m.log();
+  }
+
   static nlohmann::json read_json(const fs::path& p) {
     std::ifstream f(p);
     if (!f) return {};
@@ -268,21 +289,8 @@ TEST_F(SilE2E, DataSetReplayOverDdsIsBitIdenticalToInProcessReplay) {
   const int domain = 197;
   const std::string dir = std::string(CALIB_EXAMPLE_DATA_DIR) + "/table3";
   const calib::ground::ReplayResult ref = calib::ground::replay_task(calib::sim::read_dataset(dir), true);
-  Process t = task(domain, {"--idle-timeout-s", "60"});
-  Process m = monitor(domain, "monitor", 60.0);
-  Process s = sim(domain, {"--replay", dir, "--wait-monitors", "1", "--discovery-timeout-s", "30"});
-  ASSERT_TRUE(t.started() && m.started() && s.started());
-  const auto rs = s.wait_for(90.0);
-  ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
-  EXPECT_EQ(*rs, 0) << s.log();
-  const auto rt = t.wait_for(15.0);
-  ASSERT_TRUE(rt.has_value()) << t.log();
-  EXPECT_EQ(*rt, 0) << t.log();
-  const auto rm = m.wait_for(15.0);
-  ASSERT_TRUE(rm.has_value()) << m.log();
-
-  const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
-  ASSERT_FALSE(summary.is_null()) << m.log();
+  nlohmann::json summary;
+  ASSERT_NO_FATAL_FAILURE(run_rig(domain, {"--replay", dir}, summary));
   expect_final_matches_replay(summary, ref);
   const auto rows = read_estimates(out_ / "monitor" / "estimates.csv");
   EXPECT_EQ(rows.size(), ref.history.size());
@@ -309,21 +317,8 @@ TEST_F(SilE2E, FaultedScenarioOverDdsIsBitIdenticalToInProcessReplay) {
              v, calib::make_onboard_config(calib::sim::sensor_noise(run.cfg), v.camera_model, v.C_EK_model),
              calib::sim::sensor_noise(run.cfg)));
   ASSERT_GT(ref.health.star_tracker.rejected_total, 0u);  // the faults are there
-  Process t = task(domain, {"--idle-timeout-s", "60"});
-  Process m = monitor(domain, "monitor", 60.0);
-  Process s = sim(domain, {"--scenario", opt.scenario_path, "--wait-monitors", "1", "--discovery-timeout-s", "30"});
-  ASSERT_TRUE(t.started() && m.started() && s.started());
-  const auto rs = s.wait_for(90.0);
-  ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
-  EXPECT_EQ(*rs, 0) << s.log();
-  const auto rt = t.wait_for(15.0);
-  ASSERT_TRUE(rt.has_value()) << t.log();
-  EXPECT_EQ(*rt, 0) << t.log();
-  const auto rm = m.wait_for(15.0);
-  ASSERT_TRUE(rm.has_value()) << m.log();
-
-  const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
-  ASSERT_FALSE(summary.is_null()) << m.log();
+  nlohmann::json summary;
+  ASSERT_NO_FATAL_FAILURE(run_rig(domain, {"--scenario", opt.scenario_path}, summary));
   expect_final_matches_replay(summary, ref);
   const auto& h = summary["health"];
   for (const char* input : {"star_tracker", "gps", "centroid"}) {
@@ -356,21 +351,9 @@ TEST_F(SilE2E, OnboardMotionTuningFromTheSimIsBitIdenticalToInProcessReplay) {
   EXPECT_DOUBLE_EQ(run.setup.theta_rate_sigma_rad_per_s, 10.0 * calib::kRadPerArcsec / 86400.0);
   const calib::ground::ReplayResult ref = calib::ground::replay_task(run.v, calib::dds::task_config(run.setup));
   ASSERT_GT(ref.estimate.accepted, 0u);
-  Process t = task(domain, {"--idle-timeout-s", "60"});
-  Process m = monitor(domain, "monitor", 60.0);
-  Process s = sim(domain, {"--onboard-rw", "0.5", "--onboard-harmonic", "5", "--onboard-harmonic-rate", "10",
-                           "--wait-monitors", "1", "--discovery-timeout-s", "30"});
-  ASSERT_TRUE(t.started() && m.started() && s.started());
-  const auto rs = s.wait_for(90.0);
-  ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
-  EXPECT_EQ(*rs, 0) << s.log();
-  const auto rt = t.wait_for(15.0);
-  ASSERT_TRUE(rt.has_value()) << t.log();
-  EXPECT_EQ(*rt, 0) << t.log();
-  const auto rm = m.wait_for(15.0);
-  ASSERT_TRUE(rm.has_value()) << m.log();
-  const nlohmann::json summary = read_json(out_ / "monitor" / "summary.json");
-  ASSERT_FALSE(summary.is_null()) << m.log();
+  nlohmann::json summary;
+  ASSERT_NO_FATAL_FAILURE(
+      run_rig(domain, {"--onboard-rw", "0.5", "--onboard-harmonic", "5", "--onboard-harmonic-rate", "10"}, summary));
   expect_final_matches_replay(summary, ref);
   EXPECT_NE(bits(ref.estimate.theta_hat(0)), bits(reference().replay.estimate.theta_hat(0)));  // the tuning acted
 }
