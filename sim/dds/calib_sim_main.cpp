@@ -53,6 +53,7 @@ struct Options {
   int progress_every{200};
   bool quiet{false};
   bool operator_stdin{false};
+  bool ack_in_loop{false};  // the main thread waits for each ack (the mode before the ack listener)
 };
 
 // This executable, for the operator process of a secure run.
@@ -86,6 +87,9 @@ int wait_for_task(const Options& o, sil::LockStepPlayer& player, const dds::Sign
     case sil::LockStepPlayer::Wait::kResumed:  // only wait_ack resumes; not an outcome of wait_ready
       std::fprintf(stderr, "calib-sim: unexpected resume before the run started\n");
       return 1;
+    case sil::LockStepPlayer::Wait::kWriteFailed:  // only wait_played's; not an outcome of wait_ready
+      std::fprintf(stderr, "calib-sim: unexpected write failure before the run started\n");
+      return 1;
     case sil::LockStepPlayer::Wait::kSetupFailed:
       std::fprintf(stderr, "calib-sim: the operator process could not publish the run set-up (its reason above)\n");
       return 1;
@@ -94,25 +98,25 @@ int wait_for_task(const Options& o, sil::LockStepPlayer& player, const dds::Sign
                    o.discovery_timeout_s, player.readiness().c_str(), o.wait_monitors);
       return 3;
   }
-  say(o, "calib-task ready; playing");
+  say(o, "calib-task ready; playing (%s)",
+      o.ack_in_loop ? "each ack waited for in the main thread: --ack-in-loop"
+                    : "the next tick played from the ack reader's listener");
   return kGoOn;
 }
 
-// Tick k: its samples, the SimTick, then (lock-step) its ack before the next
-// tick. Counts an ack that is not OK in not_ok.
-int play_tick(const Options& o, const sil::SilRun& run, std::size_t k, sil::LockStepPlayer& player,
-              const dds::SignalWatcher& signals, std::size_t& not_ok) {
-  const std::uint32_t seq = static_cast<std::uint32_t>(k + 1);
-  if (!player.publish_samples(k) || !player.publish_tick(k)) {
-    std::fprintf(stderr, "calib-sim: write failed at tick %u\n", seq);
-    return 1;
-  }
-  switch (player.wait_ack(seq, o.ack_timeout_s, &signals)) {
-    case sil::LockStepPlayer::Wait::kOk: break;
+// What a wait for tick seq's ack came to: kGoOn with the ack in (its status
+// checked by acked()), kResume, or the exit code.
+int ack_outcome(const Options& o, const sil::SilRun& run, std::uint32_t seq, sil::LockStepPlayer::Wait w,
+                sil::LockStepPlayer& player, const dds::SignalWatcher& signals) {
+  switch (w) {
+    case sil::LockStepPlayer::Wait::kOk: return kGoOn;
     case sil::LockStepPlayer::Wait::kInterrupted: return 130;
     case sil::LockStepPlayer::Wait::kSetupFailed: return 1;
+    case sil::LockStepPlayer::Wait::kWriteFailed:
+      std::fprintf(stderr, "calib-sim: write failed at tick %u\n", seq);
+      return 1;
     case sil::LockStepPlayer::Wait::kTimeout:
-      std::fprintf(stderr, "calib-sim: no ack for tick %u (t = %.3f s) within %.1f s\n", seq, run.ticks[k],
+      std::fprintf(stderr, "calib-sim: no ack for tick %u (t = %.3f s) within %.1f s\n", seq, run.ticks[seq - 1],
                    o.ack_timeout_s);
       return 4;
     case sil::LockStepPlayer::Wait::kResumed:
@@ -126,15 +130,62 @@ int play_tick(const Options& o, const sil::SilRun& run, std::size_t k, sil::Lock
       }
       return kResume;
   }
+  return 1;
+}
+
+// The ack of tick seq is in: counts one that is not OK in not_ok, prints progress.
+void acked(const Options& o, const sil::SilRun& run, std::uint32_t seq, const sil::LockStepPlayer& player,
+           std::size_t& not_ok) {
   if (player.last_ack_status() != calib_msg_ACK_OK) {
     ++not_ok;
     std::fprintf(stderr, "calib-sim: tick %u acknowledged '%s'\n", seq,
                  dds::to_string(static_cast<dds::AckStatus>(player.last_ack_status())));
   }
-  if (o.progress_every > 0 && (seq % static_cast<std::uint32_t>(o.progress_every) == 0 || k + 1 == run.ticks.size())) {
-    say(o, "tick %u/%zu t = %.2f s", seq, run.ticks.size(), run.ticks[k]);
+  if (o.progress_every > 0 && (seq % static_cast<std::uint32_t>(o.progress_every) == 0 || seq == run.ticks.size())) {
+    say(o, "tick %u/%zu t = %.2f s", seq, run.ticks.size(), run.ticks[seq - 1]);
   }
-  return kGoOn;
+}
+
+// --ack-in-loop: tick k, its samples, the SimTick, then (lock-step) its ack
+// before the next tick, all from this thread.
+int play_tick(const Options& o, const sil::SilRun& run, std::size_t k, sil::LockStepPlayer& player,
+              const dds::SignalWatcher& signals, std::size_t& not_ok) {
+  const std::uint32_t seq = static_cast<std::uint32_t>(k + 1);
+  if (!player.publish_samples(k) || !player.publish_tick(k)) {
+    std::fprintf(stderr, "calib-sim: write failed at tick %u\n", seq);
+    return 1;
+  }
+  const int rc = ack_outcome(o, run, seq, player.wait_ack(seq, o.ack_timeout_s, &signals), player, signals);
+  if (rc == kGoOn) acked(o, run, seq, player, not_ok);
+  return rc;
+}
+
+// The ack listener's span from tick k: up to the next tick with a progress
+// line (its ack comes back here, as every unusual one does), the end of the
+// run, or tick k alone when --realtime-factor paces each tick from here.
+std::size_t span_end(const Options& o, const sil::SilRun& run, std::size_t k) {
+  if (o.realtime_factor > 0.0) return k + 1;
+  if (o.progress_every <= 0) return run.ticks.size();
+  const std::size_t every = static_cast<std::size_t>(o.progress_every);
+  return std::min(run.ticks.size(), (k / every + 1) * every);
+}
+
+// The default: tick k from here, the next ticks of its span from the ack
+// listener; *next is the next tick to play from here.
+int play_span(const Options& o, const sil::SilRun& run, std::size_t k, sil::LockStepPlayer& player,
+              const dds::SignalWatcher& signals, std::size_t& not_ok, std::size_t* next) {
+  if (!player.play_on(k, span_end(o, run, k))) {
+    std::fprintf(stderr, "calib-sim: write failed at tick %zu\n", k + 1);
+    return 1;
+  }
+  const sil::LockStepPlayer::Wait w = player.wait_played(o.ack_timeout_s, &signals);
+  const std::uint32_t seq = w == sil::LockStepPlayer::Wait::kOk ? player.last_ack_seq() : player.played();
+  const int rc = ack_outcome(o, run, seq, w, player, signals);
+  if (rc == kGoOn) {
+    acked(o, run, seq, player, not_ok);
+    *next = seq;
+  }
+  return rc;
 }
 
 // --realtime-factor: sleeps until tick k is due (gaps between passes capped at 2 s of sim time).
@@ -153,13 +204,15 @@ int play_ticks(const Options& o, const sil::SilRun& run, sil::LockStepPlayer& pl
   for (std::size_t k = 0; k < run.ticks.size();) {
     pace(o, run, k, next_wall);
     if (signals.requested()) return 130;
-    const int rc = play_tick(o, run, k, player, signals, not_ok);
+    std::size_t next = k + 1;
+    const int rc = o.ack_in_loop ? play_tick(o, run, k, player, signals, not_ok)
+                                 : play_span(o, run, k, player, signals, not_ok, &next);
     if (rc == kResume) {
       k = player.resume_tick();
       continue;
     }
     if (rc != kGoOn) return rc;
-    ++k;
+    k = next;
   }
   const double wall = dds::wall_now() - t0;
   say(o, "done: %zu ticks in %.3f s wall (%.1f us per tick), %zu not OK, %zu resume(s) of a restarted task",
@@ -178,6 +231,7 @@ int play_ticks(const Options& o, const sil::SilRun& run, sil::LockStepPlayer& pl
 int play(const Options& o, const sil::SilRun& run) {
   sil::LockStepPlayer player(o.domain, o.security_dir, self_exe());
   player.set_wait_recorders(o.wait_recorders);
+  player.set_ack_listener(!o.ack_in_loop);
   dds::SignalWatcher signals;
   signals.start(player.guard());
   const std::uint32_t run_id = player.start_run(run);
@@ -249,6 +303,9 @@ int main(int argc, char** argv) {
   app.add_option("--progress-every", o.progress_every, "Print a progress line every N ticks (0: never)")
       ->check(CLI::Range(0, 1000000))->capture_default_str();
   app.add_flag("--quiet", o.quiet, "No progress lines");
+  app.add_flag("--ack-in-loop", o.ack_in_loop,
+               "Wait for each tick's ack in the main thread and play the next tick from there (the mode before the "
+               "ack listener; default: the ack reader's listener plays the next tick on an OK ack, docs/dds.md)");
   // The onboard filter's tuning for a moving theta (docs/tracking.md), in the
   // units of calib-ground campaign; the bounds are the config topic's.
   CLI::Option* rw = app.add_option("--onboard-rw", o.sil.onboard_rw_arcsec_per_sqrt_hour,

@@ -1,6 +1,9 @@
 #include "calib/sim/dds/lockstep_player.hpp"
 
+#include <algorithm>
 #include <cstdio>
+#include <mutex>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <tuple>
@@ -49,6 +52,15 @@ struct LockStepPlayer::Impl {
   // a health arriving while the player waits for the next ack would wake it
   // for nothing (docs/performance.md "DDS path breakdown").
   dds::WaitSet ack_ws;
+  // Ack-listener mode: the listener sets `wake` when it hands back to the
+  // calling thread, whose waits then sleep on listener_ws (wake + the guard).
+  dds::GuardCondition wake;
+  dds::WaitSet listener_ws;
+  bool listener_on{false};
+  // Everything below (and the cursor, the writers' counts) is shared between
+  // the calling thread and the ack listener; each holds mu while it reads or
+  // writes it, and while it plays a tick.
+  mutable std::mutex mu;
 
   const SilRun* run{nullptr};
   std::uint32_t run_id{0};
@@ -68,6 +80,10 @@ struct LockStepPlayer::Impl {
   std::uint32_t estimate_readers{0};
   int recorders{0};  // readers of every sensor and tick writer besides calib-task's
   dds::LatencyTrace* trace{nullptr};
+  std::uint32_t played{0};        // seq of the last tick whose writes were started
+  std::size_t span_end{0};        // the listener plays tick j (0-based) on the OK ack of j-1 while j < span_end
+  bool span_write_failed{false};  // a write of a tick the listener played failed
+  std::uint32_t ack_stamped{0};   // listener mode: the last seq stamped kSimAckTaken
 
   void stamp(dds::TracePoint p, std::uint32_t seq) const {
     if (trace != nullptr) trace->stamp(p, run_id, seq);
@@ -105,7 +121,20 @@ struct LockStepPlayer::Impl {
     ack_ws = dds::WaitSet(p);
     check(ack_ws.ok() ? ack_ws.attach(r_ack.data, 0) : ack_ws.error(), "waitset attach failed");
     check(ack_ws.attach(node.guard(), 1), "waitset attach failed");
+    wake = dds::GuardCondition(p);
+    listener_ws = dds::WaitSet(p);
+    check(wake.ok() ? listener_ws.attach(wake, 0) : wake.error(), "waitset attach failed");
+    check(listener_ws.ok() ? listener_ws.attach(node.guard(), 1) : listener_ws.error(), "waitset attach failed");
+    // wait_ready's and wait_matched's waitset: the listener's READY hand-back wakes them too.
+    check(node.waitset().attach(wake, 3), "waitset attach failed");
   }
+  // The listener must not run into a half-destroyed player: Cyclone's
+  // dds_set_listener waits for a call in progress to return.
+  ~Impl() {
+    if (listener_on) (void)dds_set_listener(r_ack.reader.get(), nullptr);
+  }
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
 
   [[nodiscard]] bool secure() const { return !security_dir.empty(); }
 
@@ -125,6 +154,11 @@ struct LockStepPlayer::Impl {
   }
 
   void take_replies() {
+    take_acks();
+    take_health();
+  }
+
+  void take_acks() {
     (void)r_ack.drain([&](const calib_msg_TickAck& a, const dds_sample_info_t& info) {
       if (a.run_id != run_id) return;
       if (task_writer == 0 && a.seq == 0 && a.status == calib_msg_ACK_READY) task_writer = info.publication_handle;
@@ -144,6 +178,10 @@ struct LockStepPlayer::Impl {
         have_ack = true;
       }
     });
+  }
+
+  // The calling thread's only (the listener leaves the health to it).
+  void take_health() {
     (void)r_health.drain([&](const calib_msg_TaskHealth& h) {
       if (h.run_id == run_id) estimate_readers = h.estimate_readers;
     });
@@ -166,6 +204,121 @@ struct LockStepPlayer::Impl {
     return true;
   }
 
+  bool publish_samples(std::size_t k) {
+    if (run == nullptr || k >= run->ticks.size()) return false;
+    played = static_cast<std::uint32_t>(k + 1);
+    stamp(dds::TracePoint::kSimSamplesBegin, played);
+    // The sensor writers batch (constructor): each writer's samples of the
+    // tick go out in one packet at its flush, before the SimTick is written -
+    // one packet for an image's 16 centroids instead of 16, so one wake-up of
+    // the task's receive thread instead of 16.
+    bool wrote[kInputCount]{};
+    bool ok = true;
+    sim::deliver_until(run->v, run->ticks[k], cursor, [&]<class S>(const S& x) {
+      Output<S>& out = output<S>();
+      dds::MsgOf<S> m{};
+      dds::to_msg(x, run_id, ++out.published, m);
+      ok = ok && out.port.write(m) == DDS_RETCODE_OK;
+      wrote[kInputIndex<S>] = true;
+    });
+    for_each_input([&]<class S>(std::type_identity<S>) {
+      if (wrote[kInputIndex<S>]) dds_write_flush(output<S>().port.writer.get());
+    });
+    stamp(dds::TracePoint::kSimSamplesEnd, static_cast<std::uint32_t>(k + 1));
+    return ok;
+  }
+
+  bool publish_tick(std::size_t k) {
+    if (run == nullptr || k >= run->ticks.size()) return false;
+    calib_msg_SimTick t{};
+    t.run_id = run_id;
+    t.seq = static_cast<std::uint32_t>(k + 1);
+    t.t = run->ticks[k];
+    for_each_input([&]<class S>(std::type_identity<S>) { t.*dds::InputWire<S>::announced = output<S>().published; });
+    t.last = k + 1 == run->ticks.size();
+    const bool ok = w_tick.write(t) == DDS_RETCODE_OK;
+    stamp(dds::TracePoint::kSimTickWritten, t.seq);
+    return ok;
+  }
+
+  // Ack-listener mode (holding mu): the ack of the last tick played, stamped
+  // once, where it was taken (the listener's take, or the calling thread's).
+  void note_played_ack() {
+    if (have_ack && last_ack_seq >= played && played > ack_stamped) {
+      ack_stamped = played;
+      stamp(dds::TracePoint::kSimAckTaken, played);
+    }
+  }
+
+  // The listener plays on: the latest ack is the OK one of the last tick
+  // played, from the task's writer, with no RESUMED ack held, the next tick is
+  // in the span and no signal stopped the run.
+  [[nodiscard]] bool may_play_on() const {
+    return have_ack && last_ack_seq == played && last_ack_status == calib_msg_ACK_OK && resume_writer == 0 &&
+           played < span_end && run != nullptr && played < run->ticks.size() && !node.guard().triggered();
+  }
+
+  static void on_ack_data(dds_entity_t /*reader*/, void* impl) { static_cast<Impl*>(impl)->ack_listener_body(); }
+
+  // Cyclone's receive thread, on every ack delivered: take it, and play the
+  // next tick at once or hand back to the calling thread.
+  void ack_listener_body() {
+    bool hand_back = true;
+    {
+      const std::lock_guard<std::mutex> lock(mu);
+      if (trace != nullptr) trace->stamp(dds::TracePoint::kSimAckDelivered, 0, 0);
+      take_acks();
+      note_played_ack();
+      if (may_play_on()) {
+        const std::size_t k = played;
+        span_write_failed = !publish_samples(k) || !publish_tick(k);
+        hand_back = span_write_failed;
+      }
+    }
+    if (hand_back) (void)wake.set(true);
+  }
+
+  // Ack-listener mode: the waits of the calling thread. Until the ack of
+  // `seq` (follow: of the last tick played, as the listener plays on) is in;
+  // the timeout counts from the last tick played. The span ends on return.
+  Wait wait_listener(std::uint32_t seq, bool follow, double timeout_s, const dds::SignalWatcher* signals) {
+    double deadline = dds::wall_now() + timeout_s;
+    std::uint32_t seen = 0;
+    for (;;) {
+      (void)wake.set(false);  // before looking: a hand-back after the look sets it again
+      {
+        const std::lock_guard<std::mutex> lock(mu);
+        take_acks();
+        note_played_ack();
+        const std::uint32_t target = follow ? played : seq;
+        const std::optional<Wait> done = span_outcome(target, follow);
+        if (done) {
+          span_end = 0;
+          return *done;
+        }
+        if (target != seen) {
+          seen = target;
+          deadline = dds::wall_now() + timeout_s;
+        }
+      }
+      take_health();
+      const bool interrupt = interrupted(signals);
+      if (interrupt || dds::wall_now() > deadline) {
+        const std::lock_guard<std::mutex> lock(mu);
+        span_end = 0;
+        return interrupt ? Wait::kInterrupted : Wait::kTimeout;
+      }
+      (void)listener_ws.wait(DDS_MSECS(100));
+    }
+  }
+
+  std::optional<Wait> span_outcome(std::uint32_t target, bool follow) {
+    if (follow && span_write_failed) return Wait::kWriteFailed;
+    if (have_ack && last_ack_seq >= target) return Wait::kOk;
+    if (adopt_resume(target)) return Wait::kResumed;
+    return std::nullopt;
+  }
+
   bool writers_matched() const {
     return w_tick.writer.matched() > recorders && all_inputs([&]<class S>(std::type_identity<S>) {
       return std::get<Output<S>>(outputs).port.writer.matched() > recorders;
@@ -186,13 +339,35 @@ const dds::Participant& LockStepPlayer::participant() const { return d_->node.pa
 dds_entity_t LockStepPlayer::guard() const { return d_->node.guard().get(); }
 std::uint32_t LockStepPlayer::run_id() const { return d_->run_id; }
 std::size_t LockStepPlayer::tick_count() const { return d_->run != nullptr ? d_->run->ticks.size() : 0; }
-std::uint8_t LockStepPlayer::last_ack_status() const { return d_->last_ack_status; }
-std::size_t LockStepPlayer::foreign_acks() const { return d_->foreign_acks + (d_->resume_writer != 0 ? 1 : 0); }
-std::size_t LockStepPlayer::resume_tick() const { return d_->resume_seq; }
-std::size_t LockStepPlayer::resumes() const { return d_->resumes; }
+std::uint8_t LockStepPlayer::last_ack_status() const {
+  const std::lock_guard<std::mutex> lock(d_->mu);
+  return d_->last_ack_status;
+}
+std::uint32_t LockStepPlayer::last_ack_seq() const {
+  const std::lock_guard<std::mutex> lock(d_->mu);
+  return d_->have_ack ? d_->last_ack_seq : 0;
+}
+std::uint32_t LockStepPlayer::played() const {
+  const std::lock_guard<std::mutex> lock(d_->mu);
+  return d_->played;
+}
+std::size_t LockStepPlayer::foreign_acks() const {
+  const std::lock_guard<std::mutex> lock(d_->mu);
+  return d_->foreign_acks + (d_->resume_writer != 0 ? 1 : 0);
+}
+std::size_t LockStepPlayer::resume_tick() const {
+  const std::lock_guard<std::mutex> lock(d_->mu);
+  return d_->resume_seq;
+}
+std::size_t LockStepPlayer::resumes() const {
+  const std::lock_guard<std::mutex> lock(d_->mu);
+  return d_->resumes;
+}
+bool LockStepPlayer::ack_listener() const { return d_->listener_on; }
 
 void LockStepPlayer::rewind(std::size_t k) {
   Impl& d = *d_;
+  const std::lock_guard<std::mutex> lock(d.mu);
   d.cursor = sim::PlaybackCursor{};
   for_each_input([&]<class S>(std::type_identity<S>) { d.output<S>().published = 0; });
   if (d.run == nullptr) return;
@@ -205,6 +380,7 @@ LockStepPlayer::Wait LockStepPlayer::wait_matched(double timeout_s, const dds::S
   Impl& d = *d_;
   const double deadline = dds::wall_now() + timeout_s;
   while (!d.writers_matched()) {
+    (void)d.wake.set(false);  // a hand-back of the ack listener would keep the waitset triggered
     if (d.interrupted(signals)) return Wait::kInterrupted;
     if (dds::wall_now() > deadline) return Wait::kTimeout;
     (void)d.node.waitset().wait(DDS_MSECS(50));
@@ -214,6 +390,7 @@ LockStepPlayer::Wait LockStepPlayer::wait_matched(double timeout_s, const dds::S
 
 std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   Impl& d = *d_;
+  const std::lock_guard<std::mutex> lock(d.mu);
   d.run = &run;
   d.run_id = draw_run_id();
   d.cursor = sim::PlaybackCursor{};
@@ -227,6 +404,10 @@ std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   d.resume_seq = 0;
   d.resumes = 0;
   d.estimate_readers = 0;
+  d.played = 0;
+  d.span_end = 0;
+  d.span_write_failed = false;
+  d.ack_stamped = 0;
 
   auto cfg = std::make_unique<calib_msg_CalibrationConfig>();
   dds::to_msg(run.setup, d.run_id, run.cfg.name.c_str(), *cfg);
@@ -258,7 +439,12 @@ LockStepPlayer::Wait LockStepPlayer::wait_ready(double timeout_s, int monitors, 
   Impl& d = *d_;
   const double deadline = dds::wall_now() + timeout_s;
   for (;;) {
-    d.take_replies();
+    (void)d.wake.set(false);  // before looking: a hand-back of the ack listener after the look sets it again
+    {
+      const std::lock_guard<std::mutex> lock(d.mu);
+      d.take_acks();
+    }
+    d.take_health();
     const bool monitors_ok = monitors <= 0 || d.estimate_readers >= static_cast<std::uint32_t>(monitors);
     if (d.ready && d.writers_matched() && monitors_ok) return Wait::kOk;
     if (d.interrupted(signals)) return Wait::kInterrupted;
@@ -279,45 +465,18 @@ std::string LockStepPlayer::readiness() const {
 void LockStepPlayer::set_wait_recorders(int recorders) { d_->recorders = recorders; }
 
 bool LockStepPlayer::publish_samples(std::size_t k) {
-  Impl& d = *d_;
-  if (d.run == nullptr || k >= d.run->ticks.size()) return false;
-  d.stamp(dds::TracePoint::kSimSamplesBegin, static_cast<std::uint32_t>(k + 1));
-  // The sensor writers batch (Impl): each writer's samples of the tick go out
-  // in one packet at its flush, before the SimTick is written - one packet
-  // for an image's 16 centroids instead of 16, so one wake-up of the task's
-  // receive thread instead of 16.
-  bool wrote[kInputCount]{};
-  bool ok = true;
-  sim::deliver_until(d.run->v, d.run->ticks[k], d.cursor, [&]<class S>(const S& x) {
-    Output<S>& out = d.output<S>();
-    dds::MsgOf<S> m{};
-    dds::to_msg(x, d.run_id, ++out.published, m);
-    ok = ok && out.port.write(m) == DDS_RETCODE_OK;
-    wrote[kInputIndex<S>] = true;
-  });
-  for_each_input([&]<class S>(std::type_identity<S>) {
-    if (wrote[kInputIndex<S>]) dds_write_flush(d.output<S>().port.writer.get());
-  });
-  d.stamp(dds::TracePoint::kSimSamplesEnd, static_cast<std::uint32_t>(k + 1));
-  return ok;
+  const std::lock_guard<std::mutex> lock(d_->mu);
+  return d_->publish_samples(k);
 }
 
 bool LockStepPlayer::publish_tick(std::size_t k) {
-  Impl& d = *d_;
-  if (d.run == nullptr || k >= d.run->ticks.size()) return false;
-  calib_msg_SimTick t{};
-  t.run_id = d.run_id;
-  t.seq = static_cast<std::uint32_t>(k + 1);
-  t.t = d.run->ticks[k];
-  for_each_input([&]<class S>(std::type_identity<S>) { t.*dds::InputWire<S>::announced = d.output<S>().published; });
-  t.last = k + 1 == d.run->ticks.size();
-  const bool ok = d.w_tick.write(t) == DDS_RETCODE_OK;
-  d.stamp(dds::TracePoint::kSimTickWritten, t.seq);
-  return ok;
+  const std::lock_guard<std::mutex> lock(d_->mu);
+  return d_->publish_tick(k);
 }
 
 LockStepPlayer::Wait LockStepPlayer::wait_ack(std::uint32_t seq, double timeout_s, const dds::SignalWatcher* signals) {
   Impl& d = *d_;
+  if (d.listener_on) return d.wait_listener(seq, false, timeout_s, signals);
   const double deadline = dds::wall_now() + timeout_s;
   for (;;) {
     d.take_replies();
@@ -334,11 +493,48 @@ LockStepPlayer::Wait LockStepPlayer::wait_ack(std::uint32_t seq, double timeout_
 }
 
 void LockStepPlayer::set_trace(dds::LatencyTrace* trace) {
-  if (trace != nullptr) {
+  // In ack-listener mode the listener stamps the delivery itself.
+  if (trace != nullptr && !d_->listener_on) {
     check(dds::install_delivery_stamp(d_->r_ack.reader.get(), trace, dds::TracePoint::kSimAckDelivered),
           "trace listener");
   }
+  const std::lock_guard<std::mutex> lock(d_->mu);
   d_->trace = trace;
+}
+
+void LockStepPlayer::set_ack_listener(bool on) {
+  Impl& d = *d_;
+  if (on == d.listener_on) return;
+  const dds_entity_t reader = d.r_ack.reader.get();
+  if (!on) {
+    d.listener_on = false;
+    check(dds_set_listener(reader, nullptr), "ack listener");  // waits for a call in progress
+    dds::LatencyTrace* const trace = d.trace;
+    if (trace != nullptr) check(dds::install_delivery_stamp(reader, trace, dds::TracePoint::kSimAckDelivered), "trace listener");
+    return;
+  }
+  dds_listener_t* l = dds_create_listener(&d);
+  if (l == nullptr) throw std::runtime_error("ack listener: out of memory");
+  dds_lset_data_available(l, &Impl::on_ack_data);
+  const dds_return_t rc = dds_set_listener(reader, l);  // replaces a trace's delivery stamp
+  dds_delete_listener(l);                               // the reader keeps its own copy
+  check(rc, "ack listener");
+  d.listener_on = true;
+}
+
+bool LockStepPlayer::play_on(std::size_t k, std::size_t end) {
+  Impl& d = *d_;
+  const std::lock_guard<std::mutex> lock(d.mu);
+  if (d.run == nullptr || k >= d.run->ticks.size()) return false;
+  d.span_end = d.listener_on ? std::min(end, d.run->ticks.size()) : 0;
+  d.span_write_failed = false;
+  return d.publish_samples(k) && d.publish_tick(k);
+}
+
+LockStepPlayer::Wait LockStepPlayer::wait_played(double timeout_s, const dds::SignalWatcher* signals) {
+  Impl& d = *d_;
+  if (d.listener_on) return d.wait_listener(0, true, timeout_s, signals);
+  return wait_ack(played(), timeout_s, signals);
 }
 
 void LockStepPlayer::flush(dds_duration_t timeout) const {

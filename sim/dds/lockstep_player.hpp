@@ -7,6 +7,14 @@
 //   p.start_run(run);                      // config, catalogue, truth (transient-local)
 //   p.wait_ready(timeout, monitors);       // TickAck(seq 0, READY) + writers matched
 //   for k: p.publish_samples(k); p.publish_tick(k); p.wait_ack(k + 1, timeout);
+//
+// Ack-listener mode (set_ack_listener(true); calib-sim's default, docs/dds.md
+// "The sim's ack listener"): the ack reader's data-available listener, on
+// Cyclone's receive thread that delivered the ack, takes the acks and plays
+// the next tick at once on an OK ack:
+//   p.play_on(k, end);                     // tick k from here, ticks k+1 .. end-1 from the listener
+//   p.wait_played(timeout);                // until the ack of the last tick played (or anything unusual)
+// The bytes written per tick are those of the loop; only the thread differs.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -25,7 +33,8 @@ class LockStepPlayer {
   // kSetupFailed: the operator process (secure runs) ended with an error.
   // kResumed (wait_ack): the task restarted from its checkpoint; play on from
   // tick resume_tick() after rewind() and wait_matched().
-  enum class Wait : std::uint8_t { kOk, kTimeout, kInterrupted, kSetupFailed, kResumed };
+  // kWriteFailed (wait_played): the listener's write of a tick failed (played() is that tick).
+  enum class Wait : std::uint8_t { kOk, kTimeout, kInterrupted, kSetupFailed, kResumed, kWriteFailed };
 
   // Plain (security_dir empty): one participant writes everything. Secure:
   // this participant has role `sim` of the PKI in security_dir (sensors,
@@ -80,6 +89,37 @@ class LockStepPlayer {
   // Until every sensor/tick writer has matched a reader again (after a resume).
   Wait wait_matched(double timeout_s, const dds::SignalWatcher* signals = nullptr);
   [[nodiscard]] std::uint8_t last_ack_status() const;
+  // The seq of the latest ack of this run taken (0: none yet).
+  [[nodiscard]] std::uint32_t last_ack_seq() const;
+
+  // Ack-listener mode on (off by default): the acks are taken by the ack
+  // reader's data-available listener, which plays the next tick of a
+  // play_on() span itself; the waits of this class then sleep on a guard
+  // condition the listener sets when it hands back (not on the ack reader:
+  // that would wake the calling thread on every ack for nothing). Call
+  // between runs (no wait in progress). Not for a calib-task node in the same
+  // process and domain (tests/dds/test_task_node_no_heap.cpp): Cyclone
+  // delivers a local sample inside the writer's call, so the task's ack write
+  // would run this listener inside the task's tick listener. Throws
+  // std::runtime_error if the listener cannot be set.
+  void set_ack_listener(bool on);
+  [[nodiscard]] bool ack_listener() const;
+  // Publishes tick k (its samples, then its SimTick) from the calling thread;
+  // in ack-listener mode the listener then publishes each next tick j < end
+  // (and < tick_count()) when the OK ack of tick j-1 from the task's writer
+  // arrives. Anything else - the last tick of the span, an ack that is not
+  // OK, a RESUMED or foreign ack, a write error, the guard set (a signal) -
+  // stops the span and wakes wait_played. Without the listener, tick k only.
+  // False if tick k's writes failed.
+  bool play_on(std::size_t k, std::size_t end);
+  // Until the ack of the last tick played (by play_on or the listener:
+  // played()) is in: kOk, that ack's seq last_ack_seq() and its status
+  // last_ack_status(); kResumed as wait_ack; kTimeout when no new tick was
+  // played and acknowledged for timeout_s; kInterrupted; kWriteFailed. The
+  // span is over on return, whatever the outcome (the listener plays no more).
+  Wait wait_played(double timeout_s, const dds::SignalWatcher* signals = nullptr);
+  // The seq of the last tick whose writes were started (0: none this run).
+  [[nodiscard]] std::uint32_t played() const;
   // Acks of this run from a writer other than the one of its READY ack (a
   // second calib-task or a rogue on the domain): ignored, counted here, with
   // a RESUMED ack that was never taken because the task's writer stayed alive.

@@ -9,10 +9,18 @@
 //     tick's samples (its star-tracker/GPS samples, the image's 16 centroids,
 //     then the SimTick) to the arrival of the estimate that tick produced.
 //     The other ticks are played untimed in between.
-// BM_TickRoundTrip       the same rig, every tick: samples + SimTick -> TickAck.
+// BM_TickRoundTrip       the same rig, every tick: samples + SimTick -> TickAck,
+//     from the start of tick k's first sample write to tick k's ack in the
+//     sim's hands. The player runs as calib-sim does by default (ack-listener
+//     mode: the ack reader's listener takes the ack and plays the next tick
+//     at once, LockStepPlayer::play_on), so the interval is cut from the
+//     player's trace (calib/dds/trace.hpp): kSimSamplesBegin -> kSimAckTaken
+//     of each tick, both stamped on the thread that does the work. The ticks
+//     are played in spans (the rest of a run, at most the iterations left),
+//     and each iteration reports one tick's interval.
 // BM_ImageTickRoundTrip  the same, image ticks only (the task publishes the
 //     estimate, then the ack, then health): BM_CentroidToEstimate's ticks,
-//     timed to the ack.
+//     timed to the ack (ack-listener mode: each played alone, from the trace).
 // BM_InProcessImageTick  the same image ticks without DDS: CalibrationTask
 //     on_* + step() in this process (the compute share of the latency above).
 // BM_DdsperfRoundTrip    Cyclone's own `ddsperf ping` / `ddsperf pong` between
@@ -21,6 +29,11 @@
 // Counters p50_us / p90_us / p99_us / max_us are over every timed iteration.
 // CALIB_BENCH_TICK_IN_LOOP=1 runs calib-task with --tick-in-loop (the tick's
 // work in the loop's thread instead of the tick reader's listener).
+// CALIB_BENCH_ACK_IN_LOOP=1 runs the player as calib-sim --ack-in-loop: each
+// tick played and its ack waited for by this thread, which times it with
+// steady_clock (the measurement before the ack listener). In both modes the
+// ticks the other benchmarks play untimed are played as calib-sim plays them;
+// their timed ticks are played alone (no span) and waited for here.
 //
 // DDS Security (docs/security.md, "Cost"): with CALIB_DDS_SECURITY=PKI_DIR
 // the player takes role `sim`, calib-task (which inherits the variable) role
@@ -82,6 +95,11 @@ std::string security_dir() {
   return d != nullptr ? d : "";
 }
 
+bool env_on(const char* name) {
+  const char* v = std::getenv(name);
+  return v != nullptr && v[0] == '1';
+}
+
 std::vector<std::string> task_args() {
   std::vector<std::string> a{CALIB_TASK_EXE, "--domain", std::to_string(kDomain), "--serve", "--quiet",
                              "--idle-timeout-s", "120"};
@@ -102,9 +120,12 @@ struct Rig {
   dds::TakeBuffer<calib_msg_CalibrationEstimate, 8> buf;
   std::size_t k{0};
   bool ok{false};
+  bool ack_listener{!env_on("CALIB_BENCH_ACK_IN_LOOP")};
+  std::unique_ptr<dds::LatencyTrace> trace;  // ack-listener mode: the stamps of BM_TickRoundTrip's spans
 
   Rig()
       : task(task_args(), "/tmp/bench_dds_latency_task.log") {
+    player.set_ack_listener(ack_listener);
     ok = task.started() && (!security_dir().empty() || estimate_reader()) && start();
   }
   ~Rig() {
@@ -132,6 +153,48 @@ struct Rig {
     return acked;
   }
   bool next_run_if_done() { return k < player.tick_count() || start(); }
+  // Untimed: plays up to tick `end` (exclusive, in this run), as calib-sim does.
+  bool play_untimed(std::size_t end) {
+    if (!ack_listener) {
+      while (k < end)
+        if (!play_tick()) return false;
+      return true;
+    }
+    while (k < end) {
+      if (!player.play_on(k, end) || player.wait_played(10.0) != sil::LockStepPlayer::Wait::kOk ||
+          player.last_ack_status() != calib_msg_ACK_OK) {
+        return false;
+      }
+      k = player.last_ack_seq();
+    }
+    return true;
+  }
+  // Ack-listener mode: plays a span of at most `limit` ticks from tick k and
+  // appends each tick's interval, first sample write -> ack taken, from the
+  // player's trace. False on a failure.
+  bool play_span_traced(std::size_t limit, std::vector<double>& us) {
+    if (!trace) {
+      trace = std::make_unique<dds::LatencyTrace>();
+      player.set_trace(trace.get());
+    }
+    trace->clear();
+    const std::size_t k0 = k, end = std::min(player.tick_count(), k + limit);
+    if (!player.play_on(k, end) || player.wait_played(10.0) != sil::LockStepPlayer::Wait::kOk) return false;
+    k = player.last_ack_seq();
+    if (k <= k0) return false;
+    std::vector<std::int64_t> begin(k - k0, -1), taken(k - k0, -1);
+    for (std::uint32_t i = 0; i < trace->size(); ++i) {
+      const dds::TraceStamp& s = trace->at(i);
+      if (s.run != player.run_id() || s.seq <= k0 || s.seq > k) continue;
+      if (s.point == dds::TracePoint::kSimSamplesBegin) begin[s.seq - 1 - k0] = s.ns;
+      if (s.point == dds::TracePoint::kSimAckTaken) taken[s.seq - 1 - k0] = s.ns;
+    }
+    for (std::size_t j = 0; j < begin.size(); ++j) {
+      if (begin[j] < 0 || taken[j] < begin[j]) return false;
+      us.push_back(1e-3 * static_cast<double>(taken[j] - begin[j]));
+    }
+    return trace->dropped() == 0;
+  }
   bool wait_estimate(std::uint32_t tick_seq) {
     const auto end = Clock::now() + std::chrono::seconds(10);
     while (Clock::now() < end) {
@@ -165,7 +228,7 @@ void BM_CentroidToEstimate(benchmark::State& state) {
         return;
       }
       if (image[rig.k]) break;
-      if (!rig.play_tick()) {
+      if (!rig.play_untimed(bench::next_image_tick(image, rig.k))) {
         state.SkipWithError("tick failed");
         return;
       }
@@ -197,6 +260,22 @@ void BM_TickRoundTrip(benchmark::State& state) {
     return;
   }
   std::vector<double> us;
+  if (rig.ack_listener) {
+    std::size_t next = 0;
+    for (auto _ : state) {
+      if (next == us.size()) {
+        const auto left = static_cast<std::size_t>(state.max_iterations - state.iterations());
+        if (!rig.next_run_if_done() || !rig.play_span_traced(std::max<std::size_t>(1, left), us)) {
+          state.SkipWithError("tick span failed");
+          return;
+        }
+      }
+      state.SetIterationTime(us[next++] * 1e-6);
+    }
+    us.resize(next);
+    calib::bench::tail_counters(state, us, "us");
+    return;
+  }
   for (auto _ : state) {
     if (!rig.next_run_if_done()) {
       state.SkipWithError("restart failed");
@@ -227,10 +306,19 @@ void BM_ImageTickRoundTrip(benchmark::State& state) {
   for (auto _ : state) {
     // Untimed: play up to the next image tick.
     while (rig.next_run_if_done() && !image[rig.k]) {
-      if (!rig.play_tick()) {
+      if (!rig.play_untimed(bench::next_image_tick(image, rig.k))) {
         state.SkipWithError("tick failed");
         return;
       }
+    }
+    if (rig.ack_listener) {  // the image tick alone, timed from the player's trace as in BM_TickRoundTrip
+      const std::size_t before = us.size();
+      if (!rig.next_run_if_done() || !rig.play_span_traced(1, us) || us.size() != before + 1) {
+        state.SkipWithError("image tick failed");
+        return;
+      }
+      state.SetIterationTime(us.back() * 1e-6);
+      continue;
     }
     const auto t0 = Clock::now();
     if (!rig.play_tick()) {

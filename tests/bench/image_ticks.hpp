@@ -24,4 +24,10 @@ inline std::vector<bool> image_ticks(const sil::SilRun& run) {
   return image;
 }
 
+// The first image tick at or after k, or image.size() if none.
+inline std::size_t next_image_tick(const std::vector<bool>& image, std::size_t k) {
+  while (k < image.size() && !image[k]) ++k;
+  return k;
+}
+
 }  // namespace calib::bench
