@@ -15,6 +15,14 @@
 // --keep DIR leaves both traces there as CSV. CALIB_BENCH_TICK_IN_LOOP=1
 // runs calib-task with --tick-in-loop (the tick in the loop's thread, the
 // mode before the listener; docs/performance.md "DDS path breakdown").
+// The player runs as calib-sim does by default, in ack-listener mode: the
+// ticks without an estimate are played in spans by the ack reader's listener
+// (LockStepPlayer::play_on), each tick with an estimate alone from this
+// thread, which takes its estimate, then waits for its ack. Then "sim: waitset
+// wake-up" is 0 (no thread is woken: the listener that took the ack delivery
+// takes the ack) and "sim: take the ack" is the listener's lock and take.
+// CALIB_BENCH_ACK_IN_LOOP=1: every tick played and waited for by this thread
+// (calib-sim --ack-in-loop, the parts as before).
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -153,6 +161,8 @@ int main(int argc, char** argv) {
   test::Process task(task_args, "/tmp/bench_dds_breakdown_task.log");
   unsetenv("CALIB_DDS_TRACE");
   sil::LockStepPlayer player(kDomain, "", CALIB_SIM_EXE);
+  const char* ack_in_loop = std::getenv("CALIB_BENCH_ACK_IN_LOOP");
+  player.set_ack_listener(ack_in_loop == nullptr || ack_in_loop[0] != '1');
   player.set_trace(trace.get());
   EstimateReader est;
   if (!task.started() || !est.create(player.participant(), trace.get())) {
@@ -165,9 +175,11 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "bench_dds_breakdown: calib-task not ready (%s)\n", player.readiness().c_str());
       return 1;
     }
-    for (std::size_t k = 0; k < player.tick_count(); ++k) {
+    for (std::size_t k = 0; k < player.tick_count();) {
       const auto seq = static_cast<std::uint32_t>(k + 1);
-      if (!player.publish_samples(k) || !player.publish_tick(k)) return 1;
+      // A tick with an estimate alone; the others up to the next one in a span (ack-listener mode).
+      const std::size_t end = image[k] ? k + 1 : bench::next_image_tick(image, k);
+      if (!player.play_on(k, end)) return 1;
       if (image[k]) {
         if (!est.wait(id, seq)) {
           std::fprintf(stderr, "bench_dds_breakdown: no estimate for tick %u\n", seq);
@@ -175,10 +187,11 @@ int main(int argc, char** argv) {
         }
         trace->stamp(dds::TracePoint::kEstimateTaken, id, seq);
       }
-      if (player.wait_ack(seq, 10.0) != sil::LockStepPlayer::Wait::kOk) {
-        std::fprintf(stderr, "bench_dds_breakdown: no ack for tick %u\n", seq);
+      if (player.wait_played(10.0) != sil::LockStepPlayer::Wait::kOk || player.last_ack_seq() <= k) {
+        std::fprintf(stderr, "bench_dds_breakdown: no ack for tick %u\n", player.played());
         return 1;
       }
+      k = player.last_ack_seq();
     }
   }
   player.set_trace(nullptr);

@@ -63,14 +63,17 @@ class SilE2E : public ::testing::Test {
                     "--timeout", std::to_string(timeout_s), "--quiet"},
                    log(sub.c_str()));
   }
-  Process sim(int domain, std::vector<std::string> extra) const {
-    std::vector<std::string> a{CALIB_SIM_EXE, "--domain", std::to_string(domain), "--progress-every", "0"};
+  Process sim(int domain, std::vector<std::string> extra, int progress_every = 0) const {
+    std::vector<std::string> a{CALIB_SIM_EXE, "--domain", std::to_string(domain), "--progress-every",
+                               std::to_string(progress_every)};
     a.insert(a.end(), extra.begin(), extra.end());
     return Process(a, log("sim"));
   }
 
-  // (a) body: the three processes on `domain`, calib-task with `task_extra`.
-  void expect_run_bit_identical_to_replay(int domain, const std::vector<std::string>& task_extra);
+  // (a) body: the three processes on `domain`, calib-task with `task_extra`,
+  // calib-sim with `sim_extra` and a progress line every `progress_every` ticks.
+  void expect_run_bit_identical_to_replay(int domain, const std::vector<std::string>& task_extra,
+                                          const std::vector<std::string>& sim_extra = {}, int progress_every = 0);
 
   // The three processes on `domain`, calib-sim with `sim_args` waiting for one
   // monitor: each must end with exit 0; summary is the monitor's summary.json.
@@ -214,13 +217,29 @@ TEST_F(SilE2E, TickInLoopModeIsBitIdenticalToInProcessReplay) {
   expect_run_bit_identical_to_replay(219, {"--tick-in-loop"});
 }
 
-void SilE2E::expect_run_bit_identical_to_replay(int domain, const std::vector<std::string>& task_extra) {
+// (a3) calib-sim plays the next tick from its ack reader's listener by
+// default (the runs above: one span for the whole run); the same bits with
+// --ack-in-loop (each ack waited for in its main thread), and with spans that
+// end every 97 ticks (a progress line each: the main thread takes over and
+// starts the next span).
+TEST_F(SilE2E, AckInLoopModeIsBitIdenticalToInProcessReplay) {
+  expect_run_bit_identical_to_replay(223, {}, {"--ack-in-loop"});
+}
+
+TEST_F(SilE2E, AckListenerSpansOf97TicksAreBitIdenticalToInProcessReplay) {
+  expect_run_bit_identical_to_replay(224, {}, {}, 97);
+}
+
+void SilE2E::expect_run_bit_identical_to_replay(int domain, const std::vector<std::string>& task_extra,
+                                                const std::vector<std::string>& sim_extra, int progress_every) {
   std::vector<std::string> task_args{"--idle-timeout-s", "60"};
   task_args.insert(task_args.end(), task_extra.begin(), task_extra.end());
+  std::vector<std::string> sim_args{"--wait-monitors", "1", "--discovery-timeout-s", "30"};
+  sim_args.insert(sim_args.end(), sim_extra.begin(), sim_extra.end());
   const Reference& ref = reference();
   Process t = task(domain, task_args);
   Process m = monitor(domain, "monitor", 60.0);
-  Process s = sim(domain, {"--wait-monitors", "1", "--discovery-timeout-s", "30"});
+  Process s = sim(domain, sim_args, progress_every);
   ASSERT_TRUE(t.started() && m.started() && s.started());
   const auto rs = s.wait_for(90.0);
   ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
@@ -255,6 +274,23 @@ void SilE2E::expect_run_bit_identical_to_replay(int domain, const std::vector<st
   EXPECT_NE(t.log().find(in_loop ? "ticks processed in the loop's thread" : "ticks processed in the tick reader's listener"),
             std::string::npos)
       << t.log();
+  const bool ack_in_loop = std::find(sim_extra.begin(), sim_extra.end(), "--ack-in-loop") != sim_extra.end();
+  EXPECT_NE(s.log().find(ack_in_loop ? "playing (each ack waited for in the main thread: --ack-in-loop)"
+                                     : "playing (the next tick played from the ack reader's listener)"),
+            std::string::npos)
+      << s.log();
+  // A progress line at every progress_every-th tick and at the last: where each span of the listener ends.
+  if (progress_every > 0) {
+    const std::string log = s.log();
+    const std::size_t n = ref.run.ticks.size(), every = static_cast<std::size_t>(progress_every);
+    std::size_t lines = 0;
+    for (std::size_t pos = log.find("calib-sim: tick "); pos != std::string::npos; pos = log.find("calib-sim: tick ", pos + 1)) {
+      ++lines;
+    }
+    EXPECT_EQ(lines, n / every + (n % every != 0 ? 1 : 0)) << log;
+    EXPECT_NE(log.find("calib-sim: tick " + std::to_string(n) + "/" + std::to_string(n) + " "), std::string::npos) << log;
+    EXPECT_NE(log.find("calib-sim: tick " + std::to_string(every) + "/"), std::string::npos) << log;
+  }
 
   // Every estimate the monitor logged equals the replay's history bit for bit.
   const auto rows = read_estimates(out_ / "monitor" / "estimates.csv");
