@@ -99,7 +99,7 @@ int wait_for_task(const Options& o, sil::LockStepPlayer& player, const dds::Sign
       return 3;
   }
   say(o, "calib-task ready; playing (%s)",
-      o.ack_in_loop ? "each ack waited for in the main thread: --ack-in-loop"
+      !player.ack_listener() ? "each ack waited for in the main thread: --ack-in-loop"
                     : "the next tick played from the ack reader's listener");
   return kGoOn;
 }

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -24,10 +25,12 @@
 #include "calib/dds/entities.hpp"
 #include "calib/dds/environment.hpp"
 #include "calib/dds/protocol.hpp"
+#include "calib/dds/trace.hpp"
 #include "calib/ground/onboard_replay.hpp"
 #include "calib/sim/dataset.hpp"
 #include "calib/sim/sensor_noise.hpp"
 #include "process.hpp"
+#include "calib/sim/dds/lockstep_player.hpp"
 #include "calib/sim/dds/sil_run.hpp"
 #include "calib/task/onboard_tuning.hpp"
 
@@ -396,6 +399,81 @@ TEST_F(SilE2E, OnboardMotionTuningFromTheSimIsBitIdenticalToInProcessReplay) {
 
 // (b) A monitor that joins after the run still gets the latest estimate
 // (transient-local + durability service keep-last 1) and the final health.
+// (a4) The player's ack-listener mode itself, against a real calib-task: a
+// span plays up to its end and no further, a span of one tick plays that tick
+// only, each tick is stamped once where its samples' first write starts and
+// once where its ack is taken (the interval bench_dds_latency reports), the
+// next tick starting after the previous ack; an ack that is not OK (a tick's
+// samples skipped by rewind: INCOMPLETE after calib-task's --sample-wait-s) stops the
+// span and comes back to the calling thread.
+TEST_F(SilE2E, AckListenerSpansStopAtTheirEndAndAtAnAckNotOk) {
+  using Wait = calib::sil::LockStepPlayer::Wait;
+  using calib::dds::TracePoint;
+  const int domain = 225;
+  const calib::sil::SilRun& run = reference().run;
+  const std::size_t n = run.ticks.size();
+  ASSERT_GT(n, 400u);
+  Process t = task(domain, {"--idle-timeout-s", "30", "--sample-wait-s", "0.2"});
+  ASSERT_TRUE(t.started());
+  calib::sil::LockStepPlayer player(domain);
+  player.set_ack_listener(true);
+  ASSERT_TRUE(player.ack_listener());
+  auto trace = std::make_unique<calib::dds::LatencyTrace>();
+  player.set_trace(trace.get());
+  const std::uint32_t id = player.start_run(run);
+  ASSERT_EQ(player.wait_ready(30.0), Wait::kOk) << player.readiness() << t.log();
+
+  const auto span = [&](std::size_t k, std::size_t end) {
+    EXPECT_TRUE(player.play_on(k, end));
+    return player.wait_played(10.0);
+  };
+  ASSERT_EQ(span(0, 10), Wait::kOk) << t.log();
+  EXPECT_EQ(player.last_ack_seq(), 10u);
+  EXPECT_EQ(player.played(), 10u);
+  EXPECT_EQ(player.last_ack_status(), calib_msg_ACK_OK);
+  ASSERT_EQ(span(10, 10), Wait::kOk);  // end <= k + 1: tick k alone
+  EXPECT_EQ(player.last_ack_seq(), 11u);
+  ASSERT_EQ(span(11, 300), Wait::kOk);
+  EXPECT_EQ(player.last_ack_seq(), 300u);
+  EXPECT_EQ(player.last_ack_status(), calib_msg_ACK_OK);
+
+  std::vector<std::int64_t> begin(301, -1), taken(301, -1);
+  std::vector<int> n_begin(301, 0), n_taken(301, 0);
+  for (std::uint32_t i = 0; i < trace->size(); ++i) {
+    const calib::dds::TraceStamp& st = trace->at(i);
+    if (st.run != id || st.seq == 0 || st.seq > 300) continue;
+    if (st.point == TracePoint::kSimSamplesBegin) {
+      begin[st.seq] = st.ns;
+      ++n_begin[st.seq];
+    }
+    if (st.point == TracePoint::kSimAckTaken) {
+      taken[st.seq] = st.ns;
+      ++n_taken[st.seq];
+    }
+  }
+  for (std::uint32_t seq = 1; seq <= 300; ++seq) {
+    ASSERT_EQ(n_begin[seq], 1) << seq;
+    ASSERT_EQ(n_taken[seq], 1) << seq;
+    EXPECT_GT(taken[seq], begin[seq]) << seq;
+    if (seq > 1) {
+      EXPECT_GE(begin[seq], taken[seq - 1]) << seq;
+    }
+  }
+
+  // Tick 300's samples counted as sent but never written (the cursor moved
+  // past them): its SimTick announces samples calib-task never gets, and is
+  // acknowledged INCOMPLETE after --sample-wait-s.
+  player.rewind(301);
+  ASSERT_EQ(span(300, 305), Wait::kOk) << t.log();
+  EXPECT_EQ(player.last_ack_seq(), 301u);
+  EXPECT_EQ(player.played(), 301u);
+  EXPECT_EQ(player.last_ack_status(), calib_msg_ACK_INCOMPLETE);
+  EXPECT_EQ(player.foreign_acks(), 0u);
+  t.signal(SIGTERM);
+  const auto rt = t.wait_for(15.0);
+  ASSERT_TRUE(rt.has_value()) << t.log();
+}
+
 TEST_F(SilE2E, LateJoiningMonitorReceivesLatestEstimate) {
   const int domain = 152;
   Process t = task(domain, {"--idle-timeout-s", "60", "--linger-s", "40"});
