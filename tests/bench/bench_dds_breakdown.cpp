@@ -16,9 +16,9 @@
 // runs calib-task with --tick-in-loop (the tick in the loop's thread, the
 // mode before the listener; docs/performance.md "DDS path breakdown").
 // The player runs as calib-sim does by default, in ack-listener mode: the
-// ticks without an estimate are played in spans by the ack reader's listener
-// (LockStepPlayer::play_on), each tick with an estimate alone from this
-// thread, which takes its estimate, then waits for its ack. Then "sim: waitset
+// ticks are played by the ack reader's listener in spans
+// (LockStepPlayer::play_on) that end at a tick with an estimate, whose
+// estimate this thread takes before it waits for the span's end. Then "sim: waitset
 // wake-up" is 0 (no thread is woken: the listener that took the ack delivery
 // takes the ack) and "sim: take the ack" is the listener's lock and take.
 // CALIB_BENCH_ACK_IN_LOOP=1: every tick played and waited for by this thread
@@ -175,12 +175,15 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "bench_dds_breakdown: calib-task not ready (%s)\n", player.readiness().c_str());
       return 1;
     }
-    for (std::size_t k = 0; k < player.tick_count();) {
-      const auto seq = static_cast<std::uint32_t>(k + 1);
-      // A tick with an estimate alone; the others up to the next one in a span (ack-listener mode).
-      const std::size_t end = image[k] ? k + 1 : bench::next_image_tick(image, k);
-      if (!player.play_on(k, end)) return 1;
-      if (image[k]) {
+    const std::size_t n = player.tick_count();
+    for (std::size_t k = 0; k < n;) {
+      // Ack-listener mode: a span up to and including the next tick with an
+      // estimate (played by the listener unless it is tick k); loop mode: tick k.
+      const std::size_t img = bench::next_image_tick(image, k);
+      const bool listener = player.ack_listener();
+      if (!player.play_on(k, listener ? std::min(n, img + 1) : k + 1)) return 1;
+      const auto seq = static_cast<std::uint32_t>(img + 1);
+      if (img < n && (listener || img == k)) {
         if (!est.wait(id, seq)) {
           std::fprintf(stderr, "bench_dds_breakdown: no estimate for tick %u\n", seq);
           return 1;

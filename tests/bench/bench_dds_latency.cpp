@@ -32,8 +32,11 @@
 // CALIB_BENCH_ACK_IN_LOOP=1 runs the player as calib-sim --ack-in-loop: each
 // tick played and its ack waited for by this thread, which times it with
 // steady_clock (the measurement before the ack listener). In both modes the
-// ticks the other benchmarks play untimed are played as calib-sim plays them;
-// their timed ticks are played alone (no span) and waited for here.
+// ticks the other benchmarks play untimed are played as calib-sim plays them.
+// BM_CentroidToEstimate in ack-listener mode: a span up to and including the
+// next image tick, so that tick is played by the listener as calib-sim plays
+// it; timed from its first sample write (the trace) to its estimate taken by
+// this thread. BM_ImageTickRoundTrip: each image tick alone (a span of one).
 //
 // DDS Security (docs/security.md, "Cost"): with CALIB_DDS_SECURITY=PKI_DIR
 // the player takes role `sim`, calib-task (which inherits the variable) role
@@ -169,14 +172,48 @@ struct Rig {
     }
     return true;
   }
+  // The first kSimSamplesBegin of tick `seq` of this run in the player's trace, or -1.
+  std::int64_t samples_begin(std::uint32_t seq) const {
+    for (std::uint32_t i = 0; i < trace->size(); ++i) {
+      const dds::TraceStamp& s = trace->at(i);
+      if (s.point == dds::TracePoint::kSimSamplesBegin && s.run == player.run_id() && s.seq == seq) return s.ns;
+    }
+    return -1;
+  }
+  void ensure_trace() {
+    if (trace) return;
+    trace = std::make_unique<dds::LatencyTrace>();
+    player.set_trace(trace.get());
+  }
+  // Ack-listener mode: one span from tick k to the next image tick (included,
+  // played by the listener unless it is tick k itself), as calib-sim plays
+  // it; us = that tick's first sample write (the trace) -> its estimate taken
+  // here (the same CLOCK_MONOTONIC). False on a failure.
+  bool play_to_estimate_traced(const std::vector<bool>& image, double& us) {
+    std::size_t img = 0;
+    for (;;) {
+      if (!next_run_if_done()) return false;
+      img = bench::next_image_tick(image, k);
+      if (img < player.tick_count()) break;
+      if (!play_untimed(player.tick_count())) return false;  // a run's tail without an image
+    }
+    ensure_trace();
+    trace->clear();
+    const auto seq = static_cast<std::uint32_t>(img + 1);
+    if (!player.play_on(k, img + 1) || !wait_estimate(seq)) return false;
+    const std::int64_t taken = dds::LatencyTrace::now_ns();
+    if (player.wait_played(10.0) != sil::LockStepPlayer::Wait::kOk || player.last_ack_seq() != seq) return false;
+    k = seq;
+    const std::int64_t begin = samples_begin(seq);
+    if (begin < 0 || taken < begin || trace->dropped() != 0) return false;
+    us = 1e-3 * static_cast<double>(taken - begin);
+    return true;
+  }
   // Ack-listener mode: plays a span of at most `limit` ticks from tick k and
   // appends each tick's interval, first sample write -> ack taken, from the
   // player's trace. False on a failure.
   bool play_span_traced(std::size_t limit, std::vector<double>& us) {
-    if (!trace) {
-      trace = std::make_unique<dds::LatencyTrace>();
-      player.set_trace(trace.get());
-    }
+    ensure_trace();
     trace->clear();
     const std::size_t k0 = k, end = std::min(player.tick_count(), k + limit);
     if (!player.play_on(k, end) || player.wait_played(10.0) != sil::LockStepPlayer::Wait::kOk) return false;
@@ -220,6 +257,19 @@ void BM_CentroidToEstimate(benchmark::State& state) {
   }
   const std::vector<bool> image = bench::image_ticks(table3());
   std::vector<double> us;
+  if (rig.ack_listener) {
+    for (auto _ : state) {
+      double dt_us = 0.0;
+      if (!rig.play_to_estimate_traced(image, dt_us)) {
+        state.SkipWithError("no estimate (ack-listener span)");
+        return;
+      }
+      state.SetIterationTime(dt_us * 1e-6);
+      us.push_back(dt_us);
+    }
+    calib::bench::tail_counters(state, us, "us");
+    return;
+  }
   for (auto _ : state) {
     // Untimed: play up to the next image tick.
     for (;;) {
