@@ -189,25 +189,27 @@ struct Rig {
   // played by the listener unless it is tick k itself), as calib-sim plays
   // it; us = that tick's first sample write (the trace) -> its estimate taken
   // here (the same CLOCK_MONOTONIC). False on a failure.
-  bool play_to_estimate_traced(const std::vector<bool>& image, double& us) {
+  // Null, or what failed.
+  const char* play_to_estimate_traced(const std::vector<bool>& image, double& us) {
     std::size_t img = 0;
     for (;;) {
-      if (!next_run_if_done()) return false;
+      if (!next_run_if_done()) return "restart failed";
       img = bench::next_image_tick(image, k);
       if (img < player.tick_count()) break;
-      if (!play_untimed(player.tick_count())) return false;  // a run's tail without an image
+      if (!play_untimed(player.tick_count())) return "tick failed";  // a run's tail without an image
     }
     ensure_trace();
     trace->clear();
     const auto seq = static_cast<std::uint32_t>(img + 1);
-    if (!player.play_on(k, img + 1) || !wait_estimate(seq)) return false;
+    if (!player.play_on(k, img + 1)) return "write failed";
+    if (!wait_estimate(seq)) return "no estimate";
     const std::int64_t taken = dds::LatencyTrace::now_ns();
-    if (player.wait_played(10.0) != sil::LockStepPlayer::Wait::kOk || player.last_ack_seq() != seq) return false;
+    if (player.wait_played(10.0) != sil::LockStepPlayer::Wait::kOk || player.last_ack_seq() != seq) return "no ack";
     k = seq;
     const std::int64_t begin = samples_begin(seq);
-    if (begin < 0 || taken < begin || trace->dropped() != 0) return false;
+    if (begin < 0 || taken < begin || trace->dropped() != 0) return "no trace stamp of the image tick";
     us = 1e-3 * static_cast<double>(taken - begin);
-    return true;
+    return nullptr;
   }
   // Ack-listener mode: plays a span of at most `limit` ticks from tick k and
   // appends each tick's interval, first sample write -> ack taken, from the
@@ -260,8 +262,8 @@ void BM_CentroidToEstimate(benchmark::State& state) {
   if (rig.ack_listener) {
     for (auto _ : state) {
       double dt_us = 0.0;
-      if (!rig.play_to_estimate_traced(image, dt_us)) {
-        state.SkipWithError("no estimate (ack-listener span)");
+      if (const char* failed = rig.play_to_estimate_traced(image, dt_us)) {
+        state.SkipWithError(failed);
         return;
       }
       state.SetIterationTime(dt_us * 1e-6);
