@@ -140,6 +140,9 @@ void run_without_heap(app::TaskNode& node, int domain, bool in_listener) {
   });
 
   {
+    // The player in its loop mode (its default), not ack-listener mode: Cyclone
+    // delivers a sample to a reader of the same process inside dds_write, so
+    // the player's ack listener would run inside the task's tick listener.
     sil::LockStepPlayer player(domain);
     player.start_run(run);
     ASSERT_EQ(player.wait_ready(30.0), sil::LockStepPlayer::Wait::kOk) << player.readiness();
