@@ -180,8 +180,27 @@ struct LockStepPlayer::Impl {
     });
   }
 
+  // The health reader exists from start_run until the run is ready: the sim
+  // reads the task's health only to know its estimate's readers
+  // (wait_ready). During the play the task's health writer then has no
+  // reader in this process, so none of its per-tick samples is sent here, and
+  // this process's receive thread never wakes for one (docs/performance.md
+  // "The next tick from the ack listener").
+  void open_health() {
+    if (r_health.reader.ok()) return;
+    r_health.reader = dds::Reader<calib_msg_TaskHealth>(node.participant(), r_health.topic);
+    r_health.data = dds::ReadCondition(r_health.reader);
+    check(dds::first_error({&r_health.reader, &r_health.data}), "DDS entity creation failed");
+    check(node.waitset().attach(r_health.data, 1), "waitset attach failed");
+  }
+  void close_health() {
+    r_health.data.reset();  // deleting a condition detaches it from the waitset
+    r_health.reader.reset();
+  }
+
   // The calling thread's only (the listener leaves the health to it).
   void take_health() {
+    if (!r_health.reader.ok()) return;
     (void)r_health.drain([&](const calib_msg_TaskHealth& h) {
       if (h.run_id == run_id) estimate_readers = h.estimate_readers;
     });
@@ -431,6 +450,7 @@ std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   if (run.has_truth && d.w_truth.write(truth) != DDS_RETCODE_OK) {
     throw std::runtime_error("cannot publish the run set-up");
   }
+  d.open_health();
   d.publish_setup(*cfg, *cat);
   return d.run_id;
 }
@@ -446,7 +466,10 @@ LockStepPlayer::Wait LockStepPlayer::wait_ready(double timeout_s, int monitors, 
     }
     d.take_health();
     const bool monitors_ok = monitors <= 0 || d.estimate_readers >= static_cast<std::uint32_t>(monitors);
-    if (d.ready && d.writers_matched() && monitors_ok) return Wait::kOk;
+    if (d.ready && d.writers_matched() && monitors_ok) {
+      d.close_health();
+      return Wait::kOk;
+    }
     if (d.interrupted(signals)) return Wait::kInterrupted;
     if (d.secure() && d.operator_process.failed()) return Wait::kSetupFailed;
     if (dds::wall_now() > deadline) return Wait::kTimeout;

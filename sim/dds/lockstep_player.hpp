@@ -60,6 +60,9 @@ class LockStepPlayer {
   // Until calib-task has sent READY for this run, every sensor/tick writer
   // matched a reader, and (monitors > 0) the task's estimate writer matched
   // that many readers (from its health).
+  // The player reads the task's health only for this: its health reader is
+  // open from start_run until wait_ready returns kOk, not during the play
+  // (no per-tick health packet to this process).
   Wait wait_ready(double timeout_s, int monitors = 0, const dds::SignalWatcher* signals = nullptr);
   [[nodiscard]] std::string readiness() const;  // for error messages
   // wait_ready and wait_matched also wait until every sensor and tick writer

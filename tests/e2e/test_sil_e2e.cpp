@@ -474,6 +474,37 @@ TEST_F(SilE2E, AckListenerSpansStopAtTheirEndAndAtAnAckNotOk) {
   ASSERT_TRUE(rt.has_value()) << t.log();
 }
 
+// (a5) The player reads the task's health only until a run is ready (it
+// needs its estimate readers: --wait-monitors) and closes its health reader
+// for the play; each run opens it again, so the second run of a serving task
+// waits for the monitor as the first did.
+TEST_F(SilE2E, PlayerWaitsForMonitorsInEveryRun) {
+  using Wait = calib::sil::LockStepPlayer::Wait;
+  const int domain = 226;
+  const calib::sil::SilRun& run = reference().run;
+  Process t = task(domain, {"--serve", "--idle-timeout-s", "30"});
+  ASSERT_TRUE(t.started());
+  // A monitor's stand-in: a reader of the estimate, which the task counts in its health.
+  calib::dds::Participant p(domain);
+  ASSERT_TRUE(p.ok());
+  calib::dds::Topic topic = calib::dds::Topic::of<calib_msg_CalibrationEstimate>(p);
+  calib::dds::Reader<calib_msg_CalibrationEstimate> reader(p, topic);
+  ASSERT_TRUE(reader.ok());
+  calib::sil::LockStepPlayer player(domain);
+  player.set_ack_listener(true);
+  for (int r = 0; r < 2; ++r) {
+    player.start_run(run);
+    ASSERT_EQ(player.wait_ready(20.0, 1), Wait::kOk) << "run " << r << ": " << player.readiness() << t.log();
+    ASSERT_TRUE(player.play_on(0, run.ticks.size()));
+    ASSERT_EQ(player.wait_played(10.0), Wait::kOk) << "run " << r << t.log();
+    EXPECT_EQ(player.last_ack_seq(), run.ticks.size()) << "run " << r;
+    EXPECT_EQ(player.last_ack_status(), calib_msg_ACK_OK) << "run " << r;
+  }
+  t.signal(SIGTERM);
+  const auto rt = t.wait_for(15.0);
+  ASSERT_TRUE(rt.has_value()) << t.log();
+}
+
 TEST_F(SilE2E, LateJoiningMonitorReceivesLatestEstimate) {
   const int domain = 152;
   Process t = task(domain, {"--idle-timeout-s", "60", "--linger-s", "40"});
