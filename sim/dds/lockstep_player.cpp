@@ -460,13 +460,15 @@ LockStepPlayer::Wait LockStepPlayer::wait_ready(double timeout_s, int monitors, 
   const double deadline = dds::wall_now() + timeout_s;
   for (;;) {
     (void)d.wake.set(false);  // before looking: a hand-back of the ack listener after the look sets it again
+    bool ready = false;
     {
       const std::lock_guard<std::mutex> lock(d.mu);
       d.take_acks();
+      ready = d.ready;
     }
     d.take_health();
     const bool monitors_ok = monitors <= 0 || d.estimate_readers >= static_cast<std::uint32_t>(monitors);
-    if (d.ready && d.writers_matched() && monitors_ok) {
+    if (ready && d.writers_matched() && monitors_ok) {
       d.close_health();
       return Wait::kOk;
     }
@@ -479,7 +481,12 @@ LockStepPlayer::Wait LockStepPlayer::wait_ready(double timeout_s, int monitors, 
 
 std::string LockStepPlayer::readiness() const {
   const Impl& d = *d_;
-  return std::string("ready ack: ") + (d.ready ? "yes" : "no") + ", writers matched: " +
+  bool ready = false;
+  {
+    const std::lock_guard<std::mutex> lock(d.mu);
+    ready = d.ready;
+  }
+  return std::string("ready ack: ") + (ready ? "yes" : "no") + ", writers matched: " +
          (d.writers_matched() ? "yes" : "no") + " (readers wanted per writer: " + std::to_string(1 + d.recorders) +
          ", the task's and " + std::to_string(d.recorders) + " recorder(s)), monitors seen by the task: " +
          std::to_string(d.estimate_readers);
