@@ -261,7 +261,7 @@ struct LockStepPlayer::Impl {
   }
 
   // Ack-listener mode (holding mu): the ack of the last tick played, stamped
-  // once, where it was taken (the listener's take, or the calling thread's).
+  // once, where it was taken (by the listener; wait_ready's takes are before a run's first tick).
   void note_played_ack() {
     if (have_ack && last_ack_seq >= played && played > ack_stamped) {
       ack_stamped = played;
@@ -306,8 +306,9 @@ struct LockStepPlayer::Impl {
     for (;;) {
       (void)wake.set(false);  // before looking: a hand-back after the look sets it again
       {
+        // The listener alone takes the acks here: a take by this thread could
+        // take an OK ack before the listener and end the span early.
         const std::lock_guard<std::mutex> lock(mu);
-        take_acks();
         note_played_ack();
         const std::uint32_t target = follow ? played : seq;
         const std::optional<Wait> done = span_outcome(target, follow);

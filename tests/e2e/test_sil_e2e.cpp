@@ -403,7 +403,8 @@ TEST_F(SilE2E, OnboardMotionTuningFromTheSimIsBitIdenticalToInProcessReplay) {
 // span plays up to its end and no further, a span of one tick plays that tick
 // only, each tick is stamped once where its samples' first write starts and
 // once where its ack is taken (the interval bench_dds_latency reports), the
-// next tick starting after the previous ack; an ack that is not OK (a tick's
+// next tick starting after the previous ack; the guard (a signal) stops a
+// span; an ack that is not OK (a tick's
 // samples skipped by rewind: INCOMPLETE after calib-task's --sample-wait-s) stops the
 // span and comes back to the calling thread.
 TEST_F(SilE2E, AckListenerSpansStopAtTheirEndAndAtAnAckNotOk) {
@@ -460,13 +461,29 @@ TEST_F(SilE2E, AckListenerSpansStopAtTheirEndAndAtAnAckNotOk) {
     }
   }
 
-  // Tick 300's samples counted as sent but never written (the cursor moved
+  // The guard set (what a signal does) stops a span within a tick, and the
+  // listener plays nothing more. The wait says interrupted, or OK if the
+  // last tick played was acknowledged before it looked (calib-sim then sees
+  // the signal before its next span).
+  ASSERT_TRUE(player.play_on(300, n));
+  ASSERT_EQ(dds_set_guardcondition(player.guard(), true), DDS_RETCODE_OK);
+  const Wait stopped = player.wait_played(10.0);
+  EXPECT_TRUE(stopped == Wait::kInterrupted || stopped == Wait::kOk) << static_cast<int>(stopped);
+  const std::uint32_t at = player.played();
+  EXPECT_LT(at, n);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(player.played(), at);
+  ASSERT_EQ(dds_set_guardcondition(player.guard(), false), DDS_RETCODE_OK);
+  ASSERT_EQ(player.wait_ack(at, 10.0), Wait::kOk);  // the last tick played is acknowledged
+  ASSERT_EQ(player.last_ack_seq(), at);
+
+  // Tick `at`'s samples counted as sent but never written (the cursor moved
   // past them): its SimTick announces samples calib-task never gets, and is
   // acknowledged INCOMPLETE after --sample-wait-s.
-  player.rewind(301);
-  ASSERT_EQ(span(300, 305), Wait::kOk) << t.log();
-  EXPECT_EQ(player.last_ack_seq(), 301u);
-  EXPECT_EQ(player.played(), 301u);
+  player.rewind(at + 1);
+  ASSERT_EQ(span(at, at + 5), Wait::kOk) << t.log();
+  EXPECT_EQ(player.last_ack_seq(), at + 1);
+  EXPECT_EQ(player.played(), at + 1);
   EXPECT_EQ(player.last_ack_status(), calib_msg_ACK_INCOMPLETE);
   EXPECT_EQ(player.foreign_acks(), 0u);
   t.signal(SIGTERM);
