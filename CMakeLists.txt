@@ -15,6 +15,15 @@ option(CALIB_BUILD_TESTS "Build unit, end-to-end tests and benchmarks" ON)
 # The sanitizer pass of .ci/test leaves the benchmarks out: the normal build
 # runs each once, and a timing under ASan measures the sanitizer.
 option(CALIB_BUILD_BENCHMARKS "Build tests/bench (with CALIB_BUILD_TESTS)" ON)
+# Which tests (with CALIB_BUILD_TESTS): all, or product - only those a
+# sanitizer build cannot run (the no-heap tests, the benchmarks, the install
+# tree) and the SIL demo. .ci/test builds the product with `product` and runs
+# every other test in its sanitizer build, so each test runs once.
+set(CALIB_TEST_SET "all" CACHE STRING "Tests to build: all | product (tests/CMakeLists.txt)")
+set_property(CACHE CALIB_TEST_SET PROPERTY STRINGS all product)
+if(NOT CALIB_TEST_SET MATCHES "^(all|product)$")
+  message(FATAL_ERROR "CALIB_TEST_SET must be all or product, not '${CALIB_TEST_SET}'")
+endif()
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -1,9 +1,26 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The sanitizer build compiles the tests' own code at -O0 (the libraries under
+# test keep -O1): a test file's Eigen templates and gtest macros cost half the
+# compile there (docs/testing.md "CI").
+if(CALIB_SANITIZE AND NOT CALIB_FUZZ)
+  add_compile_options(-O0)
+endif()
+
 # Each area of the tree has its own test folder; folders appear as the
-# corresponding code lands.
-foreach(dir core task sim ground dds e2e rig cli security fuzz bench install)
+# corresponding code lands. CALIB_TEST_SET product (the first pass of
+# .ci/test, docs/testing.md "CI"): only what a sanitizer build cannot run or
+# must not time - the no-heap tests (core, task, dds: each folder's
+# CMakeLists declares them first and returns), the benchmarks, the install
+# tree - and the SIL demo on the product's binaries; the sanitizer pass runs
+# every other test.
+if(CALIB_TEST_SET STREQUAL "product")
+  set(CALIB_TEST_DIRS core task dds bench install)
+else()
+  set(CALIB_TEST_DIRS core task sim ground dds e2e rig cli security fuzz bench install)
+endif()
+foreach(dir IN LISTS CALIB_TEST_DIRS)
   if(dir STREQUAL "bench" AND NOT CALIB_BUILD_BENCHMARKS)
     continue()
   endif()
@@ -11,6 +28,15 @@ foreach(dir core task sim ground dds e2e rig cli security fuzz bench install)
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# The README's first command, the SIL demo (tools/sil_demo.sh: three processes
+# over loopback DDS), on this tree's binaries; domain 227.
+add_test(NAME tools.sil_demo COMMAND bash ${CMAKE_SOURCE_DIR}/tools/sil_demo.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(tools.sil_demo PROPERTIES LABELS tools TIMEOUT 150 ENVIRONMENT
+  "CALIB_DDS_DOMAIN=227;SIL_OUT=${CMAKE_CURRENT_BINARY_DIR}/sil_demo;SIL_TIMEOUT_S=120")
+if(CALIB_TEST_SET STREQUAL "product")
+  return()
+endif()
 
 # The layer check (tools/check_layers.py) proves it catches a bad edge.
 find_package(Python3 COMPONENTS Interpreter)

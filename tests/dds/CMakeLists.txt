@@ -14,8 +14,6 @@ function(calib_dds_test target source)
     PROPERTIES TIMEOUT 60 LABELS dds ENVIRONMENT "${CALIB_DDS_TEST_ENV}")
 endfunction()
 
-calib_dds_test(test_dds test_dds.cpp calib_dds calib_sil calib_ground)
-
 # Replaces the global allocation functions (and interposes malloc), so it is
 # its own executable; not in a sanitizer build, whose runtime owns them.
 if(NOT CALIB_SANITIZE AND NOT CALIB_FUZZ)
@@ -28,6 +26,11 @@ if(NOT CALIB_SANITIZE AND NOT CALIB_FUZZ)
     LABELS dds
     ENVIRONMENT "${CALIB_DDS_TEST_ENV}")
 endif()
+if(CALIB_TEST_SET STREQUAL "product")  # tests/CMakeLists.txt
+  return()
+endif()
+
+calib_dds_test(test_dds test_dds.cpp calib_dds calib_sil calib_ground)
 
 # The QoS, config, health and estimate tables checked whole.
 calib_dds_test(test_dds_tables test_tables.cpp calib_dds)
