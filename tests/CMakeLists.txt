@@ -2,11 +2,19 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # The sanitizer build compiles the tests' own code at -O0 (the libraries under
-# test keep -O1): a test file's Eigen templates and gtest macros cost half the
-# compile there (docs/testing.md "CI").
+# test keep -O1): there a test file's Eigen templates and gtest macros cost
+# about twice as much at -O1 (docs/testing.md "CI"). The few test files that
+# do heavy arithmetic themselves (dense reference solves, Monte Carlo loops)
+# keep -O1 with calib_test_optimised(FILE...): at -O0 their tests take 2-8 x
+# as long under the sanitizers.
 if(CALIB_SANITIZE AND NOT CALIB_FUZZ)
   add_compile_options(-O0)
 endif()
+function(calib_test_optimised)
+  if(CALIB_SANITIZE AND NOT CALIB_FUZZ)
+    set_source_files_properties(${ARGN} PROPERTIES COMPILE_OPTIONS -O1)
+  endif()
+endfunction()
 
 # Each area of the tree has its own test folder; folders appear as the
 # corresponding code lands. CALIB_TEST_SET product (the first pass of
