@@ -3,16 +3,16 @@ include(GoogleTest)
 
 # The sanitizer build compiles the tests' own code at -O0 (the libraries under
 # test keep -O1): there a test file's Eigen templates and gtest macros cost
-# about twice as much at -O1 (docs/testing.md "CI"). The few test files that
-# do heavy arithmetic themselves (dense reference solves, Monte Carlo loops)
-# keep -O1 with calib_test_optimised(FILE...): at -O0 their tests take 2-8 x
-# as long under the sanitizers.
+# about twice as much at -O1 (docs/testing.md "CI"). A test binary whose own
+# code does heavy arithmetic keeps -O1: calib_test_optimised(TARGET). It must
+# be the whole binary: the linker keeps one copy of each inline template
+# (Eigen's solvers), possibly a -O0 one, for the library code as well.
 if(CALIB_SANITIZE AND NOT CALIB_FUZZ)
   add_compile_options(-O0)
 endif()
-function(calib_test_optimised)
+function(calib_test_optimised target)
   if(CALIB_SANITIZE AND NOT CALIB_FUZZ)
-    set_source_files_properties(${ARGN} PROPERTIES COMPILE_OPTIONS -O1)
+    target_compile_options(${target} PRIVATE -O1)
   endif()
 endfunction()
 

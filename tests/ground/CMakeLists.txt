@@ -2,7 +2,7 @@
 file(GLOB GROUND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(test_ground ${GROUND_TEST_SOURCES})
 # Dense reference solves and Monte Carlo loops in the test code itself (tests/CMakeLists.txt).
-calib_test_optimised(test_weighted_batch.cpp test_recovery.cpp test_pair_check.cpp)
+calib_test_optimised(test_ground)
 target_link_libraries(test_ground PRIVATE calib_ground GTest::gtest_main)
 # tests/e2e/process.hpp: child processes with an argument vector (no shell)
 target_include_directories(test_ground PRIVATE ${CMAKE_SOURCE_DIR}/tests/e2e)
