@@ -16,6 +16,22 @@ function(calib_test_optimised target)
   endif()
 endfunction()
 
+# A no-heap test of a folder (core, task): tests/common/allocation_counter.cpp
+# replaces the global allocation functions for the whole binary, so each is
+# an executable of its own; not in a sanitizer build, whose runtime owns them
+# (the normal build runs them). calib_no_heap_test(TARGET SOURCE TEST TIMEOUT LABEL LIB...)
+function(calib_no_heap_test target source test timeout label)
+  if(CALIB_SANITIZE OR CALIB_FUZZ)
+    return()
+  endif()
+  add_executable(${target} ${CMAKE_SOURCE_DIR}/tests/common/allocation_counter.cpp ${source})
+  target_include_directories(${target} PRIVATE ${CMAKE_SOURCE_DIR}/tests/common ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest)
+  target_compile_options(${target} PRIVATE ${CALIB_WARNINGS})
+  add_test(NAME ${test} COMMAND ${target})
+  set_tests_properties(${test} PROPERTIES TIMEOUT ${timeout} LABELS ${label})
+endfunction()
+
 # Each area of the tree has its own test folder; folders appear as the
 # corresponding code lands. CALIB_TEST_SET product (the first pass of
 # .ci/test, docs/testing.md "CI"): only what a sanitizer build cannot run or

@@ -1,14 +1,4 @@
-# Allocation counting replaces the global allocation functions, which a
-# sanitizer build's runtime owns: heap use is checked by the normal build.
-if(NOT CALIB_SANITIZE AND NOT CALIB_FUZZ)
-  # It replaces the global operator new for the whole binary, so
-  # it lives in its own executable.
-  add_executable(test_core_no_heap ${CMAKE_SOURCE_DIR}/tests/common/allocation_counter.cpp test_no_heap.cpp)
-  target_include_directories(test_core_no_heap PRIVATE ${CMAKE_SOURCE_DIR}/tests/common)
-  target_link_libraries(test_core_no_heap PRIVATE calib_core calib_sim GTest::gtest)
-  add_test(NAME core.no_heap_in_onboard_update COMMAND test_core_no_heap)
-  set_tests_properties(core.no_heap_in_onboard_update PROPERTIES TIMEOUT 120 LABELS core)
-endif()
+calib_no_heap_test(test_core_no_heap test_no_heap.cpp core.no_heap_in_onboard_update 120 core calib_core calib_sim)
 if(CALIB_TEST_SET STREQUAL "product")  # tests/CMakeLists.txt
   return()
 endif()

@@ -1,17 +1,5 @@
 # Tests of the calibration task (fsw/task). Label: task.
-# Allocation counting replaces the global allocation functions, which a
-# sanitizer build's runtime owns: heap use is checked by the normal build.
-if(NOT CALIB_SANITIZE AND NOT CALIB_FUZZ)
-  # It replaces the global operator new/delete for the whole
-  # binary, so it lives in its own executable.
-  add_executable(test_task_no_heap ${CMAKE_SOURCE_DIR}/tests/common/allocation_counter.cpp test_task_no_heap.cpp)
-  target_include_directories(test_task_no_heap PRIVATE ${CMAKE_SOURCE_DIR}/tests/common)
-  target_link_libraries(test_task_no_heap PRIVATE calib_task GTest::gtest)
-  target_include_directories(test_task_no_heap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_compile_options(test_task_no_heap PRIVATE ${CALIB_WARNINGS})
-  add_test(NAME task.no_heap_in_task_steps COMMAND test_task_no_heap)
-  set_tests_properties(task.no_heap_in_task_steps PROPERTIES TIMEOUT 300 LABELS task)
-endif()
+calib_no_heap_test(test_task_no_heap test_task_no_heap.cpp task.no_heap_in_task_steps 300 task calib_task)
 if(CALIB_TEST_SET STREQUAL "product")  # tests/CMakeLists.txt
   return()
 endif()
