@@ -14,10 +14,7 @@
 # SIL_REALTIME_FACTOR (pace the sim at F x real time; default: as fast as lock-step),
 # SIL_SECURITY=1 (DDS Security, docs/security.md: makes a throw-away test PKI in
 # BUILD_DIR/sil_demo_pki with tools/security/make_test_pki.sh and runs all three
-# processes secure, each with its role; still loopback only),
-# CALIB_TASK_TUNABLES (glibc malloc tunables of calib-task; default: those of
-# config/calib-task.tunables, the per-thread cache off, docs/reliability.md
-# "Soak"; empty: glibc's defaults).
+# processes secure, each with its role; still loopback only).
 set -uo pipefail
 
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -71,9 +68,7 @@ cleanup() {
 }
 trap cleanup EXIT INT TERM
 
-# glibc reads its tunables only when a process starts: they are set here, in the launch.
-TUNABLES=${CALIB_TASK_TUNABLES-$(grep -v '^#' "$REPO/config/calib-task.tunables" | tr -s '[:space:]' ':' | sed 's/^://; s/:$//')}
-env ${TUNABLES:+GLIBC_TUNABLES=$TUNABLES} "$TASK" --domain "$DOMAIN" "${SEC[@]}" --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
+"$TASK" --domain "$DOMAIN" "${SEC[@]}" --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
 TASK_PID=$!; PIDS+=("$TASK_PID")
 "$GROUND" monitor --domain "$DOMAIN" "${SEC[@]}" --out "$OUT" --timeout 60 >"$OUT/monitor.log" 2>&1 &
 MON_PID=$!; PIDS+=("$MON_PID")

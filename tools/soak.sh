@@ -11,20 +11,23 @@
 #   SOAK_SCENARIO=FILE plays FILE in each run instead of sim/scenarios/soak_day.toml;
 #   sim/scenarios/soak_3days.toml is three days in one run.
 #   SOAK_MONITOR=0 runs without the monitor (sim and task only).
+#   SOAK_TASK_ARGS: more calib-task options, e.g. "--heap-reserve-mb 0" (glibc's
+#   defaults instead of the reserved heap: the memory then creeps and the
+#   checks fail).
 #
-# Two memory checks:
+# calib-task's resident memory (VmRSS) and minor page faults are sampled from
+# /proc every 50 ms. Its heap is reserved at start (--heap-reserve-mb, default
+# 8 MB: docs/reliability.md "Soak: the reserved heap"), so neither may move:
 # - within a run: the first third of the play (calib-sim's wall time from
 #   "playing" to "done", its log lines time-stamped) is the warm-up: the task's
-#   static buffers and Cyclone's pools become resident as first used; the
-#   resident memory after it stays within 32 kB (8 pages) of its value at that
-#   point. Before the fix of docs/reliability.md ("Soak") it grew by 20-88 kB
-#   in a three-day run on an idle machine (7 of 8 runs over 32 kB); after it,
-#   0-24 kB in 20 of 24 runs at a load of 5.5-10 (32, 44, 104 and 112 kB in
-#   the other four: Cyclone's freelists' high-water mark when its threads
-#   lag, and one fast run not explained);
-# - across runs: the resident memory at the end of every later run is within
-#   64 kB of the end of run 1 (a new sim process each run; Cyclone keeps state
-#   per remote participant that came and went: not met, docs/reliability.md).
+#   static buffers and Cyclone's pools become resident as first used; after it
+#   the resident memory does not grow (0 kB) and no page is faulted in;
+# - across runs: the resident memory at the end of every later run equals that
+#   at the end of run 1 (a new sim process each run), and the heap in use (the
+#   task's end-of-run line) stays inside the reservation. The heap in use does
+#   grow from run to run (Cyclone keeps state per remote participant that came
+#   and went, about 25-30 kB a sim process): printed, and the reservation's
+#   headroom with it.
 # Exit 0 if every run ended with every tick acknowledged OK, an estimate per
 # imaged pair of markers and the monitor's end of run, and both checks hold.
 set -uo pipefail
@@ -38,19 +41,17 @@ rm -rf "$OUT"; mkdir -p "$OUT"
 export CYCLONEDDS_URI=${CYCLONEDDS_URI:-file://$REPO/config/cyclonedds.xml}
 export CALIB_DDS_TAG=soak-$$
 
-# calib-task runs with the glibc malloc tunables of config/calib-task.tunables
-# (the per-thread cache off: docs/reliability.md, "Soak"), as in
-# tools/sil_demo.sh; CALIB_TASK_TUNABLES overrides them (empty: glibc's defaults).
-TUNABLES=${CALIB_TASK_TUNABLES-$(grep -v '^#' "$REPO/config/calib-task.tunables" | tr -s '[:space:]' ':' | sed 's/^://; s/:$//')}
 # SOAK_TASK_WRAPPER: a command put before calib-task, e.g. "heaptrack -o DIR/heap"
 # (the resident-memory figures are then the wrapper's, not calib-task's).
-env ${TUNABLES:+GLIBC_TUNABLES=$TUNABLES} ${SOAK_TASK_WRAPPER:-} "$BUILD/fsw/app/calib-task" --domain $DOMAIN --serve \
-  --idle-timeout-s 60 >"$OUT/task.log" 2>&1 &
+# shellcheck disable=SC2086  # the wrapper and the options are words
+${SOAK_TASK_WRAPPER:-} "$BUILD/fsw/app/calib-task" --domain $DOMAIN --serve --idle-timeout-s 60 ${SOAK_TASK_ARGS:-} \
+  >"$OUT/task.log" 2>&1 &
 TASK_PID=$!
 trap 'kill -TERM $TASK_PID 2>/dev/null; kill -TERM $SAMPLER 2>/dev/null' EXIT
-( echo "wall_s,rss_kb"
+# Field 10 of /proc/PID/stat: the minor page faults so far (a new page touched).
+( echo "wall_s,rss_kb,minor_faults"
   while [ -r "/proc/$TASK_PID/status" ]; do
-    echo "$EPOCHREALTIME,$(awk '/^VmRSS:/ {print $2}' "/proc/$TASK_PID/status" 2>/dev/null)"
+    echo "$EPOCHREALTIME,$(awk '/^VmRSS:/ {print $2}' "/proc/$TASK_PID/status" 2>/dev/null),$(cut -d' ' -f10 "/proc/$TASK_PID/stat" 2>/dev/null)"
     sleep 0.05
   done ) >"$OUT/rss.csv" &
 SAMPLER=$!
@@ -89,9 +90,12 @@ ok = rc == 0
 rows = [r for r in csv.reader(open(f"{out}/days.csv"))]
 ends = re.findall(r"end of run (0x[0-9a-f]+): (\d+) ticks, estimate (\d+), (\d+) marker updates \((\d+) accepted\), "
                   r"(\d+) incomplete ticks", open(f"{out}/task.log").read())
-samples = [(float(t), int(k)) for t, k in list(csv.reader(open(f"{out}/rss.csv")))[1:] if k]
+heaps = re.findall(r"heap (0x[0-9a-f]+): (\d+) kB in use of (\d+) kB, (\d+) kB mapped apart",
+                   open(f"{out}/task.log").read())
+samples = [(float(t), int(k), int(f)) for t, k, f in list(csv.reader(open(f"{out}/rss.csv")))[1:] if k and f]
 end_rss = []
 within = []
+faults = []
 for d, r in enumerate(rows, 1):
     # The play, from calib-sim's time-stamped log: its first third is the warm-up.
     sim_log = open(f"{out}/sim{d}.log").read()
@@ -100,8 +104,9 @@ for d, r in enumerate(rows, 1):
     run = []
     if play and done:
         warm, end = float(play.group(1)) + float(done.group(1)) / 3.0, float(play.group(1)) + float(done.group(1))
-        run = [k for t, k in samples if warm <= t <= end]
-    within.append(max(run) - run[0] if run else None)
+        run = [(k, f) for t, k, f in samples if warm <= t <= end]
+    within.append(max(k for k, _ in run) - run[0][0] if run else None)
+    faults.append(run[-1][1] - run[0][1] if run else None)
     end_rss.append(int(r[3]) if r[3] else -1)
     e = ends[d - 1] if d <= len(ends) else None
     if e is None:
@@ -110,13 +115,25 @@ for d, r in enumerate(rows, 1):
         continue
     print(f"day {d}: calib-sim exit {r[1]}, monitor exit {r[4]}; run {e[0]}: {e[1]} ticks, {e[2]} estimates, "
           f"{e[3]} marker updates ({e[4]} accepted), {e[5]} incomplete ticks; calib-task resident {r[3]} kB "
-          f"at the end, {within[-1] if within[-1] is not None else 'no sample'} kB growth after the run's warm-up "
+          f"at the end, {within[-1] if within[-1] is not None else 'no sample'} kB growth and "
+          f"{faults[-1] if faults[-1] is not None else 'no sample'} page faults after the run's warm-up "
           f"({len(run)} samples)")
+    if d <= len(heaps):
+        h = heaps[d - 1]
+        print(f"day {d}: heap {h[1]} kB in use of {h[2]} kB at the end, {h[3]} kB mapped apart")
     ok = ok and r[1] == "0" and r[4] == "0" and e[5] == "0" and int(e[2]) > 0
 growth = max(end_rss[1:], default=end_rss[0]) - end_rss[0]
-print(f"within runs: largest growth after the warm-up {max((w for w in within if w is not None), default=-1)} kB")
+print(f"within runs: largest growth after the warm-up {max((w for w in within if w is not None), default=-1)} kB, "
+      f"page faults {max((f for f in faults if f is not None), default=-1)}")
+in_use = [int(h[1]) for h in heaps]
+if heaps:
+    print(f"across runs: heap in use at the end of each run (kB): {in_use}; after run 1: "
+          f"{in_use[-1] - in_use[0]:+d} kB; the reservation's headroom at the end: {int(heaps[-1][2]) - in_use[-1]} kB")
+# The heap stays inside the reservation: nothing mapped apart, in use below what was reserved.
+inside = len(heaps) == len(rows) and all(int(h[3]) == 0 and int(h[1]) < int(h[2]) for h in heaps)
 print(f"across runs: resident memory at the end of each run (kB): {end_rss}; after run 1: {growth:+d} kB")
-ok = ok and min(end_rss) > 0 and growth < 64 and all(w is not None and w < 32 for w in within)
+ok = (ok and min(end_rss) > 0 and growth <= 0 and inside and all(w == 0 for w in within)
+      and all(f == 0 for f in faults))
 print("soak: OK" if ok else "soak: FAILED")
 sys.exit(0 if ok else 1)
 PY

@@ -1,7 +1,8 @@
 // calib-task: the flight calibration task as a DDS process (fsw/app/task_node.hpp).
 //
 //   calib-task [--domain N] [--security DIR] [--idle-timeout-s S] [--stall-s S]
-//              [--sample-wait-s S] [--health-period-s S] [--linger-s S] [--serve] [--tick-in-loop] [--quiet]
+//              [--sample-wait-s S] [--health-period-s S] [--linger-s S] [--heap-reserve-mb N]
+//              [--serve] [--tick-in-loop] [--quiet]
 //
 // Exit codes: 0 end of run or SIGINT/SIGTERM, 1 DDS or setup error (also a
 // participant refused by DDS Security), 2 bad
@@ -17,6 +18,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "calib/app/heap_reservation.hpp"
 #include "calib/app/task_node.hpp"
 #include "calib/common/build_info.hpp"
 #include "calib/dds/environment.hpp"
@@ -46,6 +48,10 @@ void usage(std::FILE* f) {
       "                       fsync, rename) and resume from it at start when the sim still plays its run;\n"
       "                       a truncated, corrupt or other-version FILE is reported and refused (cold start).\n"
       "                       Default: none (docs/reliability.md \"Warm restart\")\n"
+      "  --heap-reserve-mb N  take N MB of heap at start, every page written, and keep it: Cyclone's\n"
+      "                       allocations then reuse resident pages instead of growing the process\n"
+      "                       (one malloc arena for all threads; docs/reliability.md \"Soak\"). 0 = glibc's\n"
+      "                       defaults; at most 1024 (default 8)\n"
       "  --tick-in-loop       process each tick in the waitset loop's thread instead of the tick reader's\n"
       "                       data-available listener on Cyclone's receive thread (the default; same\n"
       "                       results, one thread hand-off more per tick: docs/dds.md \"Latency\")\n"
@@ -116,9 +122,16 @@ Argument split_argument(int argc, char** argv, int i) {
   return arg;
 }
 
+// The process's options: the node's and the heap it takes at start.
+struct ProcessOptions {
+  calib::app::TaskNodeOptions node;
+  long heap_reserve_mb{8};
+};
+
 // Parses argv[i] (and its value: after '=', or argv[i + 1], then advancing i).
 // False on a bad argument.
-bool parse_argument(int argc, char** argv, int& i, calib::app::TaskNodeOptions& opt) {
+bool parse_argument(int argc, char** argv, int& i, ProcessOptions& process) {
+  calib::app::TaskNodeOptions& opt = process.node;
   const Argument arg = split_argument(argc, argv, i);
   const char* a = arg.name;
   const char* v = arg.value;
@@ -144,6 +157,7 @@ bool parse_argument(int argc, char** argv, int& i, calib::app::TaskNodeOptions& 
     opt.checkpoint_path = v;
     return v != nullptr && v[0] != '\0';
   }
+  if (std::strcmp(a, "--heap-reserve-mb") == 0) return parse_int(v, 0, 1024, process.heap_reserve_mb);
   if (std::strcmp(a, "--domain") == 0) {
     long n = 0;
     if (!parse_int(v, 0, 230, n)) return false;
@@ -184,7 +198,7 @@ bool parse_crash_point(const char* s, calib::app::CrashPoint& out) {
 }
 
 // -1 to go on, otherwise the exit code (--help: 0, a bad argument: 2).
-int parse_options(int argc, char** argv, calib::app::TaskNodeOptions& opt) {
+int parse_options(int argc, char** argv, ProcessOptions& opt) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
       usage(stdout);
@@ -222,10 +236,14 @@ int exit_code(calib::app::ExitReason why) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  calib::app::TaskNodeOptions opt;
+  ProcessOptions process;
+  calib::app::TaskNodeOptions& opt = process.node;
   opt.security.dir = calib::dds::security_dir_from_env();
-  const int parsed = parse_options(argc, argv, opt);
+  const int parsed = parse_options(argc, argv, process);
   if (parsed >= 0) return parsed;
+  // Before Cyclone starts a thread (the arena setting is for threads to come).
+  const calib::app::HeapReservation heap =
+      calib::app::reserve_heap(static_cast<std::size_t>(process.heap_reserve_mb) << 20U);
   if (const char* crash = std::getenv("CALIB_TASK_CRASH_AT"); crash != nullptr && crash[0] != '\0') {
     if (!parse_crash_point(crash, opt.crash)) {
       std::fprintf(stderr, "calib-task: bad CALIB_TASK_CRASH_AT '%s' (centroid:K, TICK:stepped, TICK:saved)\n",
@@ -248,6 +266,11 @@ int main(int argc, char** argv) {
     std::printf("calib-task: domain %d, CYCLONEDDS_URI=%s%s%s%s\n", static_cast<int>(opt.domain), uri,
                 calib::dds::cyclone_config_from_user() ? " (user)" : " (repository config)",
                 opt.security.enabled() ? ", security " : "", opt.security.enabled() ? opt.security.dir : "");
+    if (heap == calib::app::HeapReservation::kReserved) {
+      std::printf("calib-task: heap of %ld MB reserved\n", process.heap_reserve_mb);
+    } else if (heap == calib::app::HeapReservation::kUnsupported) {
+      std::puts("calib-task: heap not reserved (malloc is not glibc's)");
+    }
     std::fflush(stdout);
   }
   const char* trace_file = std::getenv("CALIB_DDS_TRACE");

@@ -7,6 +7,8 @@
 #include <tuple>
 #include <type_traits>
 
+#include "calib/app/heap_reservation.hpp"
+
 namespace calib::app {
 
 using dds::LinkRejectReason;
@@ -418,6 +420,10 @@ void TaskNode::process_tick(const calib_msg_SimTick& t, bool complete) {
     log("end of run 0x%08x: %u ticks, estimate %u, %u marker updates (%u accepted), %u incomplete ticks",
         link_.run_id, t.seq, task_.sequence(), task_.estimate().markers_processed, task_.estimate().accepted,
         link_.ticks_incomplete);
+    // The process's heap (Cyclone's, all of it: ours is static) for the soak's account.
+    const HeapAccount heap = heap_account();
+    log("heap 0x%08x: %zu kB in use of %zu kB, %zu kB mapped apart, %ld page faults since start", link_.run_id,
+        heap.in_use_bytes / 1024, heap.arena_bytes / 1024, heap.mapped_bytes / 1024, heap.minor_faults);
   } else if (link_.state != LinkState::kRunning) {
     link_.state = LinkState::kRunning;
     log("state %s (run 0x%08x)", dds::to_string(link_.state), link_.run_id);

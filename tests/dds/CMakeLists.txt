@@ -25,6 +25,11 @@ if(NOT CALIB_SANITIZE AND NOT CALIB_FUZZ)
     TIMEOUT 120
     LABELS dds
     ENVIRONMENT "${CALIB_DDS_TEST_ENV}")
+  # calib-task's reserved heap (fsw/app/heap_reservation.hpp): glibc's malloc only.
+  add_executable(test_heap_reservation test_heap_reservation.cpp)
+  target_link_libraries(test_heap_reservation PRIVATE calib_task_node GTest::gtest_main)
+  target_compile_options(test_heap_reservation PRIVATE ${CALIB_WARNINGS})
+  gtest_discover_tests(test_heap_reservation TEST_PREFIX "dds." PROPERTIES TIMEOUT 30 LABELS dds)
 endif()
 if(CALIB_TEST_SET STREQUAL "product")  # tests/CMakeLists.txt
   return()

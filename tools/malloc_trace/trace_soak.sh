@@ -8,7 +8,7 @@
 # tools/malloc_trace/analyse.py OUT ...  docs/reliability.md, "Soak".
 #
 #   bash tools/malloc_trace/trace_soak.sh [BUILD_DIR] [OUT_DIR]   (defaults: ./build, BUILD_DIR/trace_soak)
-#   CALIB_TASK_TUNABLES as for tools/soak.sh (empty: glibc's defaults).
+#   SOAK_TASK_ARGS as for tools/soak.sh ("--heap-reserve-mb 0": glibc's defaults).
 set -uo pipefail
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 BUILD=$(cd "${1:-build}" && pwd)
