@@ -36,7 +36,7 @@ endfunction()
 # corresponding code lands. CALIB_TEST_SET product (the first pass of
 # .ci/test, docs/testing.md "CI"): only what a sanitizer build cannot run or
 # must not time - the no-heap tests (core, task, dds: each folder's
-# CMakeLists declares them first and returns), the benchmarks, the install
+# CMakeLists declares them first and returns) and the heap reservation's (dds), the benchmarks, the install
 # tree - and the SIL demo on the product's binaries; the sanitizer pass runs
 # every other test.
 if(CALIB_TEST_SET STREQUAL "product")

@@ -132,8 +132,14 @@ if heaps:
 # The heap stays inside the reservation: nothing mapped apart, in use below what was reserved.
 inside = len(heaps) == len(rows) and all(int(h[3]) == 0 and int(h[1]) < int(h[2]) for h in heaps)
 print(f"across runs: resident memory at the end of each run (kB): {end_rss}; after run 1: {growth:+d} kB")
-ok = (ok and min(end_rss) > 0 and growth <= 0 and inside and all(w == 0 for w in within)
-      and all(f == 0 for f in faults))
-print("soak: OK" if ok else "soak: FAILED")
+failed = [what for what, bad in [
+    ("a run did not end cleanly", not ok),
+    ("no resident memory read", min(end_rss) <= 0),
+    ("resident memory grew across runs", growth > 0),
+    ("heap outside the reservation", not inside),
+    ("resident memory grew after a warm-up", any(w != 0 for w in within)),
+    ("page faults after a warm-up", any(f != 0 for f in faults))] if bad]
+print("soak: OK" if not failed else "soak: FAILED: " + "; ".join(failed))
+ok = not failed
 sys.exit(0 if ok else 1)
 PY

@@ -29,6 +29,8 @@
 // Counters p50_us / p90_us / p99_us / max_us are over every timed iteration.
 // CALIB_BENCH_TICK_IN_LOOP=1 runs calib-task with --tick-in-loop (the tick's
 // work in the loop's thread instead of the tick reader's listener).
+// CALIB_BENCH_TASK_ARGS="--opt value ..." adds options to calib-task's command
+// line (e.g. "--heap-reserve-mb 0": glibc's malloc defaults).
 // CALIB_BENCH_ACK_IN_LOOP=1 runs the player as calib-sim --ack-in-loop: each
 // tick played and its ack waited for by this thread, which times it with
 // steady_clock (the measurement before the ack listener). In both modes the
@@ -108,6 +110,10 @@ std::vector<std::string> task_args() {
                              "--idle-timeout-s", "120"};
   if (const char* loop = std::getenv("CALIB_BENCH_TICK_IN_LOOP"); loop != nullptr && loop[0] == '1') {
     a.emplace_back("--tick-in-loop");
+  }
+  if (const char* more = std::getenv("CALIB_BENCH_TASK_ARGS"); more != nullptr) {
+    std::istringstream words(more);
+    for (std::string w; words >> w;) a.push_back(w);
   }
   return a;
 }
