@@ -5,7 +5,7 @@
 //              [--serve] [--tick-in-loop] [--quiet]
 //
 // Exit codes: 0 end of run or SIGINT/SIGTERM, 1 DDS or setup error (also a
-// participant refused by DDS Security), 2 bad
+// participant refused by DDS Security, a heap that cannot be reserved), 2 bad
 // arguments, 3 idle timeout (no tick for --idle-timeout-s).
 //
 // Its configuration (camera model f*, C*_EK, Earth orientation, tracker count,
@@ -64,7 +64,7 @@ void usage(std::FILE* f) {
       "  and after saving its checkpoint), CALIB_DDS_TRACE=FILE (latency trace of the tick's path, written to\n"
       "  FILE at exit; docs/performance.md \"DDS path breakdown\").\n"
       "Exit codes: 0 end of run or SIGINT/SIGTERM; 1 DDS or set-up error (an unreadable config, a participant\n"
-      "  refused by DDS Security); 2 bad arguments; 3 idle timeout.\n",
+      "  refused by DDS Security, a heap that cannot be reserved); 2 bad arguments; 3 idle timeout.\n",
       f);
 }
 
@@ -244,6 +244,10 @@ int main(int argc, char** argv) {
   // Before Cyclone starts a thread (the arena setting is for threads to come).
   const calib::app::HeapReservation heap =
       calib::app::reserve_heap(static_cast<std::size_t>(process.heap_reserve_mb) << 20U);
+  if (heap == calib::app::HeapReservation::kFailed) {
+    std::fprintf(stderr, "calib-task: cannot reserve a heap of %ld MB (--heap-reserve-mb)\n", process.heap_reserve_mb);
+    return 1;
+  }
   if (const char* crash = std::getenv("CALIB_TASK_CRASH_AT"); crash != nullptr && crash[0] != '\0') {
     if (!parse_crash_point(crash, opt.crash)) {
       std::fprintf(stderr, "calib-task: bad CALIB_TASK_CRASH_AT '%s' (centroid:K, TICK:stepped, TICK:saved)\n",

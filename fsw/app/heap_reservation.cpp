@@ -22,7 +22,7 @@ HeapReservation reserve_heap(std::size_t bytes) {
   (void)mallopt(M_MMAP_MAX, 0);
   (void)mallopt(M_TRIM_THRESHOLD, INT_MAX);
   auto* block = static_cast<volatile unsigned char*>(std::malloc(bytes));
-  if (block == nullptr) return HeapReservation::kUnsupported;
+  if (block == nullptr) return HeapReservation::kFailed;
   const auto page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
   for (std::size_t at = 0; at < bytes; at += page) block[at] = 0;
   block[bytes - 1] = 0;

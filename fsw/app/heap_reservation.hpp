@@ -22,6 +22,7 @@ enum class HeapReservation : std::uint8_t {
   kOff,          // bytes == 0: glibc's defaults
   kReserved,     // the heap holds at least `bytes`, resident
   kUnsupported,  // malloc is not glibc's (a sanitizer's, say): nothing done
+  kFailed,       // the allocation of `bytes` failed (the settings are made)
 };
 
 // Must run before the process creates any thread (the arena setting applies to

@@ -47,6 +47,9 @@ expect_refused --seed "$GROUND" montecarlo --scenario /dev/null --seed -1
 expect_refused --runs "$GROUND" paper --table 3 --runs 1
 expect_refused --runs "$GROUND" paper --table 3 --runs 0
 expect_refused --domain "$TASK" --domain -1
+for v in nan -1 1025 1.5; do
+  expect_refused --heap-reserve-mb "$TASK" --heap-reserve-mb "$v"
+done
 expect_refused --domain "$SIM" --domain 231
 expect_refused --domain "$GROUND" monitor --domain 231
 expect_refused --domain "$GROUND" record --out "$OUT/rec" --domain 231
