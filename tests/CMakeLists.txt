@@ -58,6 +58,19 @@ endforeach()
 add_test(NAME tools.sil_demo COMMAND bash ${CMAKE_SOURCE_DIR}/tools/sil_demo.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(tools.sil_demo PROPERTIES LABELS tools TIMEOUT 150 ENVIRONMENT
   "CALIB_DDS_DOMAIN=227;SIL_OUT=${CMAKE_CURRENT_BINARY_DIR}/sil_demo;SIL_TIMEOUT_S=120")
+
+# Three days of sim time in one run through the three processes (tools/soak.sh,
+# sim/scenarios/soak_3days.toml, domain 44; 37,891 ticks, a few seconds):
+# every tick acknowledged, every estimate accounted for, and calib-task's
+# resident memory flat and no page faulted in after the warm-up (its reserved
+# heap, docs/reliability.md "Soak"). Not in a sanitizer build: its malloc is
+# not glibc's, so the task reserves nothing there.
+if(NOT CALIB_SANITIZE AND NOT CALIB_FUZZ)
+  add_test(NAME tools.soak_3days COMMAND bash ${CMAKE_SOURCE_DIR}/tools/soak.sh ${CMAKE_BINARY_DIR}
+    ${CMAKE_CURRENT_BINARY_DIR}/soak 1)
+  set_tests_properties(tools.soak_3days PROPERTIES LABELS tools TIMEOUT 180 ENVIRONMENT
+    "SOAK_SCENARIO=${CMAKE_SOURCE_DIR}/sim/scenarios/soak_3days.toml")
+endif()
 if(CALIB_TEST_SET STREQUAL "product")
   return()
 endif()
