@@ -73,7 +73,7 @@ struct CrashPoint {
 
 // The format of the checkpoint payload: the node's part (NodeResume) then the
 // task's image. Bump it whenever either layout changes.
-inline constexpr std::uint32_t kCheckpointFormat = 6;  // 2: the GPS plausibility anchor; 3: the observer's states in use, the held precession-nutation; 4: the random-walk tuning and the calibrator's clock (docs/tracking.md); 5: the marker-pair check (its config, the inconsistent_pair counters); 6: the motion-state tuning (OnboardConfig::motion) and the recovery (its config, log, counters; docs/reliability.md)
+inline constexpr std::uint32_t kCheckpointFormat = 7;  // 2: the GPS plausibility anchor; 3: the observer's states in use, the held precession-nutation; 4: the random-walk tuning and the calibrator's clock (docs/tracking.md); 5: the marker-pair check (its config, the inconsistent_pair counters); 6: the motion-state tuning (OnboardConfig::motion) and the recovery (its config, log, counters; docs/reliability.md); 7: the config message's random walk per axis
 
 struct TaskNodeOptions {
   dds_domainid_t domain{0};

@@ -104,7 +104,7 @@ void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib
   m.image_sigma = s.noise.image_sigma_m;
   m.focal_rel_sigma = s.noise.focal_rel_sigma;
   m.gate_nis = s.gate_nis;
-  m.theta_random_walk = s.theta_random_walk;
+  vec3_to(s.theta_random_walk, m.theta_random_walk);
   m.pair_gate = s.pair_gate;
   m.harmonics = s.harmonics > 0 ? static_cast<std::uint32_t>(s.harmonics) : 0u;
   m.harmonic_period = s.harmonic_period_s;
@@ -126,12 +126,12 @@ bool all_finite(const double* v, int n) {
 bool same_bits(const double* a, const double* b, std::size_t n) { return std::memcmp(a, b, n * sizeof(double)) == 0; }
 
 // The scalar doubles of a configuration, in IDL order.
-constexpr std::size_t kConfigScalars = 18;
+constexpr std::size_t kConfigScalars = 17;
 std::array<double, kConfigScalars> scalars(const calib_msg_CalibrationConfig& m) {
   return {m.focal_length,    m.half_width_x,    m.half_width_y,     m.epoch_jd_utc, m.tai_minus_utc,
           m.ut1_minus_utc,   m.xp,              m.yp,               m.gps_sigma,    m.catalogue_sigma,
-          m.image_sigma,     m.focal_rel_sigma, m.gate_nis,         m.theta_random_walk, m.pair_gate,
-          m.harmonic_period, m.harmonic_sigma,  m.theta_rate_sigma};
+          m.image_sigma,     m.focal_rel_sigma, m.gate_nis,         m.pair_gate,    m.harmonic_period,
+          m.harmonic_sigma,  m.theta_rate_sigma};
 }
 
 // The field of m outside its physical range (kConfigLimits), or nullptr.
@@ -157,7 +157,9 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
                 {"image_sigma", m.image_sigma, l.image_sigma_m},
                 {"focal_rel_sigma", m.focal_rel_sigma, l.focal_rel_sigma},
                 {"gate_nis", m.gate_nis, l.gate_nis},
-                {"theta_random_walk", m.theta_random_walk, l.theta_random_walk_rad2_per_s},
+                {"theta_random_walk[0]", m.theta_random_walk[0], l.theta_random_walk_rad2_per_s},
+                {"theta_random_walk[1]", m.theta_random_walk[1], l.theta_random_walk_rad2_per_s},
+                {"theta_random_walk[2]", m.theta_random_walk[2], l.theta_random_walk_rad2_per_s},
                 {"pair_gate", m.pair_gate, l.pair_gate},
                 {"harmonic_period", m.harmonic_period, l.harmonic_period_s},
                 {"harmonic_sigma", m.harmonic_sigma, l.harmonic_sigma_rad},
@@ -181,7 +183,7 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
 Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char** refused) {
   const std::array<double, kConfigScalars> v = scalars(m);
   if (!all_finite(v.data(), static_cast<int>(v.size())) || !all_finite(m.C_EK_model, 9) ||
-      !all_finite(m.star_tracker_sigma, 3)) {
+      !all_finite(m.star_tracker_sigma, 3) || !all_finite(m.theta_random_walk, 3)) {
     if (refused != nullptr) *refused = "non-finite value";
     return Status::kNonFinite;
   }
@@ -207,7 +209,7 @@ Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char*
   s.noise.image_sigma_m = m.image_sigma;
   s.noise.focal_rel_sigma = m.focal_rel_sigma;
   s.gate_nis = m.gate_nis;
-  s.theta_random_walk = m.theta_random_walk;
+  s.theta_random_walk = vec3_from(m.theta_random_walk);
   s.pair_gate = m.pair_gate;
   s.harmonics = static_cast<int>(m.harmonics);
   s.harmonic_period_s = m.harmonic_period;
@@ -225,6 +227,7 @@ bool same_content(const calib_msg_CalibrationConfig& a, const calib_msg_Calibrat
          a.harmonics == b.harmonics && a.recovery_gated_markers == b.recovery_gated_markers &&
          same_bits(va.data(), vb.data(), va.size()) && same_bits(a.C_EK_model, b.C_EK_model, 9) &&
          same_bits(a.star_tracker_sigma, b.star_tracker_sigma, 3) &&
+         same_bits(a.theta_random_walk, b.theta_random_walk, 3) &&
          std::strncmp(a.scenario, b.scenario, sizeof a.scenario) == 0;
 }
 
@@ -233,7 +236,7 @@ TaskConfig task_config(const RunSetup& s) {
   OnboardTuning tuning;
   tuning.gate_nis = s.gate_nis;
   c.onboard = make_onboard_config(s.noise, s.camera, s.C_EK_model, tuning);
-  c.onboard.theta_random_walk = Vec3::Constant(s.theta_random_walk);
+  c.onboard.theta_random_walk = s.theta_random_walk;
   c.onboard.motion = MotionModel{s.harmonic_period_s, 0.0, s.harmonics, s.harmonic_sigma_rad,
                                  s.theta_rate_sigma_rad_per_s};
   c.eop = s.eop;

@@ -41,7 +41,7 @@ struct RunSetup {
   int n_trackers{1};
   SensorNoise noise{};                   // specification the onboard filter is tuned from
   double gate_nis{OnboardTuning{}.gate_nis};  // the onboard filter's innovation gate (0 = off)
-  double theta_random_walk{0.0};         // rad^2/s per axis, the time update of a moving theta (0 = constant)
+  Vec3 theta_random_walk{Vec3::Zero()};  // rad^2/s per axis, the time update of a moving theta (0 = constant)
   double pair_gate{MarkerPairCheck{}.gate};   // the task's marker-pair angle check (0 = off)
   // Motion states of the onboard filter (docs/tracking.md section 2, MotionModel); all zero = none.
   int harmonics{0};                      // harmonics carried per axis, 0..kMaxMotionHarmonics

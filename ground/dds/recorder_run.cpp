@@ -310,8 +310,9 @@ void RunRecording::check_setup(std::vector<std::string>& refusals) const {
                        number(replay_gate) + ": a replay would not be this run");
   }
   // Nor the random-walk tuning (docs/tracking.md): a replay runs the constant filter.
-  if (cfg.theta_random_walk != 0.0) {
-    refusals.push_back("calib_config: theta_random_walk = " + number(cfg.theta_random_walk) +
+  if (cfg.theta_random_walk[0] != 0.0 || cfg.theta_random_walk[1] != 0.0 || cfg.theta_random_walk[2] != 0.0) {
+    refusals.push_back("calib_config: theta_random_walk = (" + number(cfg.theta_random_walk[0]) + ", " +
+                       number(cfg.theta_random_walk[1]) + ", " + number(cfg.theta_random_walk[2]) + ")" +
                        "; the data-set format has no random-walk tuning and calib-sim --replay sends 0: a replay "
                        "would not be this run");
   }

@@ -54,7 +54,19 @@ struct Options {
   bool quiet{false};
   bool operator_stdin{false};
   bool ack_in_loop{false};  // the main thread waits for each ack (the mode before the ack listener)
+  std::vector<double> onboard_rw{0.0};  // --onboard-rw: one value (every axis) or three (x, y, z)
 };
+
+// --onboard-rw's values as the three axes' (one value: the same on each). False for two.
+bool onboard_rw_axes(const std::vector<double>& v, Vec3& out) {
+  if (v.size() == 1) {
+    out = Vec3::Constant(v[0]);
+    return true;
+  }
+  if (v.size() != 3) return false;
+  out = Vec3(v[0], v[1], v[2]);
+  return true;
+}
 
 // This executable, for the operator process of a secure run.
 std::string self_exe() {
@@ -308,9 +320,10 @@ int main(int argc, char** argv) {
                "ack listener; default: the ack reader's listener plays the next tick on an OK ack, docs/dds.md)");
   // The onboard filter's tuning for a moving theta (docs/tracking.md), in the
   // units of calib-ground campaign; the bounds are the config topic's.
-  CLI::Option* rw = app.add_option("--onboard-rw", o.sil.onboard_rw_arcsec_per_sqrt_hour,
-                                   "Onboard filter: random walk of theta, arcsec/sqrt(hour) per axis (0 = constant theta)")
-                        ->check(sim::finite_in(0.0, 120.0))->capture_default_str();
+  CLI::Option* rw = app.add_option("--onboard-rw", o.onboard_rw,
+                                   "Onboard filter: random walk of theta, arcsec/sqrt(hour): one value for every axis or "
+                                   "three (x y z); 0 = constant theta")
+                        ->expected(1, 3)->check(sim::finite_in(0.0, 120.0))->capture_default_str();
   CLI::Option* harmonic =
       app.add_option("--onboard-harmonic", o.sil.onboard_harmonic_sigma_arcsec,
                      "Onboard filter: two orbital harmonics of theta as states, prior sigma of each coefficient, arcsec "
@@ -325,6 +338,10 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (!onboard_rw_axes(o.onboard_rw, o.sil.onboard_rw_arcsec_per_sqrt_hour)) {
+    std::fprintf(stderr, "calib-sim: --onboard-rw takes one value (every axis) or three (x y z)\n");
+    return 2;
   }
   const char* uri = dds::ensure_cyclone_config();
   if (const char* bad = dds::cyclone_config_error()) {

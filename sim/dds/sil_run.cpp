@@ -37,8 +37,8 @@ SilRun make_sil_run(const SilOptions& opt) {
 }
 
 void apply_onboard_tuning(const SilOptions& opt, const sim::ScenarioConfig& cfg, dds::RunSetup& s) {
-  const double rw_rad = opt.onboard_rw_arcsec_per_sqrt_hour * kRadPerArcsec;
-  s.theta_random_walk = rw_rad * rw_rad / 3600.0;  // rad^2/s
+  const Vec3 rw_rad = opt.onboard_rw_arcsec_per_sqrt_hour * kRadPerArcsec;
+  s.theta_random_walk = rw_rad.cwiseProduct(rw_rad) / 3600.0;  // rad^2/s
   if (opt.onboard_harmonic_sigma_arcsec > 0.0 || opt.onboard_rate_sigma_arcsec_per_day > 0.0) {
     // As calib-ground campaign's harmonic-state filters (tracking_campaign.cpp).
     s.harmonic_period_s = sim::motion_period_s(cfg);

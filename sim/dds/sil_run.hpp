@@ -30,7 +30,7 @@ struct SilOptions {
   // The onboard filter's tuning for a moving theta (docs/tracking.md), sent
   // on the config topic, in the units of `calib-ground campaign`; all zero
   // (the default): the constant-theta filter of the paper.
-  double onboard_rw_arcsec_per_sqrt_hour{0.0};    // random walk of theta, per axis
+  Vec3 onboard_rw_arcsec_per_sqrt_hour{Vec3::Zero()};  // random walk of theta, per axis (x, y, z)
   double onboard_harmonic_sigma_arcsec{0.0};      // two orbital harmonics per axis: prior sigma of each coefficient
   double onboard_rate_sigma_arcsec_per_day{0.0};  // a rate state per axis: its prior sigma
 };

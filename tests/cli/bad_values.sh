@@ -59,6 +59,9 @@ for o in --onboard-rw --onboard-harmonic --onboard-harmonic-rate; do
   expect_refused "$o" "$SIM" "$o" -1
   expect_refused "$o" "$SIM" "$o" 1000
 done
+# One value for every axis or three: two are refused, and each of three is checked.
+expect_refused --onboard-rw "$SIM" --onboard-rw 0.5 0.25
+expect_refused --onboard-rw "$SIM" --onboard-rw 0.5 0.25 nan
 # A data set is played as it is: no onboard tuning of the sim's.
 expect_refused --onboard "$SIM" --replay "$(dirname "$0")/../../data/example" --onboard-harmonic 5
 # The same options as --name=value are taken: idle timeout, exit 3.

@@ -193,7 +193,7 @@ RunSetup distinct_setup() {
   s.noise.image_sigma_m = 5.2e-6;
   s.noise.focal_rel_sigma = 0.0025;
   s.gate_nis = 19.5;
-  s.theta_random_walk = 2.5e-15;
+  s.theta_random_walk = Vec3(2.5e-15, 1.25e-15, 7.5e-15);
   s.pair_gate = 17.25;
   s.harmonics = 2;
   s.recovery_gated_markers = 6;
@@ -223,7 +223,7 @@ void expect_same_setup(const RunSetup& a, const RunSetup& b) {
   EXPECT_EQ(bits(a.noise.image_sigma_m), bits(b.noise.image_sigma_m));
   EXPECT_EQ(bits(a.noise.focal_rel_sigma), bits(b.noise.focal_rel_sigma));
   EXPECT_EQ(bits(a.gate_nis), bits(b.gate_nis));
-  EXPECT_EQ(bits(a.theta_random_walk), bits(b.theta_random_walk));
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(a.theta_random_walk(i)), bits(b.theta_random_walk(i))) << i;
   EXPECT_EQ(bits(a.pair_gate), bits(b.pair_gate));
   EXPECT_EQ(a.harmonics, b.harmonics);
   EXPECT_EQ(a.recovery_gated_markers, b.recovery_gated_markers);
@@ -255,7 +255,7 @@ TEST(ConfigTable, EveryFieldCrossesTheWireToItsOwnField) {
   EXPECT_EQ(bits(m.image_sigma), bits(s.noise.image_sigma_m));
   EXPECT_EQ(bits(m.focal_rel_sigma), bits(s.noise.focal_rel_sigma));
   EXPECT_EQ(bits(m.gate_nis), bits(s.gate_nis));
-  EXPECT_EQ(bits(m.theta_random_walk), bits(s.theta_random_walk));
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(m.theta_random_walk[i]), bits(s.theta_random_walk(i))) << i;
   EXPECT_EQ(bits(m.pair_gate), bits(s.pair_gate));
   EXPECT_EQ(m.harmonics, 2u);
   EXPECT_EQ(m.recovery_gated_markers, 6u);
@@ -278,7 +278,7 @@ TEST(ConfigTable, EveryNonFiniteFieldIsRefused) {
   double M::*const fields[] = {&M::focal_length, &M::half_width_x,  &M::half_width_y, &M::epoch_jd_utc,
                                &M::tai_minus_utc, &M::ut1_minus_utc, &M::xp,           &M::yp,
                                &M::gps_sigma,     &M::catalogue_sigma, &M::image_sigma, &M::focal_rel_sigma,
-                               &M::gate_nis,      &M::theta_random_walk, &M::pair_gate,
+                               &M::gate_nis,      &M::pair_gate,
                                &M::harmonic_period, &M::harmonic_sigma, &M::theta_rate_sigma};
   const auto nan = std::numeric_limits<double>::quiet_NaN();
   int k = 0;
@@ -299,6 +299,12 @@ TEST(ConfigTable, EveryNonFiniteFieldIsRefused) {
     m.star_tracker_sigma[i] = nan;
     RunSetup out;
     EXPECT_EQ(from_msg(m, out), Status::kNonFinite) << "star_tracker_sigma " << i;
+  }
+  for (int i = 0; i < 3; ++i) {
+    calib_msg_CalibrationConfig m = good;
+    m.theta_random_walk[i] = nan;
+    RunSetup out;
+    EXPECT_EQ(from_msg(m, out), Status::kNonFinite) << "theta_random_walk " << i;
   }
   calib_msg_CalibrationConfig m = good;
   m.catalogue_count = calib_msg_MAX_CATALOGUE + 1;
@@ -334,7 +340,9 @@ std::vector<LimitRow> documented_limits() {
       {"image_sigma", [](M& m) -> double& { return m.image_sigma; }, 0.0, 1e-4},
       {"focal_rel_sigma", [](M& m) -> double& { return m.focal_rel_sigma; }, 0.0, 0.05},
       {"gate_nis", [](M& m) -> double& { return m.gate_nis; }, 0.0, 1e4},
-      {"theta_random_walk", [](M& m) -> double& { return m.theta_random_walk; }, 0.0, 1e-10},
+      {"theta_random_walk[0]", [](M& m) -> double& { return m.theta_random_walk[0]; }, 0.0, 1e-10},
+      {"theta_random_walk[1]", [](M& m) -> double& { return m.theta_random_walk[1]; }, 0.0, 1e-10},
+      {"theta_random_walk[2]", [](M& m) -> double& { return m.theta_random_walk[2]; }, 0.0, 1e-10},
       {"pair_gate", [](M& m) -> double& { return m.pair_gate; }, 0.0, 1e4},
       // With motion states on (distinct_setup's): at least 600 s.
       {"harmonic_period", [](M& m) -> double& { return m.harmonic_period; }, 600.0, 1e6},
@@ -497,8 +505,8 @@ TEST(ConfigTable, TaskConfigTakesEveryTravellingField) {
   const double a = s.noise.image_sigma_m / s.camera.focal_length_m;
   EXPECT_NEAR(c.onboard.observer.alpha, a * a, 1e-15 * a * a);
   EXPECT_EQ(bits(c.onboard.gate_nis), bits(s.gate_nis));
-  EXPECT_TRUE(c.onboard.theta_random_walk == Vec3::Constant(s.theta_random_walk));
-  EXPECT_EQ(RunSetup{}.theta_random_walk, 0.0);  // the constant filter unless tuned
+  EXPECT_TRUE(c.onboard.theta_random_walk == s.theta_random_walk);  // each axis its own
+  EXPECT_TRUE(RunSetup{}.theta_random_walk.isZero());                 // the constant filter unless tuned
   const MotionModel& mm = c.onboard.motion;
   EXPECT_EQ(mm.harmonics, 2);
   EXPECT_EQ(bits(mm.period_s), bits(s.harmonic_period_s));

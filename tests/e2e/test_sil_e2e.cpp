@@ -374,25 +374,28 @@ TEST_F(SilE2E, FaultedScenarioOverDdsIsBitIdenticalToInProcessReplay) {
 // options over the config topic to the task (docs/tracking.md): the harmonic
 // and rate states and a random walk on Table 3's data give the in-process
 // replay's estimate with the same tuning bit for bit, and not the
-// constant-theta filter's.
+// constant-theta filter's. The walk differs per axis (the topic carries three).
 TEST_F(SilE2E, OnboardMotionTuningFromTheSimIsBitIdenticalToInProcessReplay) {
   const int domain = 220;
   calib::sil::SilOptions opt;
-  opt.onboard_rw_arcsec_per_sqrt_hour = 0.5;
+  opt.onboard_rw_arcsec_per_sqrt_hour = calib::Vec3(0.5, 0.25, 2.0);  // per axis, as the rig's options below
   opt.onboard_harmonic_sigma_arcsec = 5.0;
   opt.onboard_rate_sigma_arcsec_per_day = 10.0;
   const calib::sil::SilRun run = calib::sil::make_sil_run(opt);
   ASSERT_EQ(run.setup.harmonics, calib::kMaxMotionHarmonics);
   ASSERT_GT(run.setup.harmonic_period_s, 5000.0);  // the Kepler period of Table 3's orbit
   // The units of calib-ground campaign's --rw, --harmonic, --harmonic-rate.
-  EXPECT_DOUBLE_EQ(run.setup.theta_random_walk, std::pow(0.5 * calib::kRadPerArcsec, 2) / 3600.0);
+  EXPECT_DOUBLE_EQ(run.setup.theta_random_walk(0), std::pow(0.5 * calib::kRadPerArcsec, 2) / 3600.0);
+  EXPECT_DOUBLE_EQ(run.setup.theta_random_walk(1), std::pow(0.25 * calib::kRadPerArcsec, 2) / 3600.0);
+  EXPECT_DOUBLE_EQ(run.setup.theta_random_walk(2), std::pow(2.0 * calib::kRadPerArcsec, 2) / 3600.0);
   EXPECT_DOUBLE_EQ(run.setup.harmonic_sigma_rad, 5.0 * calib::kRadPerArcsec);
   EXPECT_DOUBLE_EQ(run.setup.theta_rate_sigma_rad_per_s, 10.0 * calib::kRadPerArcsec / 86400.0);
   const calib::ground::ReplayResult ref = calib::ground::replay_task(run.v, calib::dds::task_config(run.setup));
   ASSERT_GT(ref.estimate.accepted, 0u);
   nlohmann::json summary;
   ASSERT_NO_FATAL_FAILURE(
-      run_rig(domain, {"--onboard-rw", "0.5", "--onboard-harmonic", "5", "--onboard-harmonic-rate", "10"}, summary));
+      run_rig(domain, {"--onboard-rw", "0.5", "0.25", "2", "--onboard-harmonic", "5", "--onboard-harmonic-rate", "10"},
+              summary));
   expect_final_matches_replay(summary, ref);
   EXPECT_NE(bits(ref.estimate.theta_hat(0)), bits(reference().replay.estimate.theta_hat(0)));  // the tuning acted
 }
