@@ -26,7 +26,7 @@
 #   at the end of run 1 (a new sim process each run), and the heap in use (the
 #   task's end-of-run line) stays inside the reservation. The heap in use does
 #   grow from run to run (Cyclone keeps state per remote participant that came
-#   and went, about 25-30 kB a sim process): printed, and the reservation's
+#   and went, 6-38 kB a sim process): printed, and the reservation's
 #   headroom with it.
 # Exit 0 if every run ended with every tick acknowledged OK, an estimate per
 # imaged pair of markers and the monitor's end of run, and both checks hold.
