@@ -267,18 +267,8 @@ int play(const Options& o, const sil::SilRun& run) {
   return rc;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"calib-sim: plays a scenario variant over DDS to calib-task, in lock-step"};
-  app.set_version_flag("--version", std::string("calib-sim ") + calib::version() + " (" + calib::git_describe() + ")");
-  app.footer(
-      "Exit codes: 0 done, every tick acknowledged OK; 1 set-up error (also a participant refused by DDS Security);\n"
-      "2 bad arguments; 3 calib-task not ready in time; 4 ack timeout; 5 done, some tick not acknowledged OK;\n"
-      "6 done, but acks came from a second writer (another calib-task or a rogue: ambiguous); 130 interrupted.\n"
-      "Environment: CYCLONEDDS_URI (default: the repository's loopback config), CALIB_DDS_TAG (discovery tag),\n"
-      "CALIB_DDS_SECURITY (default of --security).");
-  Options o;
+// The run to play: a scenario variant or a data set (--scenario, --replay, --seed, --variant, --n-st).
+void add_run_options(CLI::App& app, Options& o) {
   CLI::Option* scenario =
       app.add_option("--scenario", o.sil.scenario_path, "Scenario TOML file (the paper's Table 3 by default)")
           ->check(CLI::ExistingFile)
@@ -291,6 +281,10 @@ int main(int argc, char** argv) {
   app.add_option("--seed", o.seed, "Random seed (default: the scenario's)")->check(sim::unsigned_decimal());
   app.add_option("--variant", o.sil.variant, "Monte Carlo variant index k")->check(sim::unsigned_decimal())->capture_default_str();
   app.add_option("--n-st", o.n_st, "Number of star trackers (default: the scenario's)")->check(CLI::Range(1, calib::kMaxTrackers));
+}
+
+// The rig: DDS, pacing, the waits and their bounds, what is printed.
+void add_link_options(CLI::App& app, Options& o) {
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 230))->capture_default_str();
   app.add_option("--security", o.security_dir,
                  "DDS Security: the PKI directory whose role 'sim' this process takes, and 'operator' its "
@@ -318,6 +312,17 @@ int main(int argc, char** argv) {
   app.add_flag("--ack-in-loop", o.ack_in_loop,
                "Wait for each tick's ack in the main thread and play the next tick from there (the mode before the "
                "ack listener; default: the ack reader's listener plays the next tick on an OK ack, docs/dds.md)");
+}
+
+// The onboard filter's tuning options (each refused with --replay: a data set is played as it is).
+struct OnboardOptions {
+  CLI::Option* rw;
+  CLI::Option* harmonic;
+  CLI::Option* rate;
+  [[nodiscard]] bool given() const { return rw->count() > 0 || harmonic->count() > 0 || rate->count() > 0; }
+};
+
+OnboardOptions add_onboard_options(CLI::App& app, Options& o) {
   // The onboard filter's tuning for a moving theta (docs/tracking.md), in the
   // units of calib-ground campaign; the bounds are the config topic's.
   CLI::Option* rw = app.add_option("--onboard-rw", o.onboard_rw,
@@ -332,6 +337,24 @@ int main(int argc, char** argv) {
   CLI::Option* rate = app.add_option("--onboard-harmonic-rate", o.sil.onboard_rate_sigma_arcsec_per_day,
                                      "Onboard filter: a rate state of theta, prior sigma, arcsec/day (0 = none)")
                           ->check(sim::finite_in(0.0, 170.0))->capture_default_str();
+  return {rw, harmonic, rate};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"calib-sim: plays a scenario variant over DDS to calib-task, in lock-step"};
+  app.set_version_flag("--version", std::string("calib-sim ") + calib::version() + " (" + calib::git_describe() + ")");
+  app.footer(
+      "Exit codes: 0 done, every tick acknowledged OK; 1 set-up error (also a participant refused by DDS Security);\n"
+      "2 bad arguments; 3 calib-task not ready in time; 4 ack timeout; 5 done, some tick not acknowledged OK;\n"
+      "6 done, but acks came from a second writer (another calib-task or a rogue: ambiguous); 130 interrupted.\n"
+      "Environment: CYCLONEDDS_URI (default: the repository's loopback config), CALIB_DDS_TAG (discovery tag),\n"
+      "CALIB_DDS_SECURITY (default of --security).");
+  Options o;
+  add_run_options(app, o);
+  add_link_options(app, o);
+  const OnboardOptions onboard = add_onboard_options(app, o);
   app.add_flag("--operator-stdin", o.operator_stdin,
                "Internal (secure runs): publish the run set-up read from stdin as role 'operator', until stdin closes");
   try {
@@ -360,7 +383,7 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
     }
     if (!o.replay.empty() && (app.count("--seed") > 0 || app.count("--variant") > 0 || app.count("--n-st") > 0 ||
-                              rw->count() > 0 || harmonic->count() > 0 || rate->count() > 0)) {
+                              onboard.given())) {
       std::fprintf(stderr, "calib-sim: --replay plays a data set as it is: no --seed, --variant, --n-st or --onboard-*\n");
       return 2;
     }
