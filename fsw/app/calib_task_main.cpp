@@ -220,6 +220,26 @@ int parse_options(int argc, char** argv, ProcessOptions& opt) {
   return -1;
 }
 
+// --heap-reserve-mb (fsw/app/heap_reservation.hpp), with its start-up line
+// (printed unless --quiet). False, reported, if the heap cannot be had.
+bool reserve_heap_at_start(long mb, bool verbose) {
+  using calib::app::HeapReservation;
+  const HeapReservation how = calib::app::reserve_heap(static_cast<std::size_t>(mb) << 20U);
+  // The account once at start, whatever is printed: its code is then mapped
+  // before the run's end-of-run account (the soak counts page faults).
+  const calib::app::HeapAccount at_start = calib::app::heap_account();
+  if (how == HeapReservation::kFailed) {
+    std::fprintf(stderr, "calib-task: cannot reserve a heap of %ld MB (--heap-reserve-mb)\n", mb);
+    return false;
+  }
+  if (verbose && how == HeapReservation::kReserved) {
+    std::printf("calib-task: heap of %ld MB reserved, %zu kB in use\n", mb, at_start.in_use_bytes / 1024);
+  } else if (verbose && how == HeapReservation::kUnsupported) {
+    std::puts("calib-task: heap not reserved (malloc is not glibc's)");
+  }
+  return true;
+}
+
 int exit_code(calib::app::ExitReason why) {
   switch (why) {
     case calib::app::ExitReason::kEndOfRun:
@@ -242,12 +262,7 @@ int main(int argc, char** argv) {
   const int parsed = parse_options(argc, argv, process);
   if (parsed >= 0) return parsed;
   // Before Cyclone starts a thread (the arena setting is for threads to come).
-  const calib::app::HeapReservation heap =
-      calib::app::reserve_heap(static_cast<std::size_t>(process.heap_reserve_mb) << 20U);
-  if (heap == calib::app::HeapReservation::kFailed) {
-    std::fprintf(stderr, "calib-task: cannot reserve a heap of %ld MB (--heap-reserve-mb)\n", process.heap_reserve_mb);
-    return 1;
-  }
+  if (!reserve_heap_at_start(process.heap_reserve_mb, opt.verbose)) return 1;
   if (const char* crash = std::getenv("CALIB_TASK_CRASH_AT"); crash != nullptr && crash[0] != '\0') {
     if (!parse_crash_point(crash, opt.crash)) {
       std::fprintf(stderr, "calib-task: bad CALIB_TASK_CRASH_AT '%s' (centroid:K, TICK:stepped, TICK:saved)\n",
@@ -270,11 +285,6 @@ int main(int argc, char** argv) {
     std::printf("calib-task: domain %d, CYCLONEDDS_URI=%s%s%s%s\n", static_cast<int>(opt.domain), uri,
                 calib::dds::cyclone_config_from_user() ? " (user)" : " (repository config)",
                 opt.security.enabled() ? ", security " : "", opt.security.enabled() ? opt.security.dir : "");
-    if (heap == calib::app::HeapReservation::kReserved) {
-      std::printf("calib-task: heap of %ld MB reserved\n", process.heap_reserve_mb);
-    } else if (heap == calib::app::HeapReservation::kUnsupported) {
-      std::puts("calib-task: heap not reserved (malloc is not glibc's)");
-    }
     std::fflush(stdout);
   }
   const char* trace_file = std::getenv("CALIB_DDS_TRACE");
