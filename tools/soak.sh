@@ -28,6 +28,7 @@
 #   grow from run to run (Cyclone keeps state per remote participant that came
 #   and went, 6-38 kB a sim process): printed, and the reservation's
 #   headroom with it.
+# OUT/rss.png plots the resident memory and the page faults over the soak (gnuplot).
 # Exit 0 if every run ended with every tick acknowledged OK, an estimate per
 # imaged pair of markers and the monitor's end of run, and both checks hold.
 set -uo pipefail
@@ -82,6 +83,26 @@ pkill -TERM -P "$TASK_PID" 2>/dev/null  # calib-task under a wrapper
 kill -TERM "$TASK_PID" 2>/dev/null; wait "$TASK_PID" 2>/dev/null
 wait "$SAMPLER" 2>/dev/null
 trap - EXIT
+
+# The resident memory and page faults over the soak, one line per run's end:
+# OUT/rss.png (a look instead of the CSV; skipped without gnuplot).
+if command -v gnuplot >/dev/null; then
+  gnuplot 2>"$OUT/plot.log" <<GP || echo "soak: the plot failed (see $OUT/plot.log)"
+set terminal pngcairo size 1000,700 font 'Sans,10' noenhanced
+set output '$OUT/rss.png'
+set datafile separator ','
+set multiplot layout 2,1 title 'calib-task over the soak ($DAYS run(s) of $(basename "$SCENARIO"))'
+t0 = $(awk -F, 'NR == 2 { print $1; exit }' "$OUT/rss.csv")
+set xlabel 'wall time since calib-task started (s)'
+set ylabel 'resident memory (kB)'
+set grid
+plot '$OUT/rss.csv' every ::1 using (\$1 - t0):2 with steps title 'VmRSS', \
+     '$OUT/days.csv' using (\$3 - t0):4 with points pt 7 title 'end of a run'
+set ylabel 'minor page faults since start'
+plot '$OUT/rss.csv' every ::1 using (\$1 - t0):3 with steps title 'page faults'
+unset multiplot
+GP
+fi
 
 /usr/bin/python3 - "$OUT" "$rc_all" <<'PY'
 import csv, re, sys
