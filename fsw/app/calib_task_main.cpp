@@ -60,7 +60,7 @@ void usage(std::FILE* f) {
       "Environment: CYCLONEDDS_URI (default: the repository's loopback config; refused if it cannot be read),\n"
       "  CALIB_DDS_TAG (discovery tag), CALIB_DDS_SECURITY (default of --security),\n"
       "  CALIB_TASK_CRASH_AT (test hook, for the restart tests: centroid:K kills this process with SIGKILL on\n"
-      "  receiving the run's K-th centroid; TICK:stepped and TICK:saved after stepping tick seq TICK, before\n"
+      "  receiving the run's K-th centroid batch; TICK:stepped and TICK:saved after stepping tick seq TICK, before\n"
       "  and after saving its checkpoint), CALIB_DDS_TRACE=FILE (latency trace of the tick's path, written to\n"
       "  FILE at exit; docs/performance.md \"DDS path breakdown\").\n"
       "Exit codes: 0 end of run or SIGINT/SIGTERM; 1 DDS or set-up error (an unreadable config, a participant\n"

@@ -289,6 +289,11 @@ void TaskNode::accept_sample(Stage<Msg, N>& stage, const Msg& m, dds_instance_ha
   }
   stage.writer = writer;
   stage.received = m.seq;
+  if (dds::samples_in(m) == 0) {  // the pinned writer's, in sequence, but carrying nothing: lost content
+    count(LinkRejectReason::kMalformedBatch);
+    lossy_ = true;
+    return;
+  }
   if (stage.n == N) {
     count(LinkRejectReason::kStagingOverflow);
     lossy_ = true;
@@ -376,7 +381,7 @@ void TaskNode::feed_tick(const calib_msg_SimTick& t) {
   const TaskSink sink{task_};
   for_each_input([&]<class S>(std::type_identity<S>) {
     feed_prefix(input<S>().stage, t.*dds::InputWire<S>::announced,
-                [&](const dds::MsgOf<S>& m) { sink(dds::from_msg(m)); });
+                [&](const dds::MsgOf<S>& m) { dds::for_each_sample(m, sink); });
   });
 }
 

@@ -62,7 +62,7 @@ namespace calib::app {
 struct CrashPoint {
   enum class Where : std::uint8_t {
     kNever,
-    kCentroid,  // on staging the run's `centroid`-th centroid (wire seq), before its tick is stepped
+    kCentroid,  // on staging the run's `centroid`-th centroid batch (wire seq), before its tick is stepped
     kStepped,   // tick `tick` stepped, its checkpoint not yet saved
     kSaved,     // tick `tick` saved, no output of it written yet
   };
@@ -73,7 +73,7 @@ struct CrashPoint {
 
 // The format of the checkpoint payload: the node's part (NodeResume) then the
 // task's image. Bump it whenever either layout changes.
-inline constexpr std::uint32_t kCheckpointFormat = 7;  // 2: the GPS plausibility anchor; 3: the observer's states in use, the held precession-nutation; 4: the random-walk tuning and the calibrator's clock (docs/tracking.md); 5: the marker-pair check (its config, the inconsistent_pair counters); 6: the motion-state tuning (OnboardConfig::motion) and the recovery (its config, log, counters; docs/reliability.md); 7: the config message's random walk per axis
+inline constexpr std::uint32_t kCheckpointFormat = 8;  // 2: the GPS plausibility anchor; 3: the observer's states in use, the held precession-nutation; 4: the random-walk tuning and the calibrator's clock (docs/tracking.md); 5: the marker-pair check (its config, the inconsistent_pair counters); 6: the motion-state tuning (OnboardConfig::motion) and the recovery (its config, log, counters; docs/reliability.md); 7: the config message's random walk per axis; 8: centroid batches (the staged seqs count batches; link reason malformed_batch)
 
 struct TaskNodeOptions {
   dds_domainid_t domain{0};

@@ -50,9 +50,7 @@ void to_msg(const GpsFix& g, std::uint32_t run_id, std::uint32_t seq, calib_msg_
   vec3_to(g.V_J, m.V_J);
 }
 
-void to_msg(const MarkerCentroid& c, std::uint32_t run_id, std::uint32_t seq, calib_msg_MarkerCentroid& m) {
-  m.run_id = run_id;
-  m.seq = seq;
+void to_msg(const MarkerCentroid& c, calib_msg_MarkerCentroid& m) {
   m.image_id = c.image_id;
   m.marker_id = c.marker_id;
   m.t_exposure = c.t_exposure_s;
@@ -84,6 +82,10 @@ MarkerCentroid from_msg(const calib_msg_MarkerCentroid& m) {
   c.x_m = m.x;
   c.y_m = m.y;
   return c;
+}
+
+int valid_entries(const calib_msg_CentroidBatch& m) {
+  return m.count >= 1 && m.count <= std::uint32_t{calib_msg_MAX_BATCH_CENTROIDS} ? static_cast<int>(m.count) : 0;
 }
 
 void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib_msg_CalibrationConfig& m) {

@@ -25,10 +25,14 @@ Vec3 vec3_from(const double* in3);
 // ---- sensors
 void to_msg(const StarTrackerSample& s, std::uint32_t run_id, std::uint32_t seq, calib_msg_StarTrackerAttitude& m);
 void to_msg(const GpsFix& g, std::uint32_t run_id, std::uint32_t seq, calib_msg_GpsFix& m);
-void to_msg(const MarkerCentroid& c, std::uint32_t run_id, std::uint32_t seq, calib_msg_MarkerCentroid& m);
 StarTrackerSample from_msg(const calib_msg_StarTrackerAttitude& m);
 GpsFix from_msg(const calib_msg_GpsFix& m);
-MarkerCentroid from_msg(const calib_msg_MarkerCentroid& m);
+// Centroids travel in batches (CentroidBatch): one entry each.
+void to_msg(const MarkerCentroid& c, calib_msg_MarkerCentroid& entry);
+MarkerCentroid from_msg(const calib_msg_MarkerCentroid& entry);
+// The valid entries of a batch (its count), or 0 for a batch no sim sends:
+// a count outside 1..MAX_BATCH_CENTROIDS.
+int valid_entries(const calib_msg_CentroidBatch& m);
 
 // ---- run set-up (CalibrationConfig): what the task is given a priori. The
 // task builds its TaskConfig from it with task_config(); the flight defaults

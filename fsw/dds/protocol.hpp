@@ -58,6 +58,7 @@ enum class LinkRejectReason : std::uint8_t {
   kForeignWriter,      // a sample of the run from a writer other than the one pinned for its topic
   kControlRefused,     // config or catalogue that would change the configured run (other run_id or content)
   kSequenceJump,       // seq beyond what the sim can have published (refused, not adopted)
+  kMalformedBatch,     // a CentroidBatch whose count is outside 1..MAX_BATCH_CENTROIDS: its seq taken, no centroid
   kCount
 };
 
@@ -79,6 +80,7 @@ constexpr const char* to_string(LinkRejectReason r) {
     case LinkRejectReason::kForeignWriter: return "foreign_writer";
     case LinkRejectReason::kControlRefused: return "control_refused";
     case LinkRejectReason::kSequenceJump: return "sequence_jump";
+    case LinkRejectReason::kMalformedBatch: return "malformed_batch";
     case LinkRejectReason::kCount: break;
   }
   return "unknown";

@@ -23,7 +23,7 @@ const dds_topic_descriptor_t* topic_descriptor(TopicId id) {
   switch (id) {
     case TopicId::kStarTracker: return &calib_msg_StarTrackerAttitude_desc;
     case TopicId::kGps: return &calib_msg_GpsFix_desc;
-    case TopicId::kCentroid: return &calib_msg_MarkerCentroid_desc;
+    case TopicId::kCentroid: return &calib_msg_CentroidBatch_desc;
     case TopicId::kTick: return &calib_msg_SimTick_desc;
     case TopicId::kAck: return &calib_msg_TickAck_desc;
     case TopicId::kConfig: return &calib_msg_CalibrationConfig_desc;

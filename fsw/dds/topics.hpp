@@ -37,7 +37,7 @@ struct TopicOf;
   }
 CALIB_DDS_TOPIC_OF(calib_msg_StarTrackerAttitude, kStarTracker);
 CALIB_DDS_TOPIC_OF(calib_msg_GpsFix, kGps);
-CALIB_DDS_TOPIC_OF(calib_msg_MarkerCentroid, kCentroid);
+CALIB_DDS_TOPIC_OF(calib_msg_CentroidBatch, kCentroid);
 CALIB_DDS_TOPIC_OF(calib_msg_SimTick, kTick);
 CALIB_DDS_TOPIC_OF(calib_msg_TickAck, kAck);
 CALIB_DDS_TOPIC_OF(calib_msg_CalibrationConfig, kConfig);

@@ -134,7 +134,7 @@ class Recorder {
   dds::ReaderPort<calib_msg_Truth, 4> r_truth_;
   dds::ReaderPort<calib_msg_StarTrackerAttitude, 64> r_st_;
   dds::ReaderPort<calib_msg_GpsFix, 32> r_gps_;
-  dds::ReaderPort<calib_msg_MarkerCentroid, 64> r_cen_;
+  dds::ReaderPort<calib_msg_CentroidBatch, 8> r_cen_;
   dds::ReaderPort<calib_msg_SimTick, 32> r_tick_;
 };
 

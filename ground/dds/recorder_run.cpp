@@ -96,12 +96,19 @@ bool same(const TruthMsg& a, const TruthMsg& b) {
          bounded(a.scenario) == bounded(b.scenario) && bounded(a.scenario_sha256) == bounded(b.scenario_sha256);
 }
 bool same(const TickMsg& a, const TickMsg& b) {
-  return same_members(a, b, &TickMsg::t, &TickMsg::n_star_tracker, &TickMsg::n_gps, &TickMsg::n_centroid,
+  return same_members(a, b, &TickMsg::t, &TickMsg::n_star_tracker, &TickMsg::n_gps, &TickMsg::n_centroid_batch,
                       &TickMsg::last);
+}
+// A sensor message: the same samples, bit for bit.
+template <class Msg>
+std::string sample_bytes(const Msg& m) {
+  std::string bytes;
+  dds::for_each_sample(m, [&](const auto& x) { bytes += field_bytes(x); });
+  return bytes;
 }
 template <class Msg>
 bool same(const Msg& a, const Msg& b) {
-  return field_bytes(dds::from_msg(a)) == field_bytes(dds::from_msg(b));
+  return dds::samples_in(a) == dds::samples_in(b) && sample_bytes(a) == sample_bytes(b);
 }
 
 // The variant's vector of input S, to fill.
@@ -183,7 +190,7 @@ void RunRecording::take(const CatalogueMsg& m, dds_instance_handle_t writer) { t
 void RunRecording::take(const TruthMsg& m, dds_instance_handle_t writer) { take_sample(m, writer); }
 void RunRecording::take(const calib_msg_StarTrackerAttitude& m, dds_instance_handle_t writer) { take_sample(m, writer); }
 void RunRecording::take(const calib_msg_GpsFix& m, dds_instance_handle_t writer) { take_sample(m, writer); }
-void RunRecording::take(const calib_msg_MarkerCentroid& m, dds_instance_handle_t writer) { take_sample(m, writer); }
+void RunRecording::take(const calib_msg_CentroidBatch& m, dds_instance_handle_t writer) { take_sample(m, writer); }
 void RunRecording::take(const TickMsg& m, dds_instance_handle_t writer) { take_sample(m, writer); }
 
 // ---------------------------------------------------------------- the end of the run
@@ -267,8 +274,8 @@ void check_sequence(const std::map<std::uint32_t, Msg>& rows, std::uint32_t n, s
 }
 
 std::string counts_text(const TickMsg& t) {
-  return "(" + std::to_string(t.n_star_tracker) + ", " + std::to_string(t.n_gps) + ", " + std::to_string(t.n_centroid) +
-         ")";
+  return "(" + std::to_string(t.n_star_tracker) + ", " + std::to_string(t.n_gps) + ", " +
+         std::to_string(t.n_centroid_batch) + ")";
 }
 
 std::string number(double v) {
@@ -363,14 +370,14 @@ void RunRecording::check_ticks(const sim::DataSet& set, std::vector<std::string>
     return;
   }
   sim::PlaybackCursor cursor;
+  dds::WirePacker packer;  // the replay's messages, as calib-sim packs them
+  packer.start(run_);
   std::size_t k = 0;
   for (const auto& [seq, tick] : ticks) {
-    sim::deliver_until(set.v, replay[k], cursor, [](const auto&) {});
+    packer.tick([&](auto&& sink) { sim::deliver_until(set.v, replay[k], cursor, sink); }, [](auto, const auto&) {});
     TickMsg want{};
     want.t = replay[k];
-    for_each_input([&]<class S>(std::type_identity<S>) {
-      want.*dds::InputWire<S>::announced = static_cast<std::uint32_t>(cursor.delivered[kInputIndex<S>]);
-    });
+    packer.announce(want);
     want.last = k + 1 == replay.size();
     if (!same(tick, want)) {
       refusals.push_back("calib_sim_tick seq " + std::to_string(seq) + ": t = " + number(tick.t) + " s, counts " +
@@ -395,7 +402,9 @@ sim::DataSet RunRecording::build(const std::string& origin) const {
   v.truth.focal_length_model_m = setup.camera.focal_length_m;
   d.noise = setup.noise;
   for_each_input([&]<class S>(std::type_identity<S>) {
-    for (const auto& [seq, m] : stream<dds::MsgOf<S>>().rows) rows_of<S>(v).push_back(dds::from_msg(m));
+    for (const auto& [seq, m] : stream<dds::MsgOf<S>>().rows) {
+      dds::for_each_sample(m, [&](const S& x) { rows_of<S>(v).push_back(x); });
+    }
   });
   v.catalogue.resize(kMaxCatalogueEntries);
   v.catalogue.resize(static_cast<std::size_t>(

@@ -69,7 +69,7 @@ class RunRecording {
   void take(const calib_msg_Truth& m, dds_instance_handle_t writer);
   void take(const calib_msg_StarTrackerAttitude& m, dds_instance_handle_t writer);
   void take(const calib_msg_GpsFix& m, dds_instance_handle_t writer);
-  void take(const calib_msg_MarkerCentroid& m, dds_instance_handle_t writer);
+  void take(const calib_msg_CentroidBatch& m, dds_instance_handle_t writer);
   void take(const calib_msg_SimTick& m, dds_instance_handle_t writer);
 
   [[nodiscard]] std::uint32_t run_id() const { return run_; }  // 0 until a config was taken
@@ -118,7 +118,7 @@ class RunRecording {
   std::set<std::uint32_t> other_runs_;
   std::tuple<RecordedStream<calib_msg_CalibrationConfig>, RecordedStream<calib_msg_MarkerCatalogue>,
              RecordedStream<calib_msg_Truth>, RecordedStream<calib_msg_StarTrackerAttitude>,
-             RecordedStream<calib_msg_GpsFix>, RecordedStream<calib_msg_MarkerCentroid>,
+             RecordedStream<calib_msg_GpsFix>, RecordedStream<calib_msg_CentroidBatch>,
              RecordedStream<calib_msg_SimTick>>
       streams_;
 };

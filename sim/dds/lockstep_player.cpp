@@ -30,11 +30,10 @@ void check(dds_return_t rc, const char* what) {
   if (rc != DDS_RETCODE_OK) throw std::runtime_error(std::string(what) + ": " + dds_strretcode(rc));
 }
 
-// One input on the wire: its writer and the samples published in this run.
+// One input on the wire: its writer.
 template <class Sample>
 struct Output {
   dds::WriterPort<dds::MsgOf<Sample>> port;
-  std::uint32_t published{0};
 };
 }  // namespace
 
@@ -57,7 +56,7 @@ struct LockStepPlayer::Impl {
   dds::GuardCondition wake;
   dds::WaitSet listener_ws;
   bool listener_on{false};
-  // Everything below (and the cursor, the writers' counts) is shared between
+  // Everything below (the cursor, the packer's counts, ...) is shared between
   // the calling thread and the ack listener; each holds mu while it reads or
   // writes it, and while it plays a tick.
   mutable std::mutex mu;
@@ -65,6 +64,7 @@ struct LockStepPlayer::Impl {
   const SilRun* run{nullptr};
   std::uint32_t run_id{0};
   sim::PlaybackCursor cursor;
+  dds::WirePacker packer;  // the run's messages per input, so far
   bool ready{false};
   bool have_ack{false};
   std::uint32_t last_ack_seq{0};
@@ -227,19 +227,17 @@ struct LockStepPlayer::Impl {
     if (run == nullptr || k >= run->ticks.size()) return false;
     played = static_cast<std::uint32_t>(k + 1);
     stamp(dds::TracePoint::kSimSamplesBegin, played);
-    // The sensor writers batch (constructor): each writer's samples of the
-    // tick go out in one packet at its flush, before the SimTick is written -
-    // one packet for an image's 16 centroids instead of 16, so one wake-up of
-    // the task's receive thread instead of 16.
+    // An image's centroids are one CentroidBatch (one write instead of 16),
+    // and the sensor writers batch (constructor): each writer's samples of
+    // the tick go out in one packet at its flush, before the SimTick is
+    // written, so one wake-up of the task's receive thread per writer.
     bool wrote[kInputCount]{};
     bool ok = true;
-    sim::deliver_until(run->v, run->ticks[k], cursor, [&]<class S>(const S& x) {
-      Output<S>& out = output<S>();
-      dds::MsgOf<S> m{};
-      dds::to_msg(x, run_id, ++out.published, m);
-      ok = ok && out.port.write(m) == DDS_RETCODE_OK;
-      wrote[kInputIndex<S>] = true;
-    });
+    packer.tick([&](auto&& sink) { sim::deliver_until(run->v, run->ticks[k], cursor, sink); },
+                [&]<class S>(std::type_identity<S>, const dds::MsgOf<S>& m) {
+                  ok = ok && output<S>().port.write(m) == DDS_RETCODE_OK;
+                  wrote[kInputIndex<S>] = true;
+                });
     for_each_input([&]<class S>(std::type_identity<S>) {
       if (wrote[kInputIndex<S>]) dds_write_flush(output<S>().port.writer.get());
     });
@@ -253,7 +251,7 @@ struct LockStepPlayer::Impl {
     t.run_id = run_id;
     t.seq = static_cast<std::uint32_t>(k + 1);
     t.t = run->ticks[k];
-    for_each_input([&]<class S>(std::type_identity<S>) { t.*dds::InputWire<S>::announced = output<S>().published; });
+    packer.announce(t);
     t.last = k + 1 == run->ticks.size();
     const bool ok = w_tick.write(t) == DDS_RETCODE_OK;
     stamp(dds::TracePoint::kSimTickWritten, t.seq);
@@ -389,10 +387,11 @@ void LockStepPlayer::rewind(std::size_t k) {
   Impl& d = *d_;
   const std::lock_guard<std::mutex> lock(d.mu);
   d.cursor = sim::PlaybackCursor{};
-  for_each_input([&]<class S>(std::type_identity<S>) { d.output<S>().published = 0; });
+  d.packer.start(d.run_id);
   if (d.run == nullptr) return;
   for (std::size_t j = 0; j < k && j < d.run->ticks.size(); ++j) {
-    sim::deliver_until(d.run->v, d.run->ticks[j], d.cursor, [&]<class S>(const S&) { ++d.output<S>().published; });
+    d.packer.tick([&](auto&& sink) { sim::deliver_until(d.run->v, d.run->ticks[j], d.cursor, sink); },
+                  [](auto, const auto&) {});
   }
 }
 
@@ -414,7 +413,7 @@ std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   d.run = &run;
   d.run_id = draw_run_id();
   d.cursor = sim::PlaybackCursor{};
-  for_each_input([&]<class S>(std::type_identity<S>) { d.output<S>().published = 0; });
+  d.packer.start(d.run_id);
   d.ready = false;
   d.have_ack = false;
   d.last_ack_seq = 0;

@@ -85,7 +85,7 @@ std::string check_capacities(const SilRun& run) {
   const TickLoad load = max_tick_load(run.v, run.ticks);
   for_each_input([&]<class S>(std::type_identity<S>) {
     const std::size_t n = load[kInputIndex<S>];
-    const int cap = dds::InputWire<S>::staging;
+    const int cap = dds::InputWire<S>::staging * dds::kPerMessage<S>;  // a tick's messages are full but its last
     if (n > static_cast<std::size_t>(cap)) {
       err += std::string(InputTraits<S>::name) + ": " + std::to_string(n) + " samples at one tick, calib-task stages " +
              std::to_string(cap) + "; ";

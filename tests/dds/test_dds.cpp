@@ -10,12 +10,15 @@
 #include <cstring>
 #include <string>
 #include <thread>
+#include <type_traits>
+#include <vector>
 #include <unistd.h>
 
 #include "calib/core/rotations.hpp"
 #include "calib/dds/convert.hpp"
 #include "calib/dds/entities.hpp"
 #include "calib/dds/environment.hpp"
+#include "calib/dds/inputs.hpp"
 #include "calib/dds/node.hpp"
 #include "calib/dds/protocol.hpp"
 #include "calib/dds/qos.hpp"
@@ -66,12 +69,77 @@ TEST(Convert, SensorsRoundTripBitForBit) {
 
   MarkerCentroid c{4711, 116, 99.5, 1.0 / 3.0 * 1e-2, -2.0 / 7.0 * 1e-2};
   calib_msg_MarkerCentroid mc{};
-  to_msg(c, 1, 2, mc);
+  to_msg(c, mc);
   const MarkerCentroid c2 = from_msg(mc);
   EXPECT_EQ(c2.image_id, 4711u);
   EXPECT_EQ(c2.marker_id, 116u);
+  EXPECT_EQ(bits(c2.t_exposure_s), bits(c.t_exposure_s));
   EXPECT_EQ(bits(c2.x_m), bits(c.x_m));
   EXPECT_EQ(bits(c2.y_m), bits(c.y_m));
+}
+
+// A tick's centroids leave as batches of MAX_BATCH_CENTROIDS, full but the
+// tick's last, seq counting batches; the other inputs one message a sample.
+// Unpacked, the task gets the same samples in the same order.
+TEST(Convert, WirePackerBatchesATicksCentroidsAndUnpacksThemInOrder) {
+  constexpr int kBatch = calib_msg_MAX_BATCH_CENTROIDS;
+  const int per_tick[] = {kBatch + 3, 0, 1, kBatch};
+  WirePacker packer;
+  packer.start(77);
+  std::vector<MarkerCentroid> sent, got;
+  std::vector<std::uint32_t> counts, seqs;
+  std::uint32_t next_id = 1;
+  for (const int n : per_tick) {
+    std::vector<MarkerCentroid> tick;
+    for (int i = 0; i < n; ++i, ++next_id) {
+      tick.push_back({next_id, 1000 + next_id, 0.5 * next_id, 1e-3 / next_id, -2e-3 / next_id});
+    }
+    GpsFix g;
+    g.t_s = next_id;
+    packer.tick(
+        [&](auto&& sink) {
+          sink(g);
+          for (const MarkerCentroid& c : tick) sink(c);
+        },
+        [&]<class S>(std::type_identity<S>, const MsgOf<S>& m) {
+          EXPECT_EQ(m.run_id, 77u);
+          if constexpr (std::is_same_v<S, MarkerCentroid>) {
+            counts.push_back(m.count);
+            seqs.push_back(m.seq);
+            for_each_sample(m, [&](const MarkerCentroid& c) { got.push_back(c); });
+          }
+        });
+    sent.insert(sent.end(), tick.begin(), tick.end());
+  }
+  EXPECT_EQ(counts, (std::vector<std::uint32_t>{kBatch, 3, 1, kBatch}));
+  EXPECT_EQ(seqs, (std::vector<std::uint32_t>{1, 2, 3, 4}));
+  EXPECT_EQ(packer.messages<MarkerCentroid>(), 4u);
+  EXPECT_EQ(packer.messages<GpsFix>(), 4u);
+  calib_msg_SimTick t{};
+  packer.announce(t);
+  EXPECT_EQ(t.n_centroid_batch, 4u);
+  EXPECT_EQ(t.n_gps, 4u);
+  EXPECT_EQ(t.n_star_tracker, 0u);
+  ASSERT_EQ(got.size(), sent.size());
+  for (std::size_t i = 0; i < sent.size(); ++i) {
+    EXPECT_EQ(got[i].image_id, sent[i].image_id);
+    EXPECT_EQ(got[i].marker_id, sent[i].marker_id);
+    EXPECT_EQ(bits(got[i].x_m), bits(sent[i].x_m));
+  }
+}
+
+// A batch count no sim sends carries nothing (calib-task counts it malformed_batch).
+TEST(Convert, BatchWithACountOutOfRangeCarriesNoCentroid) {
+  calib_msg_CentroidBatch b{};
+  for (const std::uint32_t n : {0u, std::uint32_t{calib_msg_MAX_BATCH_CENTROIDS} + 1, 0xFFFFFFFFu}) {
+    b.count = n;
+    int calls = 0;
+    for_each_sample(b, [&](const MarkerCentroid&) { ++calls; });
+    EXPECT_EQ(samples_in(b), 0) << n;
+    EXPECT_EQ(calls, 0) << n;
+  }
+  b.count = calib_msg_MAX_BATCH_CENTROIDS;
+  EXPECT_EQ(samples_in(b), calib_msg_MAX_BATCH_CENTROIDS);
 }
 
 TEST(Convert, EstimateRoundTripRowMajor) {
@@ -176,10 +244,10 @@ TEST_F(DdsTest, EntitiesCarryTheQosTable) {
   Participant p(161);
   ASSERT_TRUE(p.ok()) << dds_strretcode(p.error());
   const Topic te = Topic::of<calib_msg_CalibrationEstimate>(p);
-  const Topic tc = Topic::of<calib_msg_MarkerCentroid>(p);
+  const Topic tc = Topic::of<calib_msg_CentroidBatch>(p);
   const Writer<calib_msg_CalibrationEstimate> we(p, te);
   const Reader<calib_msg_CalibrationEstimate> re(p, te);
-  const Writer<calib_msg_MarkerCentroid> wc(p, tc);
+  const Writer<calib_msg_CentroidBatch> wc(p, tc);
   ASSERT_TRUE(we.ok() && re.ok() && wc.ok());
 
   Qos q;
@@ -251,18 +319,18 @@ TEST_F(DdsTest, LateJoinerGetsLatestEstimateOnly) {
 TEST_F(DdsTest, SensorTopicDeliversEverySampleInOrder) {
   Participant p(163);
   ASSERT_TRUE(p.ok());
-  const Topic t = Topic::of<calib_msg_MarkerCentroid>(p);
-  const Reader<calib_msg_MarkerCentroid> r(p, t);
-  const Writer<calib_msg_MarkerCentroid> w(p, t);
+  const Topic t = Topic::of<calib_msg_CentroidBatch>(p);
+  const Reader<calib_msg_CentroidBatch> r(p, t);
+  const Writer<calib_msg_CentroidBatch> w(p, t);
   ASSERT_TRUE(r.ok() && w.ok());
   const std::uint32_t kN = 2000;
   for (std::uint32_t k = 1; k <= kN; ++k) {
-    calib_msg_MarkerCentroid m{};
+    calib_msg_CentroidBatch m{};
     m.run_id = 1;
     m.seq = k;
     ASSERT_EQ(w.write(m), DDS_RETCODE_OK);
   }
-  TakeBuffer<calib_msg_MarkerCentroid, 64> buf;
+  TakeBuffer<calib_msg_CentroidBatch, 64> buf;
   std::uint32_t next = 1;
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (next <= kN && std::chrono::steady_clock::now() < end) {
@@ -305,14 +373,14 @@ TEST_F(DdsTest, EntityRaiiAndErrorsAsValues) {
 TEST_F(DdsTest, NodeDrainIsBoundedAndKeepsOrder) {
   NodeCore node;
   ASSERT_EQ(node.create(166), DDS_RETCODE_OK);
-  ReaderPort<calib_msg_MarkerCentroid, 4> in;
-  WriterPort<calib_msg_MarkerCentroid> out;
+  ReaderPort<calib_msg_CentroidBatch, 4> in;
+  WriterPort<calib_msg_CentroidBatch> out;
   ASSERT_EQ(create_ports(node.participant(), in, out), DDS_RETCODE_OK);
   ASSERT_EQ(node.attach({&in.data}), DDS_RETCODE_OK);
   const std::uint32_t kBound = kMaxTakeRounds * 4;
   const std::uint32_t kN = kBound + 10;
   for (std::uint32_t k = 1; k <= kN; ++k) {
-    calib_msg_MarkerCentroid m{};
+    calib_msg_CentroidBatch m{};
     m.seq = k;
     ASSERT_EQ(out.write(m), DDS_RETCODE_OK);
   }
@@ -321,7 +389,7 @@ TEST_F(DdsTest, NodeDrainIsBoundedAndKeepsOrder) {
   const double end = wall_now() + 10.0;
   while (next <= kN && wall_now() < end) {
     std::uint32_t taken = 0;
-    ASSERT_EQ(in.drain([&](const calib_msg_MarkerCentroid& m) {
+    ASSERT_EQ(in.drain([&](const calib_msg_CentroidBatch& m) {
       EXPECT_EQ(m.seq, next);
       ++next;
       ++taken;

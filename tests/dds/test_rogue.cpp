@@ -139,7 +139,7 @@ struct SimSide {
   dds::WriterPort<calib_msg_SimTick> tick;
   dds::WriterPort<calib_msg_StarTrackerAttitude> st;
   dds::WriterPort<calib_msg_GpsFix> gps;
-  dds::WriterPort<calib_msg_MarkerCentroid> cen;
+  dds::WriterPort<calib_msg_CentroidBatch> cen;
 
   explicit SimSide(int domain) : p(domain) {
     EXPECT_EQ(dds::create_ports(p, cfg, cat, tick, st, gps, cen), DDS_RETCODE_OK);
@@ -156,13 +156,16 @@ struct SimSide {
     ASSERT_EQ(cat.write(k), DDS_RETCODE_OK);
     ASSERT_EQ(cfg.write(c), DDS_RETCODE_OK);
   }
-  void centroid(std::uint32_t run, std::uint32_t seq) const {
-    calib_msg_MarkerCentroid m{};
+  // A batch of `count` centroids (the count as written, in range or not).
+  void centroid(std::uint32_t run, std::uint32_t seq, std::uint32_t count = 1) const {
+    static calib_msg_CentroidBatch m{};
+    m = calib_msg_CentroidBatch{};
     m.run_id = run;
     m.seq = seq;
-    m.image_id = 1;
-    m.marker_id = 1;
-    m.t_exposure = 1.0;
+    m.count = count;
+    m.centroids[0].image_id = 1;
+    m.centroids[0].marker_id = 1;
+    m.centroids[0].t_exposure = 1.0;
     EXPECT_EQ(cen.write(m), DDS_RETCODE_OK);
   }
   void gps_fix(std::uint32_t run, std::uint32_t seq) const {
@@ -174,14 +177,14 @@ struct SimSide {
     m.V_J[1] = 7.5e3;
     EXPECT_EQ(gps.write(m), DDS_RETCODE_OK);
   }
-  void sim_tick(std::uint32_t run, std::uint32_t seq, std::uint32_t n_gps, std::uint32_t n_centroid = 0,
+  void sim_tick(std::uint32_t run, std::uint32_t seq, std::uint32_t n_gps, std::uint32_t n_centroid_batch = 0,
                 bool last = false) const {
     calib_msg_SimTick t{};
     t.run_id = run;
     t.seq = seq;
     t.t = 0.25 * seq;
     t.n_gps = n_gps;
-    t.n_centroid = n_centroid;
+    t.n_centroid_batch = n_centroid_batch;
     t.last = last;
     EXPECT_EQ(tick.write(t), DDS_RETCODE_OK);
   }
@@ -335,6 +338,18 @@ TEST_F(LinkRejections, SensorSampleReasons) {
                                            {LinkRejectReason::kSequenceJump, 2},
                                            {LinkRejectReason::kStagingOverflow, 1},
                                            {LinkRejectReason::kForeignWriter, 2}})));
+  // Batches that carry no centroid (count 0, count beyond the bound): counted,
+  // their seqs taken, so the next batch in sequence is no gap.
+  sim.centroid(run, 3 + kStaging + 3, 0);
+  sim.centroid(run, 3 + kStaging + 4, calib_msg_MAX_BATCH_CENTROIDS + 1);
+  sim.centroid(run, 3 + kStaging + 5);
+  EXPECT_TRUE(health.counts_become(counts({{LinkRejectReason::kForeignRun, 1},
+                                           {LinkRejectReason::kStaleSample, 2},
+                                           {LinkRejectReason::kSequenceGap, 2},
+                                           {LinkRejectReason::kSequenceJump, 2},
+                                           {LinkRejectReason::kStagingOverflow, 1},
+                                           {LinkRejectReason::kForeignWriter, 2},
+                                           {LinkRejectReason::kMalformedBatch, 2}})));
 }
 
 TEST_F(LinkRejections, TickReasons) {
@@ -351,7 +366,7 @@ TEST_F(LinkRejections, TickReasons) {
   sim.sim_tick(run, 1, 1);              // tick_out_of_order (a repeat)
   sim.sim_tick(run, 3, 1);              // sequence_jump: tick 2 skipped
   sim.sim_tick(run, 2, 0);              // sequence_jump: the GPS count goes back
-  sim.sim_tick(run, 2, 1, kCentroids + 1);  // sequence_jump: more centroids than staged
+  sim.sim_tick(run, 2, 1, kCentroids + 1);  // sequence_jump: more centroid batches than staged
   for (std::uint32_t k = 2; k <= kTicks; ++k) sim.sim_tick(run, k, 1, kCentroids);  // queued
   sim.sim_tick(run, kTicks + 1, 1, kCentroids);  // tick_queue_full
   SimSide rogue(kLinkDomain);

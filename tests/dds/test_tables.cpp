@@ -162,7 +162,7 @@ TEST_F(QosEntities, CycloneAppliesTheTableToEveryEntity) {
   ASSERT_TRUE(p.ok()) << dds_strretcode(p.error());
   check_entities<calib_msg_StarTrackerAttitude>(p);
   check_entities<calib_msg_GpsFix>(p);
-  check_entities<calib_msg_MarkerCentroid>(p);
+  check_entities<calib_msg_CentroidBatch>(p);
   check_entities<calib_msg_SimTick>(p);
   check_entities<calib_msg_TickAck>(p);
   check_entities<calib_msg_CalibrationConfig>(p);

@@ -69,14 +69,15 @@ void expect_same_rows(const std::vector<T>& got, const std::vector<T>& want, con
 
 // What calib-sim publishes for a run, as independent reference: config,
 // catalogue and truth, then per tick the samples sim::deliver_until gives,
-// each topic numbered 1, 2, ..., and the SimTick with the cumulative counts.
+// each topic numbered 1, 2, ... (a tick's centroids in batches), and the
+// SimTick with the cumulative counts.
 struct Published {
   calib_msg_CalibrationConfig config{};
   std::unique_ptr<calib_msg_MarkerCatalogue> catalogue = std::make_unique<calib_msg_MarkerCatalogue>();
   calib_msg_Truth truth{};
   std::vector<calib_msg_StarTrackerAttitude> star_tracker;
   std::vector<calib_msg_GpsFix> gps;
-  std::vector<calib_msg_MarkerCentroid> centroids;
+  std::vector<calib_msg_CentroidBatch> centroids;
   std::vector<calib_msg_SimTick> ticks;
 };
 
@@ -94,23 +95,37 @@ Published publish(const calib::sil::SilRun& run, std::uint32_t run_id) {
   p.truth.focal_length_true = run.v.truth.focal_length_m;
   calib::sim::PlaybackCursor cursor;
   for (std::size_t k = 0; k < run.ticks.size(); ++k) {
+    std::vector<calib::MarkerCentroid> tick_centroids;
     calib::sim::deliver_until(run.v, run.ticks[k], cursor, [&]<class S>(const S& x) {
-      calib::dds::MsgOf<S> m{};
-      auto& out = [&]() -> std::vector<calib::dds::MsgOf<S>>& {
-        if constexpr (std::is_same_v<S, calib::StarTrackerSample>) return p.star_tracker;
-        else if constexpr (std::is_same_v<S, calib::GpsFix>) return p.gps;
-        else return p.centroids;
-      }();
-      calib::dds::to_msg(x, run_id, static_cast<std::uint32_t>(out.size() + 1), m);
-      out.push_back(m);
+      if constexpr (std::is_same_v<S, calib::MarkerCentroid>) {
+        tick_centroids.push_back(x);
+      } else {
+        calib::dds::MsgOf<S> m{};
+        auto& out = [&]() -> std::vector<calib::dds::MsgOf<S>>& {
+          if constexpr (std::is_same_v<S, calib::StarTrackerSample>) return p.star_tracker;
+          else return p.gps;
+        }();
+        calib::dds::to_msg(x, run_id, static_cast<std::uint32_t>(out.size() + 1), m);
+        out.push_back(m);
+      }
     });
+    // The tick's centroids in batches of MAX_BATCH_CENTROIDS, the last one partial.
+    for (std::size_t i = 0; i < tick_centroids.size(); i += calib_msg_MAX_BATCH_CENTROIDS) {
+      calib_msg_CentroidBatch b{};
+      b.run_id = run_id;
+      b.seq = static_cast<std::uint32_t>(p.centroids.size() + 1);
+      for (std::size_t j = i; j < tick_centroids.size() && b.count < calib_msg_MAX_BATCH_CENTROIDS; ++j) {
+        calib::dds::to_msg(tick_centroids[j], b.centroids[b.count++]);
+      }
+      p.centroids.push_back(b);
+    }
     calib_msg_SimTick t{};
     t.run_id = run_id;
     t.seq = static_cast<std::uint32_t>(k + 1);
     t.t = run.ticks[k];
     t.n_star_tracker = static_cast<std::uint32_t>(p.star_tracker.size());
     t.n_gps = static_cast<std::uint32_t>(p.gps.size());
-    t.n_centroid = static_cast<std::uint32_t>(p.centroids.size());
+    t.n_centroid_batch = static_cast<std::uint32_t>(p.centroids.size());
     t.last = k + 1 == run.ticks.size();
     p.ticks.push_back(t);
   }

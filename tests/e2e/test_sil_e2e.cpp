@@ -732,7 +732,7 @@ std::uint32_t tick_of_estimate(std::size_t n) {
 TEST_P(SilRestart, KilledTaskResumesFromItsCheckpointBitIdentical) {
   const Reference& ref = reference();
   ASSERT_GT(ref.replay.history.size(), 20u);
-  // 0: in the middle of the first image's centroids (the 3rd of the run);
+  // 0: on taking the third image's centroids (the run's 3rd batch), before its tick is stepped;
   // 1: after stepping the tick of the 10th estimate, before its checkpoint;
   // 2: after saving the checkpoint of the 20th estimate's tick, before the
   //    estimate went out (the resumed task republishes it).

@@ -1,7 +1,8 @@
 // Fuzzes the DDS message conversions of calib-task (fsw/dds/convert.hpp) with
 // arbitrary message contents, as a rogue or broken writer could send them: a
 // CalibrationConfig and a MarkerCatalogue go through from_msg into
-// CalibrationTask::init / load_catalogue, then sensor messages into on_input
+// CalibrationTask::init / load_catalogue, then sensor messages (a centroid
+// batch unpacked as calib-task unpacks it) into on_input
 // and a step. No crash, no undefined behaviour, and whatever init accepts is
 // a configuration the task can run.
 #include <cmath>
@@ -9,6 +10,7 @@
 #include <cstdint>
 
 #include "calib/dds/convert.hpp"
+#include "calib/dds/inputs.hpp"
 #include "calib/task/calibration_task.hpp"
 #include "fuzz_input.hpp"
 
@@ -43,10 +45,12 @@ void feed_sensors(calib::CalibrationTask& task, FuzzInput& in) {
         (void)task.on_input(calib::dds::from_msg(m));
         break;
       }
-      case 2: {
-        calib_msg_MarkerCentroid m{};
-        in.fill(&m, sizeof m);
-        (void)task.on_input(calib::dds::from_msg(m));
+      case 2: {  // a batch's centroids, as calib-task unpacks them (none if its count is out of range)
+        static calib_msg_CentroidBatch m;
+        m = calib_msg_CentroidBatch{};
+        const std::size_t entries = in.u8() % (calib_msg_MAX_BATCH_CENTROIDS + 1);
+        in.fill(&m, sizeof m - sizeof m.centroids + entries * sizeof m.centroids[0]);
+        calib::dds::for_each_sample(m, [&](const calib::MarkerCentroid& c) { (void)task.on_input(c); });
         break;
       }
       default: (void)task.step(in.raw_double()); break;

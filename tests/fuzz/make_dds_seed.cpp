@@ -60,12 +60,15 @@ int main(int argc, char** argv) {
     put_u8(1);
     put(g);
   }
-  for (std::size_t i = 0; i < 4; ++i) {
-    calib_msg_MarkerCentroid c{};
-    calib::dds::to_msg(v.centroids[i], 1, static_cast<std::uint32_t>(i + 1), c);
-    put_u8(2);
-    put(c);
-  }
+  // One batch of an image's first four centroids: its header and four entries, as the harness reads it.
+  static calib_msg_CentroidBatch b{};
+  b.run_id = 1;
+  b.seq = 1;
+  for (std::size_t i = 0; i < 4; ++i) calib::dds::to_msg(v.centroids[i], b.centroids[b.count++]);
+  put_u8(2);
+  put_u8(b.count);
+  const auto* bb = reinterpret_cast<const unsigned char*>(&b);
+  g_out.insert(g_out.end(), bb, bb + sizeof b - sizeof b.centroids + b.count * sizeof b.centroids[0]);
   std::FILE* f = std::fopen(argv[1], "wb");
   if (f == nullptr || std::fwrite(g_out.data(), 1, g_out.size(), f) != g_out.size() || std::fclose(f) != 0) {
     std::fprintf(stderr, "make_dds_seed: cannot write %s\n", argv[1]);

@@ -300,7 +300,7 @@ struct RoleChecks {
 
 int check_monitor() {
   RoleChecks c(cdds::SecurityRole::kMonitor);
-  c.expect(c.writer<calib_msg_MarkerCentroid>() != DDS_RETCODE_OK, "a monitor must not write centroids");
+  c.expect(c.writer<calib_msg_CentroidBatch>() != DDS_RETCODE_OK, "a monitor must not write centroids");
   c.expect(c.only_the_writer_refused<calib_msg_CalibrationEstimate>(), "a monitor reads the estimate, never writes it");
   c.expect(c.reader<calib_msg_CalibrationConfig>() != DDS_RETCODE_OK, "a monitor does not read the run set-up");
   c.expect(c.reader<calib_msg_TickAck>() == DDS_RETCODE_OK, "a monitor reads acks (to tell the task's writer apart)");
@@ -313,14 +313,14 @@ int check_sim() {
   c.expect(c.writer<calib_msg_CalibrationConfig>() != DDS_RETCODE_OK, "a sim must not write the config");
   c.expect(c.writer<calib_msg_MarkerCatalogue>() != DDS_RETCODE_OK, "a sim must not write the catalogue");
   c.expect(c.only_the_writer_refused<calib_msg_TaskHealth>(), "a sim reads health, never writes it");
-  c.expect(c.writer<calib_msg_MarkerCentroid>() == DDS_RETCODE_OK, "a sim writes centroids");
+  c.expect(c.writer<calib_msg_CentroidBatch>() == DDS_RETCODE_OK, "a sim writes centroids");
   c.expect(c.writer<calib_msg_SimTick>() == DDS_RETCODE_OK, "a sim writes ticks");
   return c.ok ? 0 : 1;
 }
 int check_task() {
   RoleChecks c(cdds::SecurityRole::kTask);
   c.expect(c.only_the_writer_refused<calib_msg_CalibrationConfig>(), "a task reads the config, never writes it");
-  c.expect(c.only_the_writer_refused<calib_msg_MarkerCentroid>(), "a task reads centroids, never writes them");
+  c.expect(c.only_the_writer_refused<calib_msg_CentroidBatch>(), "a task reads centroids, never writes them");
   c.expect(c.writer<calib_msg_CalibrationEstimate>() == DDS_RETCODE_OK, "a task writes the estimate");
   return c.ok ? 0 : 1;
 }
