@@ -142,6 +142,25 @@ TEST(Convert, BatchWithACountOutOfRangeCarriesNoCentroid) {
   EXPECT_EQ(samples_in(b), calib_msg_MAX_BATCH_CENTROIDS);
 }
 
+// calib-sim refuses a run whose tick would carry more centroids than calib-task
+// stages (8 batches of 32), and takes one at exactly that many.
+TEST(SilRun, CapacityCheckCountsCentroidsAgainstTheStagedBatches) {
+  sil::SilRun run = sil::make_sil_run(sil::SilOptions{});
+  ASSERT_EQ(sil::check_capacities(run), "");
+  constexpr int kCapacity = InputWire<MarkerCentroid>::staging * calib_msg_MAX_BATCH_CENTROIDS;
+  static_assert(kCapacity == 256);
+  const std::size_t load = sil::max_tick_load(run.v, run.ticks)[kInputIndex<MarkerCentroid>];
+  ASSERT_LT(load, static_cast<std::size_t>(kCapacity));
+  // Copies of the first centroid raise the load of its tick to exactly the capacity ...
+  const MarkerCentroid first = run.v.centroids.front();
+  run.v.centroids.insert(run.v.centroids.begin(), kCapacity - load, first);
+  ASSERT_EQ(sil::max_tick_load(run.v, run.ticks)[kInputIndex<MarkerCentroid>], static_cast<std::size_t>(kCapacity));
+  EXPECT_EQ(sil::check_capacities(run), "");
+  // ... and one more is refused, with the numbers.
+  run.v.centroids.insert(run.v.centroids.begin(), first);
+  EXPECT_EQ(sil::check_capacities(run), "centroid: 257 samples at one tick, calib-task stages 256; ");
+}
+
 TEST(Convert, EstimateRoundTripRowMajor) {
   CalibrationEstimate e;
   e.t_s = 3.5;
