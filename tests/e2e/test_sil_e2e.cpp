@@ -844,7 +844,7 @@ TEST_F(SilE2E, EndedRunIsNotConfiguredAgainAfterARestart) {
 
 INSTANTIATE_TEST_SUITE_P(CrashPoints, SilRestart, ::testing::Values(0, 1, 2),
                          [](const ::testing::TestParamInfo<int>& i) {
-                           return std::string(i.param == 0 ? "MidImage" : i.param == 1 ? "SteppedNotSaved"
+                           return std::string(i.param == 0 ? "ImageStaged" : i.param == 1 ? "SteppedNotSaved"
                                                                                        : "SavedNotPublished");
                          });
 
