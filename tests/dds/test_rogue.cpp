@@ -315,41 +315,28 @@ TEST_F(LinkRejections, SensorSampleReasons) {
   sim.centroid(run, 0xFFFFFFFFu);       // sequence_jump, not adopted ...
   sim.centroid(run, 3 + kStaging + 1);  // ... so the next one is taken
   for (std::uint32_t k = 1; k <= kGpsStaging + 1; ++k) sim.gps_fix(run, k);  // staging_overflow
-  EXPECT_TRUE(health.counts_become(counts({{LinkRejectReason::kForeignRun, 1},
-                                           {LinkRejectReason::kStaleSample, 2},
-                                           {LinkRejectReason::kSequenceGap, 2},
-                                           {LinkRejectReason::kSequenceJump, 2},
-                                           {LinkRejectReason::kStagingOverflow, 1}})));
+  Counts want = counts({{LinkRejectReason::kForeignRun, 1},
+                        {LinkRejectReason::kStaleSample, 2},
+                        {LinkRejectReason::kSequenceGap, 2},
+                        {LinkRejectReason::kSequenceJump, 2},
+                        {LinkRejectReason::kStagingOverflow, 1}});
+  EXPECT_TRUE(health.counts_become(want));
   // Another participant's writer of the same topic, with a plausible next seq.
   SimSide rogue(kLinkDomain);
   rogue.centroid(run, 3 + kStaging + 2);
   rogue.gps_fix(run, kGpsStaging + 2);
-  EXPECT_TRUE(health.counts_become(counts({{LinkRejectReason::kForeignRun, 1},
-                                           {LinkRejectReason::kStaleSample, 2},
-                                           {LinkRejectReason::kSequenceGap, 2},
-                                           {LinkRejectReason::kSequenceJump, 2},
-                                           {LinkRejectReason::kStagingOverflow, 1},
-                                           {LinkRejectReason::kForeignWriter, 2}})));
+  want[static_cast<std::size_t>(LinkRejectReason::kForeignWriter)] = 2;
+  EXPECT_TRUE(health.counts_become(want));
   // The pinned writer's next sample is still taken (no new count).
   sim.centroid(run, 3 + kStaging + 2);
-  EXPECT_TRUE(health.counts_become(counts({{LinkRejectReason::kForeignRun, 1},
-                                           {LinkRejectReason::kStaleSample, 2},
-                                           {LinkRejectReason::kSequenceGap, 2},
-                                           {LinkRejectReason::kSequenceJump, 2},
-                                           {LinkRejectReason::kStagingOverflow, 1},
-                                           {LinkRejectReason::kForeignWriter, 2}})));
+  EXPECT_TRUE(health.counts_become(want));
   // Batches that carry no centroid (count 0, count beyond the bound): counted,
   // their seqs taken, so the next batch in sequence is no gap.
   sim.centroid(run, 3 + kStaging + 3, 0);
   sim.centroid(run, 3 + kStaging + 4, calib_msg_MAX_BATCH_CENTROIDS + 1);
   sim.centroid(run, 3 + kStaging + 5);
-  EXPECT_TRUE(health.counts_become(counts({{LinkRejectReason::kForeignRun, 1},
-                                           {LinkRejectReason::kStaleSample, 2},
-                                           {LinkRejectReason::kSequenceGap, 2},
-                                           {LinkRejectReason::kSequenceJump, 2},
-                                           {LinkRejectReason::kStagingOverflow, 1},
-                                           {LinkRejectReason::kForeignWriter, 2},
-                                           {LinkRejectReason::kMalformedBatch, 2}})));
+  want[static_cast<std::size_t>(LinkRejectReason::kMalformedBatch)] = 2;
+  EXPECT_TRUE(health.counts_become(want));
 }
 
 TEST_F(LinkRejections, TickReasons) {
