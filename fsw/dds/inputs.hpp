@@ -26,6 +26,7 @@ struct InputWire;
 template <>
 struct InputWire<StarTrackerSample> {
   using Msg = calib_msg_StarTrackerAttitude;
+  static constexpr int per_message = 1;  // samples a message carries at most
   static constexpr auto announced = &calib_msg_SimTick::n_star_tracker;
   static constexpr auto health = &calib_msg_TaskHealth::star_tracker;
   static constexpr int take_batch = 32;  // samples per dds_take
@@ -35,6 +36,7 @@ struct InputWire<StarTrackerSample> {
 template <>
 struct InputWire<GpsFix> {
   using Msg = calib_msg_GpsFix;
+  static constexpr int per_message = 1;
   static constexpr auto announced = &calib_msg_SimTick::n_gps;
   static constexpr auto health = &calib_msg_TaskHealth::gps;
   static constexpr int take_batch = 32;
@@ -57,15 +59,8 @@ struct InputWire<MarkerCentroid> {
 template <InputSample S>
 using MsgOf = typename InputWire<S>::Msg;
 
-// Samples a message of input S carries at most: 1 unless the input batches.
 template <InputSample S>
-inline constexpr int kPerMessage = [] {
-  if constexpr (requires { InputWire<S>::per_message; }) {
-    return InputWire<S>::per_message;
-  } else {
-    return 1;
-  }
-}();
+inline constexpr int kPerMessage = InputWire<S>::per_message;
 
 // The samples message m carries (0: a malformed batch, which carries none).
 inline int samples_in(const calib_msg_StarTrackerAttitude&) { return 1; }

@@ -108,7 +108,7 @@ std::string sample_bytes(const Msg& m) {
 }
 template <class Msg>
 bool same(const Msg& a, const Msg& b) {
-  return dds::samples_in(a) == dds::samples_in(b) && sample_bytes(a) == sample_bytes(b);
+  return sample_bytes(a) == sample_bytes(b);
 }
 
 // The variant's vector of input S, to fill.
