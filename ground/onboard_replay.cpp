@@ -40,7 +40,7 @@ ReplayResult replay_task(const sim::VariantData& v, const TaskConfig& config, bo
 }
 
 TaskConfig task_config_for(const sim::DataSet& d) {
-  return task_config_for(d.v, make_onboard_config(d.noise, d.v.camera_model, d.v.C_EK_model), d.noise);
+  return make_task_config(d.noise, d.v.camera_model, d.v.C_EK_model, d.v.eop, d.v.n_trackers, d.onboard);
 }
 
 ReplayResult replay_task(const sim::DataSet& d, bool keep_history) {

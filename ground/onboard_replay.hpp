@@ -24,9 +24,9 @@ TaskConfig task_config_for(const sim::VariantData& v, const OnboardConfig& onboa
 
 ReplayResult replay_task(const sim::VariantData& v, const TaskConfig& config, bool keep_history = false);
 
-// A data set (sim/dataset.hpp) through the flight default filter, tuned from
-// the set's sensor specification (make_onboard_config), as calib-task would
-// run it when the set is played over DDS (calib-sim --replay).
+// A data set (sim/dataset.hpp) through the flight filter tuned from the set's
+// sensor specification and its onboard settings (make_task_config), as
+// calib-task runs it when the set is played over DDS (calib-sim --replay).
 TaskConfig task_config_for(const sim::DataSet& d);
 ReplayResult replay_task(const sim::DataSet& d, bool keep_history = false);
 

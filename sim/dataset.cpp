@@ -479,6 +479,58 @@ void read_noise(ManifestReader t, SensorNoise& n) {
   t.finish();
 }
 
+// [onboard] (format version 2): every key optional, the flight default when
+// absent. Checked as the task checks its configuration; what only calib-task's
+// limits on the wire refuse, calib-sim --replay refuses before it plays
+// (sil::check_capacities).
+OnboardSettings read_onboard(ManifestReader t) {
+  OnboardSettings o;
+  const auto non_negative = [&](const char* key, double& out) {
+    if (const auto v = t.optional_number(key)) {
+      if (*v < 0.0) t.fail(key, "expected a value >= 0 (0 = off)", t.find(key));
+      out = *v;
+    }
+  };
+  const auto count = [&](const char* key, int hi, int& out) {
+    if (t.find(key) == nullptr) return;
+    const std::int64_t v = t.integer(key);
+    if (v < 0 || v > hi) t.fail(key, "expected 0.." + std::to_string(hi), t.find(key));
+    out = static_cast<int>(v);
+  };
+  non_negative("gate_nis", o.gate_nis);
+  non_negative("pair_gate", o.pair_gate);
+  if (o.pair_gate > kMaxPairGate) t.fail("pair_gate", "expected 0..1e4", t.find("pair_gate"));
+  count("recovery_gated_markers", kMaxGatedMarkers, o.recovery_gated_markers);
+  if (t.find("theta_random_walk_rad2_per_s") != nullptr) {
+    o.theta_random_walk = t.vec3("theta_random_walk_rad2_per_s");
+    if ((o.theta_random_walk.array() < 0.0).any()) {
+      t.fail("theta_random_walk_rad2_per_s", "expected values >= 0 (0 = constant theta)",
+             t.find("theta_random_walk_rad2_per_s"));
+    }
+  }
+  count("harmonics", kMaxMotionHarmonics, o.harmonics);
+  non_negative("harmonic_period_s", o.harmonic_period_s);
+  non_negative("harmonic_sigma_rad", o.harmonic_sigma_rad);
+  non_negative("theta_rate_sigma_rad_per_s", o.theta_rate_sigma_rad_per_s);
+  const MotionModel m{o.harmonic_period_s, 0.0, o.harmonics, o.harmonic_sigma_rad, o.theta_rate_sigma_rad_per_s};
+  if (m.validate() != Status::kOk) {
+    t.fail("harmonic_period_s", "motion states (harmonics with a sigma, or a rate sigma) need a period > 0",
+           t.find("harmonic_period_s"));
+  }
+  t.finish();
+  return o;
+}
+
+void write_onboard(std::ostream& m, const OnboardSettings& o) {
+  m << "[onboard]  # how the onboard filter and the task's checks ran, beyond [noise] (format version 2)\n"
+    << "gate_nis = " << toml_float(o.gate_nis) << "\npair_gate = " << toml_float(o.pair_gate)
+    << "\nrecovery_gated_markers = " << o.recovery_gated_markers
+    << "\ntheta_random_walk_rad2_per_s = " << toml_vec3(o.theta_random_walk) << "\nharmonics = " << o.harmonics
+    << "\nharmonic_period_s = " << toml_float(o.harmonic_period_s)
+    << "\nharmonic_sigma_rad = " << toml_float(o.harmonic_sigma_rad)
+    << "\ntheta_rate_sigma_rad_per_s = " << toml_float(o.theta_rate_sigma_rad_per_s) << "\n\n";
+}
+
 std::vector<std::uint32_t> id_list(ManifestReader& t, const std::string& key) {
   std::vector<std::uint32_t> out;
   for (const std::int64_t v : t.integer_list(key)) {
@@ -596,8 +648,9 @@ DataSet read_dataset(const std::string& dir_name) {
   if (top.string("format") != kFormatName) {
     top.fail("format", std::string("expected \"") + kFormatName + "\"", top.find("format"));
   }
-  if (top.integer("format_version") != kDataFormatVersion) {
-    top.fail("format_version", "this program reads version " + std::to_string(kDataFormatVersion),
+  const std::int64_t version = top.integer("format_version");
+  if (version < 1 || version > kDataFormatVersion) {
+    top.fail("format_version", "this program reads versions 1 to " + std::to_string(kDataFormatVersion),
              top.find("format_version"));
   }
   DataSet d;
@@ -613,6 +666,10 @@ DataSet read_dataset(const std::string& dir_name) {
     st.finish();
   }
   read_noise(top.table("noise"), d.noise);
+  if (top.find("onboard") != nullptr) {
+    if (version < 2) top.fail("onboard", "an [onboard] table needs format_version 2", top.find("onboard"));
+    d.onboard = read_onboard(top.table("onboard"));
+  }
   read_markers(top.table("markers"), d);
   const Files f = read_files(top.table("files"), dir);
   top.finish();
@@ -629,6 +686,8 @@ DataSet read_dataset(const std::string& dir_name) {
 
 // ---------------------------------------------------------------- writing
 
+int format_version_for(const DataSet& d) { return d.onboard.is_default() ? 1 : 2; }
+
 void write_dataset(const std::string& dir_name, const DataSet& d) {
   const fs::path dir(dir_name);
   std::error_code ec;
@@ -638,8 +697,9 @@ void write_dataset(const std::string& dir_name, const DataSet& d) {
   const std::string epoch = iso_from_jd_utc(v.eop.epoch_jd_utc);
   {
     std::ofstream m = open_out(dir / "manifest.toml");
-    m << "# Calibration data set, " << kDocReference << " (format version " << kDataFormatVersion << ").\n"
-      << "format = \"" << kFormatName << "\"\nformat_version = " << kDataFormatVersion << "\n"
+    const int version = format_version_for(d);
+    m << "# Calibration data set, " << kDocReference << " (format version " << version << ").\n"
+      << "format = \"" << kFormatName << "\"\nformat_version = " << version << "\n"
       << "name = " << toml_string(d.name) << "\ndescription = " << toml_string(d.description) << "\n\n"
       << "[time]  # every t_s column: seconds since epoch_utc on the UTC clock\n"
       << "epoch_utc = \"" << epoch << "\"\ntai_minus_utc_s = " << toml_float(v.eop.tai_minus_utc_s) << "\n"
@@ -654,8 +714,9 @@ void write_dataset(const std::string& dir_name, const DataSet& d) {
       << "[noise]  # the sensor specification, 1 sigma (catalogue: catalogue.csv sigma_m)\n"
       << "star_tracker_sigma_rad = " << toml_vec3(d.noise.star_tracker_sigma_rad) << "\n"
       << "gps_sigma_m = " << toml_float(d.noise.gps_sigma_m) << "\nimage_sigma_m = " << toml_float(d.noise.image_sigma_m)
-      << "\nfocal_rel_sigma = " << toml_float(d.noise.focal_rel_sigma) << "\n\n"
-      << "[markers]\nids = " << toml_ids(d.marker_ids) << "\nfor_calibration = " << toml_ids(v.calibration_marker_ids)
+      << "\nfocal_rel_sigma = " << toml_float(d.noise.focal_rel_sigma) << "\n\n";
+    if (!d.onboard.is_default()) write_onboard(m, d.onboard);
+    m << "[markers]\nids = " << toml_ids(d.marker_ids) << "\nfor_calibration = " << toml_ids(v.calibration_marker_ids)
       << "\n\n[files]\nstar_tracker = \"star_tracker.csv\"\ngps = \"gps.csv\"\ncentroids = \"centroids.csv\"\n";
     if (!v.catalogue.empty()) m << "catalogue = \"catalogue.csv\"\n";
     if (d.has_truth) m << "truth = \"truth.toml\"\n";
@@ -744,7 +805,8 @@ std::string summary(const DataSet& d) {
   std::ostringstream s;
   s << n.star_tracker << " star-tracker rows (" << d.v.n_trackers << " tracker(s)), " << n.gps << " GPS fixes, "
     << n.centroids << " centroids in " << n.images << " images, " << n.catalogue << " catalogue entries, "
-    << n.markers << " marker ids, truth: " << (n.truth ? "yes" : "no");
+    << n.markers << " marker ids, truth: " << (n.truth ? "yes" : "no")
+    << (d.onboard.is_default() ? "" : ", onboard settings: the set's [onboard]");
   return s.str();
 }
 

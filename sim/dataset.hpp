@@ -7,7 +7,7 @@
 //
 // One folder per data set: manifest.toml (format version, epoch, Earth
 // orientation, camera model, C*_EK, trackers, the sensor specification, the
-// marker ids, the files) and one CSV per input: star_tracker.csv, gps.csv,
+// onboard settings unless the flight defaults, the marker ids, the files) and one CSV per input: star_tracker.csv, gps.csv,
 // centroids.csv, optionally catalogue.csv (known markers) and truth.toml
 // (simulated sets). A data set read is a VariantData - what the simulator
 // makes - so every consumer (ground::assemble, ground::replay_task,
@@ -25,11 +25,15 @@
 
 #include "calib/sim/config.hpp"
 #include "calib/sim/variant.hpp"
+#include "calib/task/onboard_settings.hpp"
 #include "calib/task/onboard_tuning.hpp"
 
 namespace calib::sim {
 
-inline constexpr int kDataFormatVersion = 1;
+// The newest version this program reads and writes. Version 2 adds the
+// optional [onboard] table; a set without one is written as version 1, as
+// before, and every version up to this one is read.
+inline constexpr int kDataFormatVersion = 2;
 
 class DataSetError : public std::runtime_error {
  public:
@@ -57,7 +61,14 @@ struct DataSet {
   SensorNoise noise;                      // the sensor specification (1 sigma)
   std::vector<std::uint32_t> marker_ids;  // every marker a centroid may name
   bool has_truth{false};
+  // How the onboard filter and the task's checks ran beyond what `noise`
+  // gives (gates, moving-theta tuning, recovery): the manifest's [onboard]
+  // table, the flight defaults without one. A replay runs them as they are.
+  OnboardSettings onboard{};
 };
+
+// The format version `d` is written in: the lowest that holds it.
+int format_version_for(const DataSet& d);
 
 // Reads the folder `dir`. Throws DataSetError.
 DataSet read_dataset(const std::string& dir);
@@ -82,7 +93,8 @@ DataSet simulate_dataset(ScenarioConfig cfg, std::uint64_t seed, std::uint64_t k
 DataSetCounts counts(const DataSet& d);
 
 // "N star-tracker rows (T trackers), N GPS fixes, N centroids in N images, N
-// catalogue entries, N marker ids, truth: yes/no".
+// catalogue entries, N marker ids, truth: yes/no[, onboard settings: the set's
+// [onboard]]".
 std::string summary(const DataSet& d);
 
 // ISO-8601 UTC ("2026-06-21T12:00:00" with an optional fraction and "Z") <->

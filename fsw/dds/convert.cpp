@@ -105,14 +105,14 @@ void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib
   m.catalogue_sigma = s.noise.catalogue_sigma_m;
   m.image_sigma = s.noise.image_sigma_m;
   m.focal_rel_sigma = s.noise.focal_rel_sigma;
-  m.gate_nis = s.gate_nis;
-  vec3_to(s.theta_random_walk, m.theta_random_walk);
-  m.pair_gate = s.pair_gate;
-  m.harmonics = s.harmonics > 0 ? static_cast<std::uint32_t>(s.harmonics) : 0u;
-  m.harmonic_period = s.harmonic_period_s;
-  m.harmonic_sigma = s.harmonic_sigma_rad;
-  m.theta_rate_sigma = s.theta_rate_sigma_rad_per_s;
-  m.recovery_gated_markers = s.recovery_gated_markers > 0 ? static_cast<std::uint32_t>(s.recovery_gated_markers) : 0u;
+  m.gate_nis = s.onboard.gate_nis;
+  vec3_to(s.onboard.theta_random_walk, m.theta_random_walk);
+  m.pair_gate = s.onboard.pair_gate;
+  m.harmonics = s.onboard.harmonics > 0 ? static_cast<std::uint32_t>(s.onboard.harmonics) : 0u;
+  m.harmonic_period = s.onboard.harmonic_period_s;
+  m.harmonic_sigma = s.onboard.harmonic_sigma_rad;
+  m.theta_rate_sigma = s.onboard.theta_rate_sigma_rad_per_s;
+  m.recovery_gated_markers = s.onboard.recovery_gated_markers > 0 ? static_cast<std::uint32_t>(s.onboard.recovery_gated_markers) : 0u;
   m.catalogue_count = s.catalogue_count;
   std::memset(m.scenario, 0, sizeof m.scenario);
   if (scenario != nullptr) std::strncpy(m.scenario, scenario, sizeof m.scenario - 1);
@@ -210,14 +210,14 @@ Status from_msg(const calib_msg_CalibrationConfig& m, RunSetup& out, const char*
   s.noise.catalogue_sigma_m = m.catalogue_sigma;
   s.noise.image_sigma_m = m.image_sigma;
   s.noise.focal_rel_sigma = m.focal_rel_sigma;
-  s.gate_nis = m.gate_nis;
-  s.theta_random_walk = vec3_from(m.theta_random_walk);
-  s.pair_gate = m.pair_gate;
-  s.harmonics = static_cast<int>(m.harmonics);
-  s.harmonic_period_s = m.harmonic_period;
-  s.harmonic_sigma_rad = m.harmonic_sigma;
-  s.theta_rate_sigma_rad_per_s = m.theta_rate_sigma;
-  s.recovery_gated_markers = static_cast<int>(m.recovery_gated_markers);
+  s.onboard.gate_nis = m.gate_nis;
+  s.onboard.theta_random_walk = vec3_from(m.theta_random_walk);
+  s.onboard.pair_gate = m.pair_gate;
+  s.onboard.harmonics = static_cast<int>(m.harmonics);
+  s.onboard.harmonic_period_s = m.harmonic_period;
+  s.onboard.harmonic_sigma_rad = m.harmonic_sigma;
+  s.onboard.theta_rate_sigma_rad_per_s = m.theta_rate_sigma;
+  s.onboard.recovery_gated_markers = static_cast<int>(m.recovery_gated_markers);
   s.catalogue_count = m.catalogue_count;
   out = s;
   return Status::kOk;
@@ -234,19 +234,7 @@ bool same_content(const calib_msg_CalibrationConfig& a, const calib_msg_Calibrat
 }
 
 TaskConfig task_config(const RunSetup& s) {
-  TaskConfig c;  // flight defaults for everything that does not travel
-  OnboardTuning tuning;
-  tuning.gate_nis = s.gate_nis;
-  c.onboard = make_onboard_config(s.noise, s.camera, s.C_EK_model, tuning);
-  c.onboard.theta_random_walk = s.theta_random_walk;
-  c.onboard.motion = MotionModel{s.harmonic_period_s, 0.0, s.harmonics, s.harmonic_sigma_rad,
-                                 s.theta_rate_sigma_rad_per_s};
-  c.eop = s.eop;
-  c.num_trackers = s.n_trackers;
-  c.pair_check.gate = s.pair_gate;
-  c.recovery.gated_markers = s.recovery_gated_markers;
-  c.pair_check.noise = pair_angle_noise(s.noise);
-  return c;
+  return make_task_config(s.noise, s.camera, s.C_EK_model, s.eop, s.n_trackers, s.onboard);
 }
 
 Status to_msg(const CatalogueEntry* entries, int n, std::uint32_t run_id, calib_msg_MarkerCatalogue& m) {

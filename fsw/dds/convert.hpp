@@ -13,6 +13,7 @@
 #include "calib/core/types.hpp"
 #include "calib/dds/protocol.hpp"
 #include "calib/task/calibration_task.hpp"
+#include "calib/task/onboard_settings.hpp"
 #include "calib/task/onboard_tuning.hpp"
 
 namespace calib::dds {
@@ -44,15 +45,7 @@ struct RunSetup {
   EarthOrientationParams eop{};
   int n_trackers{1};
   SensorNoise noise{};                   // specification the onboard filter is tuned from
-  double gate_nis{OnboardTuning{}.gate_nis};  // the onboard filter's innovation gate (0 = off)
-  Vec3 theta_random_walk{Vec3::Zero()};  // rad^2/s per axis, the time update of a moving theta (0 = constant)
-  double pair_gate{MarkerPairCheck{}.gate};   // the task's marker-pair angle check (0 = off)
-  // Motion states of the onboard filter (docs/tracking.md section 2, MotionModel); all zero = none.
-  int harmonics{0};                      // harmonics carried per axis, 0..kMaxMotionHarmonics
-  double harmonic_period_s{0.0};         // the orbital period
-  double harmonic_sigma_rad{0.0};        // prior sigma of each cosine and sine coefficient
-  double theta_rate_sigma_rad_per_s{0.0};  // prior sigma of a rate state
-  int recovery_gated_markers{RecoveryConfig{}.gated_markers};  // the task's recovery (0 = off), 0..kMaxGatedMarkers
+  OnboardSettings onboard{};             // gates, moving-theta tuning, recovery (flight defaults)
   std::uint32_t catalogue_count{0};      // entries of the run's MarkerCatalogue
 };
 

@@ -3,6 +3,7 @@
 add_library(calib_task STATIC
   interpolation.cpp
   calibration_task.cpp
+  onboard_settings.cpp
 )
 calib_public_headers(calib_task task)
 target_link_libraries(calib_task PUBLIC calib_core)

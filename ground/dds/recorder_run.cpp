@@ -137,6 +137,7 @@ std::string first_difference(const sim::DataSet& a, const sim::DataSet& b) {
       a.v.calibration_marker_ids != b.v.calibration_marker_ids || a.name != b.name || a.description != b.description) {
     diff += "manifest; ";
   }
+  if (!calib::same_bits(a.onboard, b.onboard)) diff += "onboard settings; ";
   if (a.has_truth != b.has_truth ||
       (a.has_truth && (!same_bits(a.v.truth.theta.data(), b.v.truth.theta.data(), 3) ||
                        !same_bits(a.v.truth.C_EK.data(), b.v.truth.C_EK.data(), 9) ||
@@ -309,40 +310,6 @@ void RunRecording::check_setup(std::vector<std::string>& refusals) const {
     refusals.push_back(std::string("calib_config: refused by calib-task's checks (") + (field ? field : "?") +
                        "): calib-task did not run this configuration");
   }
-  // The format carries the sensor specification, not the gate: a replay sends the default.
-  const double replay_gate = dds::RunSetup{}.gate_nis;
-  if (!same_bits(&cfg.gate_nis, &replay_gate, 1)) {
-    refusals.push_back("calib_config: gate_nis = " + number(cfg.gate_nis) +
-                       "; the data-set format has no innovation gate and calib-sim --replay sends the flight default " +
-                       number(replay_gate) + ": a replay would not be this run");
-  }
-  // Nor the random-walk tuning (docs/tracking.md): a replay runs the constant filter.
-  if (cfg.theta_random_walk[0] != 0.0 || cfg.theta_random_walk[1] != 0.0 || cfg.theta_random_walk[2] != 0.0) {
-    refusals.push_back("calib_config: theta_random_walk = (" + number(cfg.theta_random_walk[0]) + ", " +
-                       number(cfg.theta_random_walk[1]) + ", " + number(cfg.theta_random_walk[2]) + ")" +
-                       "; the data-set format has no random-walk tuning and calib-sim --replay sends 0: a replay "
-                       "would not be this run");
-  }
-  // Nor the motion states (docs/tracking.md section 2): a replay sends none.
-  if (cfg.harmonics != 0 || cfg.harmonic_period != 0.0 || cfg.harmonic_sigma != 0.0 || cfg.theta_rate_sigma != 0.0) {
-    refusals.push_back("calib_config: harmonics = " + std::to_string(cfg.harmonics) + ", harmonic_period = " +
-                       number(cfg.harmonic_period) + ", harmonic_sigma = " + number(cfg.harmonic_sigma) +
-                       ", theta_rate_sigma = " + number(cfg.theta_rate_sigma) +
-                       "; the data-set format has no motion states and calib-sim --replay sends none: a replay "
-                       "would not be this run");
-  }
-  const double replay_pair_gate = dds::RunSetup{}.pair_gate;
-  if (!same_bits(&cfg.pair_gate, &replay_pair_gate, 1)) {
-    refusals.push_back("calib_config: pair_gate = " + number(cfg.pair_gate) +
-                       "; the data-set format has no marker-pair gate and calib-sim --replay sends the flight default " +
-                       number(replay_pair_gate) + ": a replay would not be this run");
-  }
-  const auto replay_recovery = static_cast<std::uint32_t>(dds::RunSetup{}.recovery_gated_markers);
-  if (cfg.recovery_gated_markers != replay_recovery) {
-    refusals.push_back("calib_config: recovery_gated_markers = " + std::to_string(cfg.recovery_gated_markers) +
-                       "; the data-set format has no recovery setting and calib-sim --replay sends the flight "
-                       "default " + std::to_string(replay_recovery) + ": a replay would not be this run");
-  }
   const CatalogueMsg& cat = stream<CatalogueMsg>().rows.begin()->second;
   std::vector<CatalogueEntry> entries(kMaxCatalogueEntries);
   const char* why = nullptr;
@@ -401,6 +368,7 @@ sim::DataSet RunRecording::build(const std::string& origin) const {
   v.n_trackers = setup.n_trackers;
   v.truth.focal_length_model_m = setup.camera.focal_length_m;
   d.noise = setup.noise;
+  d.onboard = setup.onboard;  // the manifest's [onboard] table: what the task ran, replayed as it is
   for_each_input([&]<class S>(std::type_identity<S>) {
     for (const auto& [seq, m] : stream<dds::MsgOf<S>>().rows) {
       dds::for_each_sample(m, [&](const S& x) { rows_of<S>(v).push_back(x); });

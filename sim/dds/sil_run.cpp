@@ -38,13 +38,13 @@ SilRun make_sil_run(const SilOptions& opt) {
 
 void apply_onboard_tuning(const SilOptions& opt, const sim::ScenarioConfig& cfg, dds::RunSetup& s) {
   const Vec3 rw_rad = opt.onboard_rw_arcsec_per_sqrt_hour * kRadPerArcsec;
-  s.theta_random_walk = rw_rad.cwiseProduct(rw_rad) / 3600.0;  // rad^2/s
+  s.onboard.theta_random_walk = rw_rad.cwiseProduct(rw_rad) / 3600.0;  // rad^2/s
   if (opt.onboard_harmonic_sigma_arcsec > 0.0 || opt.onboard_rate_sigma_arcsec_per_day > 0.0) {
     // As calib-ground campaign's harmonic-state filters (tracking_campaign.cpp).
-    s.harmonic_period_s = sim::motion_period_s(cfg);
-    s.harmonics = opt.onboard_harmonic_sigma_arcsec > 0.0 ? kMaxMotionHarmonics : 0;
-    s.harmonic_sigma_rad = opt.onboard_harmonic_sigma_arcsec * kRadPerArcsec;
-    s.theta_rate_sigma_rad_per_s = opt.onboard_rate_sigma_arcsec_per_day * kRadPerArcsec / 86400.0;
+    s.onboard.harmonic_period_s = sim::motion_period_s(cfg);
+    s.onboard.harmonics = opt.onboard_harmonic_sigma_arcsec > 0.0 ? kMaxMotionHarmonics : 0;
+    s.onboard.harmonic_sigma_rad = opt.onboard_harmonic_sigma_arcsec * kRadPerArcsec;
+    s.onboard.theta_rate_sigma_rad_per_s = opt.onboard_rate_sigma_arcsec_per_day * kRadPerArcsec / 86400.0;
   }
 }
 
@@ -64,6 +64,7 @@ SilRun make_replay_run(const sim::DataSet& d) {
   r.cfg.name = d.name;
   r.v = d.v;
   r.setup = run_setup(r.v, d.noise);
+  r.setup.onboard = d.onboard;
   r.ticks = sil_tick_times(r.v);
   r.has_truth = d.has_truth;
   return r;
@@ -82,6 +83,16 @@ TickLoad max_tick_load(const sim::VariantData& v, const std::vector<double>& tic
 
 std::string check_capacities(const SilRun& run) {
   std::string err;
+  // The configuration as calib-task will check it (a data set's [onboard]
+  // values can be outside what the task accepts on the wire).
+  calib_msg_CalibrationConfig cfg{};
+  dds::to_msg(run.setup, 0, nullptr, cfg);
+  dds::RunSetup back;
+  const char* field = nullptr;
+  if (dds::from_msg(cfg, back, &field) != Status::kOk) {
+    err += std::string("config: ") + (field != nullptr ? field : "?") +
+           " outside what calib-task accepts (docs/dds.md \"Rogue writers\"); ";
+  }
   const TickLoad load = max_tick_load(run.v, run.ticks);
   for_each_input([&]<class S>(std::type_identity<S>) {
     const std::size_t n = load[kInputIndex<S>];

@@ -192,14 +192,14 @@ RunSetup distinct_setup() {
   s.noise.catalogue_sigma_m = 0.58;
   s.noise.image_sigma_m = 5.2e-6;
   s.noise.focal_rel_sigma = 0.0025;
-  s.gate_nis = 19.5;
-  s.theta_random_walk = Vec3(2.5e-15, 1.25e-15, 7.5e-15);
-  s.pair_gate = 17.25;
-  s.harmonics = 2;
-  s.recovery_gated_markers = 6;
-  s.harmonic_period_s = 5891.5;
-  s.harmonic_sigma_rad = 4.5e-5;
-  s.theta_rate_sigma_rad_per_s = 3.25e-10;
+  s.onboard.gate_nis = 19.5;
+  s.onboard.theta_random_walk = Vec3(2.5e-15, 1.25e-15, 7.5e-15);
+  s.onboard.pair_gate = 17.25;
+  s.onboard.harmonics = 2;
+  s.onboard.recovery_gated_markers = 6;
+  s.onboard.harmonic_period_s = 5891.5;
+  s.onboard.harmonic_sigma_rad = 4.5e-5;
+  s.onboard.theta_rate_sigma_rad_per_s = 3.25e-10;
   s.catalogue_count = 77;
   return s;
 }
@@ -222,14 +222,14 @@ void expect_same_setup(const RunSetup& a, const RunSetup& b) {
   EXPECT_EQ(bits(a.noise.catalogue_sigma_m), bits(b.noise.catalogue_sigma_m));
   EXPECT_EQ(bits(a.noise.image_sigma_m), bits(b.noise.image_sigma_m));
   EXPECT_EQ(bits(a.noise.focal_rel_sigma), bits(b.noise.focal_rel_sigma));
-  EXPECT_EQ(bits(a.gate_nis), bits(b.gate_nis));
-  for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(a.theta_random_walk(i)), bits(b.theta_random_walk(i))) << i;
-  EXPECT_EQ(bits(a.pair_gate), bits(b.pair_gate));
-  EXPECT_EQ(a.harmonics, b.harmonics);
-  EXPECT_EQ(a.recovery_gated_markers, b.recovery_gated_markers);
-  EXPECT_EQ(bits(a.harmonic_period_s), bits(b.harmonic_period_s));
-  EXPECT_EQ(bits(a.harmonic_sigma_rad), bits(b.harmonic_sigma_rad));
-  EXPECT_EQ(bits(a.theta_rate_sigma_rad_per_s), bits(b.theta_rate_sigma_rad_per_s));
+  EXPECT_EQ(bits(a.onboard.gate_nis), bits(b.onboard.gate_nis));
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(a.onboard.theta_random_walk(i)), bits(b.onboard.theta_random_walk(i))) << i;
+  EXPECT_EQ(bits(a.onboard.pair_gate), bits(b.onboard.pair_gate));
+  EXPECT_EQ(a.onboard.harmonics, b.onboard.harmonics);
+  EXPECT_EQ(a.onboard.recovery_gated_markers, b.onboard.recovery_gated_markers);
+  EXPECT_EQ(bits(a.onboard.harmonic_period_s), bits(b.onboard.harmonic_period_s));
+  EXPECT_EQ(bits(a.onboard.harmonic_sigma_rad), bits(b.onboard.harmonic_sigma_rad));
+  EXPECT_EQ(bits(a.onboard.theta_rate_sigma_rad_per_s), bits(b.onboard.theta_rate_sigma_rad_per_s));
   EXPECT_EQ(a.catalogue_count, b.catalogue_count);
 }
 
@@ -254,14 +254,14 @@ TEST(ConfigTable, EveryFieldCrossesTheWireToItsOwnField) {
   EXPECT_EQ(bits(m.catalogue_sigma), bits(s.noise.catalogue_sigma_m));
   EXPECT_EQ(bits(m.image_sigma), bits(s.noise.image_sigma_m));
   EXPECT_EQ(bits(m.focal_rel_sigma), bits(s.noise.focal_rel_sigma));
-  EXPECT_EQ(bits(m.gate_nis), bits(s.gate_nis));
-  for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(m.theta_random_walk[i]), bits(s.theta_random_walk(i))) << i;
-  EXPECT_EQ(bits(m.pair_gate), bits(s.pair_gate));
+  EXPECT_EQ(bits(m.gate_nis), bits(s.onboard.gate_nis));
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(m.theta_random_walk[i]), bits(s.onboard.theta_random_walk(i))) << i;
+  EXPECT_EQ(bits(m.pair_gate), bits(s.onboard.pair_gate));
   EXPECT_EQ(m.harmonics, 2u);
   EXPECT_EQ(m.recovery_gated_markers, 6u);
-  EXPECT_EQ(bits(m.harmonic_period), bits(s.harmonic_period_s));
-  EXPECT_EQ(bits(m.harmonic_sigma), bits(s.harmonic_sigma_rad));
-  EXPECT_EQ(bits(m.theta_rate_sigma), bits(s.theta_rate_sigma_rad_per_s));
+  EXPECT_EQ(bits(m.harmonic_period), bits(s.onboard.harmonic_period_s));
+  EXPECT_EQ(bits(m.harmonic_sigma), bits(s.onboard.harmonic_sigma_rad));
+  EXPECT_EQ(bits(m.theta_rate_sigma), bits(s.onboard.theta_rate_sigma_rad_per_s));
   EXPECT_EQ(m.catalogue_count, 77u);
   EXPECT_STREQ(m.scenario, "distinct");
 
@@ -504,31 +504,31 @@ TEST(ConfigTable, TaskConfigTakesEveryTravellingField) {
   // The reading error is alpha: (h/sqrt 3 / f*)^2 (onboard_tuning.hpp reading_variance).
   const double a = s.noise.image_sigma_m / s.camera.focal_length_m;
   EXPECT_NEAR(c.onboard.observer.alpha, a * a, 1e-15 * a * a);
-  EXPECT_EQ(bits(c.onboard.gate_nis), bits(s.gate_nis));
-  EXPECT_TRUE(c.onboard.theta_random_walk == s.theta_random_walk);  // each axis its own
-  EXPECT_TRUE(RunSetup{}.theta_random_walk.isZero());                 // the constant filter unless tuned
+  EXPECT_EQ(bits(c.onboard.gate_nis), bits(s.onboard.gate_nis));
+  EXPECT_TRUE(c.onboard.theta_random_walk == s.onboard.theta_random_walk);  // each axis its own
+  EXPECT_TRUE(RunSetup{}.onboard.theta_random_walk.isZero());                 // the constant filter unless tuned
   const MotionModel& mm = c.onboard.motion;
   EXPECT_EQ(mm.harmonics, 2);
-  EXPECT_EQ(bits(mm.period_s), bits(s.harmonic_period_s));
-  EXPECT_EQ(bits(mm.harmonic_sigma_rad), bits(s.harmonic_sigma_rad));
-  EXPECT_EQ(bits(mm.rate_sigma_rad_per_s), bits(s.theta_rate_sigma_rad_per_s));
+  EXPECT_EQ(bits(mm.period_s), bits(s.onboard.harmonic_period_s));
+  EXPECT_EQ(bits(mm.harmonic_sigma_rad), bits(s.onboard.harmonic_sigma_rad));
+  EXPECT_EQ(bits(mm.rate_sigma_rad_per_s), bits(s.onboard.theta_rate_sigma_rad_per_s));
   EXPECT_EQ(mm.t_ref_s, 0.0);  // the task's clock origin
   EXPECT_FALSE(task_config(RunSetup{}).onboard.motion.on());  // no motion states unless tuned
   // The flight default gate, when the sim sends it: a false alarm in 10^6 per marker.
-  EXPECT_NEAR(RunSetup{}.gate_nis, 27.631021115928547, 1e-12);
-  EXPECT_NEAR(std::exp(-RunSetup{}.gate_nis / 2.0), kFlightGateFalseAlarm, 1e-18);
+  EXPECT_NEAR(RunSetup{}.onboard.gate_nis, 27.631021115928547, 1e-12);
+  EXPECT_NEAR(std::exp(-RunSetup{}.onboard.gate_nis / 2.0), kFlightGateFalseAlarm, 1e-18);
   // The marker-pair check: its gate travels, its noise is the specification's.
-  EXPECT_EQ(bits(c.pair_check.gate), bits(s.pair_gate));
+  EXPECT_EQ(bits(c.pair_check.gate), bits(s.onboard.pair_gate));
   EXPECT_EQ(bits(c.pair_check.noise.image_sigma_m), bits(s.noise.image_sigma_m));
   EXPECT_EQ(bits(c.pair_check.noise.focal_rel_sigma), bits(s.noise.focal_rel_sigma));
   EXPECT_EQ(bits(c.pair_check.noise.gps_sigma_m), bits(s.noise.gps_sigma_m));
   EXPECT_EQ(bits(c.pair_check.noise.catalogue_sigma_m), bits(s.noise.catalogue_sigma_m));
   // Its flight default: chi-square 1 dof, a false alarm in 10^6 pairs (4.89 sigma).
-  EXPECT_NEAR(RunSetup{}.pair_gate, 23.928, 1e-3);
-  EXPECT_NEAR(std::erfc(std::sqrt(RunSetup{}.pair_gate / 2.0)), kFlightGateFalseAlarm, 1e-15);
+  EXPECT_NEAR(RunSetup{}.onboard.pair_gate, 23.928, 1e-3);
+  EXPECT_NEAR(std::erfc(std::sqrt(RunSetup{}.onboard.pair_gate / 2.0)), kFlightGateFalseAlarm, 1e-15);
   // The recovery's setting travels; its flight default is the task's.
-  EXPECT_EQ(c.recovery.gated_markers, s.recovery_gated_markers);
-  EXPECT_EQ(RunSetup{}.recovery_gated_markers, RecoveryConfig{}.gated_markers);
+  EXPECT_EQ(c.recovery.gated_markers, s.onboard.recovery_gated_markers);
+  EXPECT_EQ(RunSetup{}.onboard.recovery_gated_markers, RecoveryConfig{}.gated_markers);
   // The flight defaults that do not travel.
   const TaskConfig d{};
   EXPECT_EQ(bits(c.max_wait_s), bits(d.max_wait_s));

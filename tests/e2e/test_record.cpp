@@ -313,33 +313,40 @@ TEST_F(Recording, TicksAReplayWouldNotPlayAreRefused) {
   EXPECT_TRUE(mentions(refusals(late), "calib_sim_tick seq 6:"));
 }
 
-TEST_F(Recording, AConfigTheFormatOrTheTaskCannotTakeIsRefused) {
-  Published gate = publish(table3(), kRun);
-  gate.config.gate_nis = 0.0;
-  EXPECT_TRUE(mentions(refusals(gate), "gate_nis = 0;")) << joined(refusals(gate));
+// The run's onboard settings (docs/data-format.md "[onboard]") are recorded
+// as they came in the config, and the task on the recording runs them: the
+// live run's estimates with them, not the flight defaults'.
+TEST_F(Recording, TheRunsOnboardSettingsAreRecordedAndReplayed) {
+  calib::sil::SilRun run = table3();
+  calib::OnboardSettings& o = run.setup.onboard;
+  o.gate_nis = 19.0 / 3.0;
+  o.pair_gate = 0.0;
+  o.recovery_gated_markers = 6;
+  o.theta_random_walk = calib::Vec3(0.5, 0.25, 2.0) * calib::kRadPerArcsec * calib::kRadPerArcsec / 3600.0;
+  o.harmonics = calib::kMaxMotionHarmonics;
+  o.harmonic_period_s = 5891.5;
+  o.harmonic_sigma_rad = 5.0 * calib::kRadPerArcsec;
+  o.theta_rate_sigma_rad_per_s = 10.0 * calib::kRadPerArcsec / 86400.0;
+  RunRecording r;
+  feed(r, publish(run, kRun));
+  ASSERT_TRUE(r.ended()) << r.missing();
+  const RunRecording::Result res = r.finish("test");
+  ASSERT_TRUE(res.refusals.empty()) << joined(res.refusals);
+  EXPECT_TRUE(calib::same_bits(res.set.onboard, o));
+  ASSERT_EQ(calib::ground::write_and_verify(res.set, dir_.string()), "");
+  const calib::sim::DataSet d = calib::sim::read_dataset(dir_.string());
+  EXPECT_TRUE(calib::same_bits(d.onboard, o));
+  EXPECT_EQ(calib::sim::format_version_for(d), 2);
 
-  Published pair = publish(table3(), kRun);
-  pair.config.pair_gate = 0.0;
-  EXPECT_TRUE(mentions(refusals(pair), "pair_gate = 0;")) << joined(refusals(pair));
+  const auto live = calib::ground::replay_task(run.v, calib::dds::task_config(run.setup), true);
+  const auto replayed = calib::ground::replay_task(d, true);
+  ASSERT_GT(live.history.size(), 20u);
+  expect_same_rows(replayed.history, live.history, "estimates");
+  const auto flight_default = calib::ground::replay_task(table3().v, calib::dds::task_config(table3().setup), true);
+  EXPECT_NE(bytes(live.estimate), bytes(flight_default.estimate));  // the settings acted
+}
 
-  Published recovery = publish(table3(), kRun);
-  recovery.config.recovery_gated_markers = 0;
-  EXPECT_TRUE(mentions(refusals(recovery), "calib_config: recovery_gated_markers = 0; the data-set format has no "
-                                           "recovery setting"))
-      << joined(refusals(recovery));
-
-  Published motion = publish(table3(), kRun);
-  motion.config.harmonics = 2;
-  motion.config.harmonic_period = 5880.0;
-  motion.config.harmonic_sigma = 0x1p-14;  // printed exactly by %.17g
-  EXPECT_TRUE(mentions(refusals(motion), "calib_config: harmonics = 2, harmonic_period = 5880, harmonic_sigma = "
-                                         "6.103515625e-05, "
-                                         "theta_rate_sigma = 0; the data-set format has no motion states"))
-      << joined(refusals(motion));
-  Published rate = publish(table3(), kRun);
-  rate.config.theta_rate_sigma = 0x1p-34;
-  EXPECT_TRUE(mentions(refusals(rate), "theta_rate_sigma = 5.8207660913467407e-11;")) << joined(refusals(rate));
-
+TEST_F(Recording, AConfigTheTaskCannotTakeIsRefused) {
   Published count = publish(table3(), kRun);
   ++count.config.catalogue_count;
   EXPECT_TRUE(mentions(refusals(count), "calib_catalogue: " + std::to_string(table3().v.catalogue.size()) +

@@ -382,14 +382,14 @@ TEST_F(SilE2E, OnboardMotionTuningFromTheSimIsBitIdenticalToInProcessReplay) {
   opt.onboard_harmonic_sigma_arcsec = 5.0;
   opt.onboard_rate_sigma_arcsec_per_day = 10.0;
   const calib::sil::SilRun run = calib::sil::make_sil_run(opt);
-  ASSERT_EQ(run.setup.harmonics, calib::kMaxMotionHarmonics);
-  ASSERT_GT(run.setup.harmonic_period_s, 5000.0);  // the Kepler period of Table 3's orbit
+  ASSERT_EQ(run.setup.onboard.harmonics, calib::kMaxMotionHarmonics);
+  ASSERT_GT(run.setup.onboard.harmonic_period_s, 5000.0);  // the Kepler period of Table 3's orbit
   // The units of calib-ground campaign's --rw, --harmonic, --harmonic-rate.
-  EXPECT_DOUBLE_EQ(run.setup.theta_random_walk(0), std::pow(0.5 * calib::kRadPerArcsec, 2) / 3600.0);
-  EXPECT_DOUBLE_EQ(run.setup.theta_random_walk(1), std::pow(0.25 * calib::kRadPerArcsec, 2) / 3600.0);
-  EXPECT_DOUBLE_EQ(run.setup.theta_random_walk(2), std::pow(2.0 * calib::kRadPerArcsec, 2) / 3600.0);
-  EXPECT_DOUBLE_EQ(run.setup.harmonic_sigma_rad, 5.0 * calib::kRadPerArcsec);
-  EXPECT_DOUBLE_EQ(run.setup.theta_rate_sigma_rad_per_s, 10.0 * calib::kRadPerArcsec / 86400.0);
+  EXPECT_DOUBLE_EQ(run.setup.onboard.theta_random_walk(0), std::pow(0.5 * calib::kRadPerArcsec, 2) / 3600.0);
+  EXPECT_DOUBLE_EQ(run.setup.onboard.theta_random_walk(1), std::pow(0.25 * calib::kRadPerArcsec, 2) / 3600.0);
+  EXPECT_DOUBLE_EQ(run.setup.onboard.theta_random_walk(2), std::pow(2.0 * calib::kRadPerArcsec, 2) / 3600.0);
+  EXPECT_DOUBLE_EQ(run.setup.onboard.harmonic_sigma_rad, 5.0 * calib::kRadPerArcsec);
+  EXPECT_DOUBLE_EQ(run.setup.onboard.theta_rate_sigma_rad_per_s, 10.0 * calib::kRadPerArcsec / 86400.0);
   const calib::ground::ReplayResult ref = calib::ground::replay_task(run.v, calib::dds::task_config(run.setup));
   ASSERT_GT(ref.estimate.accepted, 0u);
   nlohmann::json summary;

@@ -9,8 +9,10 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "calib/sim/dataset.hpp"
@@ -77,6 +79,7 @@ void expect_same(const DataSet& a, const DataSet& b) {
   EXPECT_TRUE(same_bits(a.noise.catalogue_sigma_m, b.noise.catalogue_sigma_m));
   EXPECT_TRUE(same_bits(a.noise.image_sigma_m, b.noise.image_sigma_m));
   EXPECT_TRUE(same_bits(a.noise.focal_rel_sigma, b.noise.focal_rel_sigma));
+  EXPECT_TRUE(calib::same_bits(a.onboard, b.onboard));
   ASSERT_EQ(a.has_truth, b.has_truth);
   if (a.has_truth) {
     EXPECT_TRUE(same_bits(a.v.truth.theta, b.v.truth.theta));
@@ -167,6 +170,58 @@ TEST(DataSet, WriteThenReadIsTheIdentity) {
   const DataSet back = read_dataset(dir);
   expect_same(d, back);
   EXPECT_EQ(back.name, d.name);
+  fs::remove_all(dir);
+}
+
+// A run's onboard settings (gates, moving-theta tuning, recovery) travel in the
+// [onboard] table of format version 2, bit for bit; a set with the flight
+// defaults is written as version 1 without it, as before the table existed.
+TEST(DataSet, OnboardSettingsTravelInAVersion2Table) {
+  DataSet d = simulate_dataset(load_scenario(kScenarios + "/table3.toml"), 1, 0);
+  const std::string dir = (fs::path(::testing::TempDir()) / ("calib_dataset_onb_" + std::to_string(getpid()))).string();
+  const auto manifest = [&] {
+    std::ifstream in(dir + "/manifest.toml");
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  ASSERT_TRUE(d.onboard.is_default());
+  EXPECT_EQ(format_version_for(d), 1);
+  write_dataset(dir, d);
+  EXPECT_NE(manifest().find("format_version = 1\n"), std::string::npos);
+  EXPECT_EQ(manifest().find("[onboard]"), std::string::npos);
+  EXPECT_TRUE(read_dataset(dir).onboard.is_default());
+
+  // Every field off its default, none of them a short decimal.
+  OnboardSettings& o = d.onboard;
+  o.gate_nis = 19.0 / 3.0;
+  o.pair_gate = 0.0;
+  o.recovery_gated_markers = 7;
+  o.theta_random_walk = Vec3(1.0 / 3.0, 0.0, 2.0 / 7.0) * 1e-14;
+  o.harmonics = 1;
+  o.harmonic_period_s = 5880.0 + 1.0 / 3.0;
+  o.harmonic_sigma_rad = 2.0 / 3.0 * 1e-5;
+  o.theta_rate_sigma_rad_per_s = 1.0 / 7.0 * 1e-9;
+  EXPECT_EQ(format_version_for(d), 2);
+  write_dataset(dir, d);
+  EXPECT_NE(manifest().find("format_version = 2\n"), std::string::npos);
+  EXPECT_NE(manifest().find("[onboard]"), std::string::npos);
+  const DataSet back = read_dataset(dir);
+  expect_same(d, back);
+  EXPECT_FALSE(back.onboard.is_default());
+  // Each field alone is enough to need the table.
+  for (int k = 0; k < 8; ++k) {
+    OnboardSettings one{};
+    switch (k) {
+      case 0: one.gate_nis = 0.0; break;
+      case 1: one.theta_random_walk.z() = 1e-16; break;
+      case 2: one.harmonics = 2; break;
+      case 3: one.harmonic_period_s = 6000.0; break;
+      case 4: one.harmonic_sigma_rad = 1e-6; break;
+      case 5: one.theta_rate_sigma_rad_per_s = 1e-10; break;
+      case 6: one.pair_gate = 30.0; break;
+      default: one.recovery_gated_markers = 0; break;
+    }
+    EXPECT_FALSE(one.is_default()) << k;
+  }
   fs::remove_all(dir);
 }
 
@@ -331,9 +386,12 @@ TEST(DataSetRefuses, AnUnknownMarker) {
 
 TEST(DataSetRefuses, ABadManifest) {
   Scratch s("manifest");
-  s.set_line("manifest.toml", 3, "format_version = 2");
-  EXPECT_NE(error_of(s.dir()).find(s.file("manifest.toml") + ":3:18: format_version: this program reads version 1"),
+  s.set_line("manifest.toml", 3, "format_version = 3");
+  EXPECT_NE(error_of(s.dir()).find(s.file("manifest.toml") + ":3:18: format_version: this program reads versions 1 to 2"),
             std::string::npos)
+      << error_of(s.dir());
+  s.set_line("manifest.toml", 3, "format_version = 0");
+  EXPECT_NE(error_of(s.dir()).find(":3:18: format_version: this program reads versions 1 to 2"), std::string::npos)
       << error_of(s.dir());
   Scratch m("manifest_key");
   m.set_line("manifest.toml", 10, "ut1_minus_utc_s = 0.0\nut1_utc_s = 0.1");
@@ -342,4 +400,44 @@ TEST(DataSetRefuses, ABadManifest) {
   Scratch c("stray");
   std::ofstream(c.file("extra.csv")) << "a\n";
   EXPECT_NE(error_of(c.dir()).find("extra.csv: a CSV file the manifest does not name"), std::string::npos);
+}
+
+TEST(DataSetRefuses, ABadOnboardTable) {
+  // The example's manifest ends with [files]; an [onboard] table appended after it.
+  const auto error_with = [](const std::string& tag, int version, const std::string& table) {
+    Scratch s(tag);
+    s.set_line("manifest.toml", 3, "format_version = " + std::to_string(version));
+    s.append("manifest.toml", "[onboard]\n" + table);
+    return std::make_pair(error_of(s.dir()), s.file("manifest.toml"));
+  };
+  const auto [v1, v1_file] = error_with("onb_v1", 1, "gate_nis = 10.0");
+  EXPECT_NE(v1.find(v1_file + ":"), std::string::npos) << v1;
+  EXPECT_NE(v1.find(": onboard: an [onboard] table needs format_version 2"), std::string::npos) << v1;
+  EXPECT_NE(error_with("onb_harm", 2, "harmonics = 3").first.find("onboard.harmonics: expected 0..2"), std::string::npos);
+  EXPECT_NE(error_with("onb_neg", 2, "gate_nis = -1.0").first.find("onboard.gate_nis: expected a value >= 0"),
+            std::string::npos);
+  EXPECT_NE(error_with("onb_pair", 2, "pair_gate = 2e4").first.find("onboard.pair_gate: expected 0..1e4"),
+            std::string::npos);
+  EXPECT_NE(error_with("onb_rec", 2, "recovery_gated_markers = 9").first.find("onboard.recovery_gated_markers: "
+                                                                             "expected 0..8"),
+            std::string::npos);
+  EXPECT_NE(error_with("onb_rw", 2, "theta_random_walk_rad2_per_s = [0.0, -1e-15, 0.0]")
+                .first.find("onboard.theta_random_walk_rad2_per_s: expected values >= 0"),
+            std::string::npos);
+  const std::string period = error_with("onb_per", 2, "harmonics = 2\nharmonic_sigma_rad = 1e-5").first;
+  EXPECT_NE(period.find("onboard.harmonic_period_s: motion states (harmonics with a sigma, or a rate sigma) need a "
+                        "period > 0"),
+            std::string::npos)
+      << period;
+  EXPECT_NE(error_with("onb_key", 2, "gate = 10.0").first.find("onboard.gate: unknown key"), std::string::npos);
+
+  // The keys are optional: the ones given, the flight defaults for the rest.
+  Scratch ok("onb_ok");
+  ok.set_line("manifest.toml", 3, "format_version = 2");
+  ok.append("manifest.toml", "[onboard]\ntheta_rate_sigma_rad_per_s = 1e-10\nharmonic_period_s = 5900.0");
+  const DataSet d = read_dataset(ok.dir());
+  OnboardSettings want{};
+  want.theta_rate_sigma_rad_per_s = 1e-10;
+  want.harmonic_period_s = 5900.0;
+  EXPECT_TRUE(calib::same_bits(d.onboard, want));
 }
