@@ -161,6 +161,19 @@ TEST(SilRun, CapacityCheckCountsCentroidsAgainstTheStagedBatches) {
   EXPECT_EQ(sil::check_capacities(run), "centroid: 257 samples at one tick, calib-task stages 256; ");
 }
 
+// A data set's [onboard] values pass the reader's checks but may be outside
+// what calib-task accepts on the wire: calib-sim names the field before it plays.
+TEST(SilRun, ConfigurationTheTaskWouldRefuseIsNamed) {
+  sil::SilRun run = sil::make_sil_run(sil::SilOptions{});
+  run.setup.onboard.harmonics = 2;
+  run.setup.onboard.harmonic_sigma_rad = 1e-5;
+  run.setup.onboard.harmonic_period_s = kMinHarmonicPeriodS;
+  EXPECT_EQ(sil::check_capacities(run), "");
+  run.setup.onboard.harmonic_period_s = std::nextafter(kMinHarmonicPeriodS, 0.0);
+  EXPECT_EQ(sil::check_capacities(run),
+            "config: harmonic_period outside what calib-task accepts (docs/dds.md \"Rogue writers\"); ");
+}
+
 TEST(Convert, EstimateRoundTripRowMajor) {
   CalibrationEstimate e;
   e.t_s = 3.5;

@@ -410,13 +410,15 @@ class RecordE2E : public ::testing::Test {
     return Process(a, log(name));
   }
 
-  // A live run of Table 3, variant 0 (task, monitor `sub`, recorder, sim),
-  // every process ending by itself with exit 0.
-  void record_live_run(int domain) const {
+  // A live run of Table 3, variant 0 (task, monitor `sub`, recorder, sim with
+  // `sim_extra`), every process ending by itself with exit 0.
+  void record_live_run(int domain, const std::vector<std::string>& sim_extra = {}) const {
     Process t = task(domain, "task");
     Process m = monitor(domain, "live");
     Process r = recorder(domain);
-    Process s = sim(domain, "sim", {"--wait-monitors", "1", "--wait-recorders", "1"});
+    std::vector<std::string> args{"--wait-monitors", "1", "--wait-recorders", "1"};
+    args.insert(args.end(), sim_extra.begin(), sim_extra.end());
+    Process s = sim(domain, "sim", args);
     ASSERT_TRUE(t.started() && m.started() && r.started() && s.started());
     const auto rs = s.wait_for(90.0);
     ASSERT_TRUE(rs.has_value()) << "calib-sim did not finish\n" << s.log();
@@ -452,13 +454,18 @@ std::vector<std::string> estimate_rows(const fs::path& p) {
   return rows;
 }
 
-// Issue 10, item 6: record -> replay over DDS is the live run, every estimate, every field.
+// Issue 10, item 6: record -> replay over DDS is the live run, every estimate,
+// every field. The live run tracks a moving theta (random walk, harmonic and
+// rate states): the replay, given no option, runs them from the set's [onboard].
 TEST_F(RecordE2E, RecordedRunReplayedOverDdsGivesTheLiveEstimatesBitForBit) {
   const int domain = 198;
-  record_live_run(domain);
+  record_live_run(domain, {"--onboard-rw", "0.5", "0.25", "2", "--onboard-harmonic", "5", "--onboard-harmonic-rate", "10"});
   if (HasFatalFailure()) return;
   const fs::path recorded = out_ / "recorded";
   ASSERT_TRUE(fs::exists(recorded / "manifest.toml"));
+  const calib::sim::DataSet set = calib::sim::read_dataset(recorded.string());
+  EXPECT_EQ(set.onboard.harmonics, calib::kMaxMotionHarmonics);
+  EXPECT_GT(set.onboard.theta_random_walk(2), set.onboard.theta_random_walk(0));
 
   tag("replay");
   Process t = task(domain, "task_replay");
