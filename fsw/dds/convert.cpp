@@ -112,7 +112,8 @@ void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib
   m.harmonic_period = s.onboard.harmonic_period_s;
   m.harmonic_sigma = s.onboard.harmonic_sigma_rad;
   m.theta_rate_sigma = s.onboard.theta_rate_sigma_rad_per_s;
-  m.recovery_gated_markers = s.onboard.recovery_gated_markers > 0 ? static_cast<std::uint32_t>(s.onboard.recovery_gated_markers) : 0u;
+  m.recovery_gated_markers =
+      s.onboard.recovery_gated_markers > 0 ? static_cast<std::uint32_t>(s.onboard.recovery_gated_markers) : 0u;
   m.catalogue_count = s.catalogue_count;
   std::memset(m.scenario, 0, sizeof m.scenario);
   if (scenario != nullptr) std::strncpy(m.scenario, scenario, sizeof m.scenario - 1);

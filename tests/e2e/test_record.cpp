@@ -459,7 +459,8 @@ std::vector<std::string> estimate_rows(const fs::path& p) {
 // rate states): the replay, given no option, runs them from the set's [onboard].
 TEST_F(RecordE2E, RecordedRunReplayedOverDdsGivesTheLiveEstimatesBitForBit) {
   const int domain = 198;
-  record_live_run(domain, {"--onboard-rw", "0.5", "0.25", "2", "--onboard-harmonic", "5", "--onboard-harmonic-rate", "10"});
+  record_live_run(domain,
+                  {"--onboard-rw", "0.5", "0.25", "2", "--onboard-harmonic", "5", "--onboard-harmonic-rate", "10"});
   if (HasFatalFailure()) return;
   const fs::path recorded = out_ / "recorded";
   ASSERT_TRUE(fs::exists(recorded / "manifest.toml"));
