@@ -22,6 +22,7 @@ add_library(calib_ground STATIC
   provenance.cpp
   fault_campaign.cpp
   tracking_smoother.cpp
+  tracking_score.cpp
   tracking_campaign.cpp
 )
 calib_public_headers(calib_ground ground)

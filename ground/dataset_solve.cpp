@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <set>
@@ -55,12 +56,31 @@ std::pair<double, int> known_marker_chi_square(const CalibrationData& d, const M
   return {w.chi_square, w.rows - 3};
 }
 
+// The error of a method's track at each image of a moving truth: the onboard
+// estimate after the image, a batch's one estimate at every image.
+TrackingStats tracking_error(const MethodSolution& m, const sim::DataSet& set) {
+  std::map<double, Vec3> truth_at;  // by exposure time: an estimate's t_s is its last marker's exposure
+  for (const sim::ExposureTheta& e : set.truth_theta) truth_at.emplace(e.t_s, e.theta);
+  std::vector<TrackedTheta> track = m.track;
+  if (track.empty()) {
+    for (const sim::ExposureTheta& e : set.truth_theta) track.push_back(TrackedTheta{e.t_s, e.image_id, m.theta_rad, m.covariance_rad2});
+  }
+  TrackingStats s;
+  add_tracking_errors(track, set.v.C_EK_model, [&](const TrackedTheta& e) -> std::optional<Vec3> {
+    const auto it = truth_at.find(e.t_s);
+    if (it == truth_at.end()) return std::nullopt;
+    return it->second;
+  }, s);
+  return s;
+}
+
 void finish(MethodSolution& m, const sim::DataSet& set) {
   m.theta_rad = rot_log(m.C_EK * set.v.C_EK_model.transpose());
   m.sigma_arcsec = sigma_arcsec(m.covariance_rad2);
   if (!set.has_truth) return;
   m.error_arcsec = calibration_residual_arcsec(set.v.truth.C_EK, m.C_EK);
   m.error_over_sigma = m.error_arcsec->cwiseQuotient(m.sigma_arcsec);
+  if (!set.truth_theta.empty()) m.tracking = tracking_error(m, set);
 }
 
 std::vector<MethodSolution> solve_known(const sim::DataSet& set, const CalibrationData& d) {
@@ -76,13 +96,16 @@ std::vector<MethodSolution> solve_known(const sim::DataSet& set, const Calibrati
     out.push_back(m);
   }
   {
-    const ReplayResult r = replay_task(set);
+    const ReplayResult r = replay_task(set, !set.truth_theta.empty());
     MethodSolution m;
     m.method = "onboard";
     m.C_EK = r.estimate.C_EK;
     m.covariance_rad2 = r.estimate.P;
     m.converged = r.estimate.accepted > 0;
     m.iterations = static_cast<int>(r.estimate.accepted);
+    for (const CalibrationEstimate& e : r.history) {
+      if (e.accepted > 0) m.track.push_back(TrackedTheta{e.t_s, 0, e.theta_hat, e.P});  // not the prior
+    }
     out.push_back(m);
   }
   for (MethodSolution& m : out) {
@@ -171,6 +194,11 @@ nlohmann::json method_json(const MethodSolution& m) {
                    {"iterations", m.iterations}};
   if (m.error_arcsec) j["error_arcsec"] = vec_json(*m.error_arcsec);
   if (m.error_over_sigma) j["error_over_sigma"] = vec_json(*m.error_over_sigma);
+  if (m.tracking) {
+    j["tracking"] = {{"rms_arcsec", vec_json(m.tracking->rms_arcsec())},
+                     {"mean_nees", m.tracking->nees()},
+                     {"estimates", m.tracking->n}};
+  }
   nlohmann::json res = nlohmann::json::array();
   for (const auto& o : m.residuals) {
     res.push_back({{"image_id", o.image_id},
@@ -198,6 +226,12 @@ void print_methods(std::ostream& os, const std::vector<MethodSolution>& ms) {
          << (*m.error_arcsec)(1) << std::setw(12) << (*m.error_arcsec)(2) << "\n    error/sigma          "
          << std::setw(12) << (*m.error_over_sigma)(0) << std::setw(12) << (*m.error_over_sigma)(1) << std::setw(12)
          << (*m.error_over_sigma)(2) << "\n";
+    }
+    if (m.tracking) {
+      const Vec3 rms = m.tracking->rms_arcsec();
+      os << "    tracking  [arcsec]   " << std::setw(12) << rms(0) << std::setw(12) << rms(1) << std::setw(12) << rms(2)
+         << "   RMS of the error at " << m.tracking->n << " estimates against truth_theta.csv, mean NEES "
+         << std::setprecision(2) << m.tracking->nees() << std::setprecision(3) << "\n";
     }
     os << std::setprecision(12) << "    C_EK                 ";
     for (int i = 0; i < 3; ++i) {

@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "calib/core/types.hpp"
+#include "calib/ground/tracking_score.hpp"
 #include "calib/sim/dataset.hpp"
 
 namespace calib::ground {
@@ -51,9 +52,13 @@ struct MethodSolution {
   int dof{0};
   bool converged{false};
   int iterations{0};
-  std::optional<Vec3> error_arcsec;      // rot_log(C_EK(true) C_EK^T), with truth
+  std::optional<Vec3> error_arcsec;      // rot_log(C_EK(true) C_EK^T), with truth (theta at t = 0 if it moves)
   std::optional<Vec3> error_over_sigma;  // per axis
   std::vector<ObservationResidual> residuals;
+  // The estimate after each image (onboard); empty: the one estimate above throughout.
+  std::vector<TrackedTheta> track;
+  // With a moving truth (the set's truth_theta): the track's error at every image that has a truth.
+  std::optional<TrackingStats> tracking;
 };
 
 struct SolveOptions {

@@ -33,18 +33,9 @@ Vec3 true_theta(const sim::VariantData& v, double t_s) {
 using Track = std::vector<TrackedTheta>;
 
 void score(const sim::VariantData& v, const Track& track, double t_mid, TrackingMethodResult& out) {
-  for (const TrackedTheta& e : track) {
-    const Mat3 C_true = rot_exp(true_theta(v, e.t_s)) * v.C_EK_model;
-    const Mat3 C_hat = rot_exp(e.theta) * v.C_EK_model;
-    const Vec3 err = rotation_difference(C_true, C_hat);  // rot_log(C_true C_hat^T), as every report
-    const double nees = err.dot(e.covariance.ldlt().solve(err));
-    for (TrackingStats* s : {&out.all, t_mid < e.t_s ? &out.late : nullptr}) {
-      if (s == nullptr) continue;
-      s->sum_sq += err.cwiseAbs2();
-      s->nees_sum += nees;
-      ++s->n;
-    }
-  }
+  add_tracking_errors(
+      track, v.C_EK_model, [&](const TrackedTheta& e) { return std::optional<Vec3>(true_theta(v, e.t_s)); }, out.all,
+      &out.late, t_mid);
 }
 
 Track onboard_track(const sim::VariantData& v, const OnboardConfig& onboard, const SensorNoise& noise) {
@@ -133,11 +124,6 @@ void write_track(const std::string& path, const sim::VariantData& v, const std::
 }
 
 }  // namespace
-
-Vec3 TrackingStats::rms_arcsec() const {
-  if (n == 0) return Vec3::Zero();
-  return (sum_sq / static_cast<double>(n)).cwiseSqrt() / kRadPerArcsec;
-}
 
 TrackingCampaignResult run_tracking_campaign(const sim::ScenarioConfig& cfg, const TrackingCampaignOptions& opt,
                                              const std::string& track_csv) {

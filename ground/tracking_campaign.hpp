@@ -25,6 +25,7 @@
 
 #include "calib/core/time_model.hpp"
 #include "calib/core/types.hpp"
+#include "calib/ground/tracking_score.hpp"
 #include "calib/sim/config.hpp"
 
 namespace calib::ground {
@@ -38,14 +39,6 @@ struct TrackingCampaignOptions {
   std::vector<double> harmonic_rw_arcsec_per_sqrt_hour{0.0};  // each combined with these random walks
   std::vector<double> harmonic_rate_sigma_arcsec_per_day{0.0};  // and these rate priors (0 = no rate state)
   bool causal_floor{false};                          // add the row of the smoother's forward pass
-};
-
-struct TrackingStats {
-  Vec3 sum_sq{Vec3::Zero()};  // rad^2
-  double nees_sum{0.0};
-  long n{0};
-  [[nodiscard]] Vec3 rms_arcsec() const;
-  [[nodiscard]] double nees() const { return n > 0 ? nees_sum / static_cast<double>(n) : 0.0; }
 };
 
 struct TrackingMethodResult {

@@ -237,6 +237,9 @@ const std::vector<CsvReader::Layout> kCatalogueLayouts{
     {"marker_id", "r_itrs_x_m", "r_itrs_y_m", "r_itrs_z_m", "sigma_m"},
     {"marker_id", "lat_deg", "lon_deg", "h_m", "sigma_m"}};
 
+const std::vector<CsvReader::Layout> kTruthThetaLayouts{
+    {"t_s", "image_id", "theta_x_rad", "theta_y_rad", "theta_z_rad"}};
+
 std::string header_of(const CsvReader::Layout& l) {
   std::string s;
   for (const auto& c : l) s += (s.empty() ? "" : ",") + c;
@@ -388,11 +391,39 @@ std::vector<CatalogueEntry> read_catalogue(const std::string& path, const std::s
   return out;
 }
 
+// One row per image, in time order; an image's t_s is its exposure time in
+// centroids.csv when it has centroids there.
+std::vector<ExposureTheta> read_truth_theta(const std::string& path, const std::vector<MarkerCentroid>& centroids) {
+  std::map<std::uint32_t, double> exposure;
+  for (const auto& c : centroids) exposure.emplace(c.image_id, c.t_exposure_s);
+  CsvReader r(path, kTruthThetaLayouts);
+  std::vector<ExposureTheta> out;
+  std::map<std::uint32_t, std::size_t> seen;
+  std::optional<double> previous;
+  while (r.next()) {
+    ExposureTheta e;
+    e.t_s = r.number("t_s");
+    e.image_id = r.unsigned_id("image_id");
+    e.theta = Vec3(r.number("theta_x_rad"), r.number("theta_y_rad"), r.number("theta_z_rad"));
+    if (const auto [it, fresh] = seen.emplace(e.image_id, r.line()); !fresh) {
+      fail(r.at("image_id"), "duplicate row: image " + std::to_string(e.image_id) + " already on line " +
+                                 std::to_string(it->second));
+    }
+    if (const auto it = exposure.find(e.image_id); it != exposure.end() && it->second != e.t_s) {
+      fail(r.at("t_s"), "image " + std::to_string(e.image_id) + " has t_s = " + exact(it->second) +
+                            " in centroids.csv: the truth is at the exposure");
+    }
+    check_time(r, e.t_s, previous);
+    out.push_back(e);
+  }
+  return out;
+}
+
 // ---------------------------------------------------------------- manifest
 
 struct Files {
   std::string star_tracker, gps, centroids;
-  std::optional<std::string> catalogue, truth;
+  std::optional<std::string> catalogue, truth, truth_theta;
 };
 
 std::optional<std::string> optional_string(ManifestReader& t, const std::string& key) {
@@ -416,6 +447,10 @@ Files read_files(ManifestReader t, const fs::path& dir) {
   f.centroids = file_in(t, "centroids", t.string("centroids"), dir);
   if (auto c = optional_string(t, "catalogue")) f.catalogue = file_in(t, "catalogue", *c, dir);
   if (auto c = optional_string(t, "truth")) f.truth = file_in(t, "truth", *c, dir);
+  if (auto c = optional_string(t, "truth_theta")) {
+    f.truth_theta = file_in(t, "truth_theta", *c, dir);
+    if (!f.truth) t.fail("truth_theta", "a moving truth needs the truth it moves from: files.truth", t.find("truth_theta"));
+  }
   t.finish();
   return f;
 }
@@ -587,6 +622,7 @@ toml::table parse_manifest(const std::string& path) {
 void check_no_stray_csv(const fs::path& dir, const Files& f) {
   std::set<std::string> named{f.star_tracker, f.gps, f.centroids};
   if (f.catalogue) named.insert(*f.catalogue);
+  if (f.truth_theta) named.insert(*f.truth_theta);
   for (const auto& e : fs::directory_iterator(dir)) {
     if (e.path().extension() == ".csv" && named.count(e.path().string()) == 0) {
       throw DataSetError(e.path().string() + ": a CSV file the manifest does not name ([files]); remove it or name it");
@@ -672,6 +708,10 @@ DataSet read_dataset(const std::string& dir_name) {
   }
   read_markers(top.table("markers"), d);
   const Files f = read_files(top.table("files"), dir);
+  if (f.truth_theta && version < 2) {
+    ManifestReader files = top.table("files");
+    files.fail("truth_theta", "truth_theta.csv needs format_version 2", files.find("truth_theta"));
+  }
   top.finish();
   check_no_stray_csv(dir, f);
 
@@ -681,12 +721,17 @@ DataSet read_dataset(const std::string& dir_name) {
   d.v.centroids = read_centroids(f.centroids, ids, px);
   if (f.catalogue) d.v.catalogue = read_catalogue(*f.catalogue, ids, d.noise.catalogue_sigma_m);
   if (f.truth) read_truth(*f.truth, d);
+  if (f.truth_theta) d.truth_theta = read_truth_theta(*f.truth_theta, d.v.centroids);
   return d;
 }
 
 // ---------------------------------------------------------------- writing
 
-int format_version_for(const DataSet& d) { return d.onboard.is_default() ? 1 : 2; }
+namespace {
+bool writes_truth_theta(const DataSet& d) { return d.has_truth && !d.truth_theta.empty(); }
+}  // namespace
+
+int format_version_for(const DataSet& d) { return d.onboard.is_default() && !writes_truth_theta(d) ? 1 : 2; }
 
 void write_dataset(const std::string& dir_name, const DataSet& d) {
   const fs::path dir(dir_name);
@@ -720,6 +765,7 @@ void write_dataset(const std::string& dir_name, const DataSet& d) {
       << "\n\n[files]\nstar_tracker = \"star_tracker.csv\"\ngps = \"gps.csv\"\ncentroids = \"centroids.csv\"\n";
     if (!v.catalogue.empty()) m << "catalogue = \"catalogue.csv\"\n";
     if (d.has_truth) m << "truth = \"truth.toml\"\n";
+    if (writes_truth_theta(d)) m << "truth_theta = \"truth_theta.csv\"\n";
     if (!m) throw DataSetError((dir / "manifest.toml").string() + ": write failed");
   }
   std::ofstream st = open_out(dir / "star_tracker.csv");
@@ -746,6 +792,7 @@ void write_dataset(const std::string& dir_name, const DataSet& d) {
   std::error_code rm;
   fs::remove(dir / "catalogue.csv", rm);
   fs::remove(dir / "truth.toml", rm);
+  fs::remove(dir / "truth_theta.csv", rm);
   if (!v.catalogue.empty()) {
     std::ofstream k = open_out(dir / "catalogue.csv");
     k << "# known markers in ITRS, m; sigma_m per axis\n" << header_of(kCatalogueLayouts[0]);
@@ -760,6 +807,17 @@ void write_dataset(const std::string& dir_name, const DataSet& d) {
       << "theta_rad = " << toml_vec3(v.truth.theta) << "  # C_EK = rot_exp(theta) C*_EK\n"
       << "C_EK = " << toml_mat3(v.truth.C_EK) << "\nfocal_length_m = " << toml_float(v.truth.focal_length_m)
       << "  # the true f\n";
+  }
+  if (writes_truth_theta(d)) {
+    std::ofstream t = open_out(dir / "truth_theta.csv");
+    t << "# the true misalignment at each image's exposure, rad: C_EK(t) = rot_exp(theta) C*_EK\n"
+      << header_of(kTruthThetaLayouts[0]);
+    for (const ExposureTheta& e : d.truth_theta) {
+      t << exact(e.t_s) << ',' << e.image_id << ',' << exact(e.theta(0)) << ',' << exact(e.theta(1)) << ','
+        << exact(e.theta(2)) << '\n';
+    }
+    t.flush();
+    if (!t) throw DataSetError((dir / "truth_theta.csv").string() + ": write failed");
   }
   for (std::ofstream* f : {&st, &g, &c}) {
     f->flush();
@@ -780,6 +838,9 @@ DataSet dataset_from_variant(const VariantData& v, const SensorNoise& noise, std
   for (const auto& c : v.centroids) ids.insert(c.marker_id);
   for (const auto& e : v.catalogue) ids.insert(e.marker_id);
   d.marker_ids.assign(ids.begin(), ids.end());
+  if (v.truth.moving) {
+    for (const ExposureTruth& e : v.truth.exposures) d.truth_theta.push_back(ExposureTheta{e.t_s, e.image_id, e.theta});
+  }
   return d;
 }
 
@@ -806,6 +867,7 @@ std::string summary(const DataSet& d) {
   s << n.star_tracker << " star-tracker rows (" << d.v.n_trackers << " tracker(s)), " << n.gps << " GPS fixes, "
     << n.centroids << " centroids in " << n.images << " images, " << n.catalogue << " catalogue entries, "
     << n.markers << " marker ids, truth: " << (n.truth ? "yes" : "no")
+    << (d.truth_theta.empty() ? "" : " (moving: theta at " + std::to_string(d.truth_theta.size()) + " exposures)")
     << (d.onboard.is_default() ? "" : ", onboard settings: the set's [onboard]");
   return s.str();
 }

@@ -51,6 +51,14 @@ struct DataSetCounts {
   bool truth{false};
 };
 
+// The true misalignment at one image's exposure (truth_theta.csv): a set
+// simulated with a moving theta carries one row per image.
+struct ExposureTheta {
+  double t_s{0.0};
+  std::uint32_t image_id{0};
+  Vec3 theta{Vec3::Zero()};  // rad: C_EK(t) = rot_exp(theta) C*_EK
+};
+
 struct DataSet {
   std::string name;
   std::string description;
@@ -65,6 +73,10 @@ struct DataSet {
   // gives (gates, moving-theta tuning, recovery): the manifest's [onboard]
   // table, the flight defaults without one. A replay runs them as they are.
   OnboardSettings onboard{};
+  // With has_truth, a moving truth: theta at each image's exposure, in time
+  // order (truth_theta.csv, format version 2). Empty: theta is
+  // truth.theta throughout.
+  std::vector<ExposureTheta> truth_theta;
 };
 
 // The format version `d` is written in: the lowest that holds it.
@@ -79,8 +91,9 @@ DataSet read_dataset(const std::string& dir);
 // (e.g. an epoch that ISO-8601 with nanoseconds does not represent exactly).
 void write_dataset(const std::string& dir, const DataSet& d);
 
-// A simulated variant as a data set, truth included; the marker ids are the
-// variant's markers (truth.markers) and whatever its centroids and catalogue name.
+// A simulated variant as a data set, truth included (theta at every exposure
+// if it moves); the marker ids are the variant's markers (truth.markers) and
+// whatever its centroids and catalogue name.
 DataSet dataset_from_variant(const VariantData& v, const SensorNoise& noise, std::string name,
                              std::string description);
 
@@ -93,8 +106,8 @@ DataSet simulate_dataset(ScenarioConfig cfg, std::uint64_t seed, std::uint64_t k
 DataSetCounts counts(const DataSet& d);
 
 // "N star-tracker rows (T trackers), N GPS fixes, N centroids in N images, N
-// catalogue entries, N marker ids, truth: yes/no[, onboard settings: the set's
-// [onboard]]".
+// catalogue entries, N marker ids, truth: yes/no[ (moving: theta at N
+// exposures)][, onboard settings: the set's [onboard]]".
 std::string summary(const DataSet& d);
 
 // ISO-8601 UTC ("2026-06-21T12:00:00" with an optional fraction and "Z") <->

@@ -5,11 +5,11 @@
 # go to build-fuzz/corpus/NAME (not the repository); a crash leaves its input
 # in build-fuzz/ (crash-*) and fails the script.
 #
-#   bash tools/fuzz.sh NAME [SECONDS] [JOBS]     NAME: task_inputs | dds_messages | scenario
+#   bash tools/fuzz.sh NAME [SECONDS] [JOBS]     NAME: task_inputs | dds_messages | scenario | dataset
 #   bash tools/fuzz.sh NAME --merge              minimise build-fuzz/corpus/NAME into tests/fuzz/corpus/NAME
 set -euo pipefail
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-NAME=${1:?usage: fuzz.sh task_inputs|dds_messages|scenario [SECONDS|--merge]}
+NAME=${1:?usage: fuzz.sh task_inputs|dds_messages|scenario|dataset [SECONDS|--merge]}
 ARG=${2:-60}
 B=$REPO/build-fuzz
 cmake -S "$REPO" -B "$B" -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DCALIB_FUZZ=ON \

@@ -144,6 +144,7 @@ std::string first_difference(const sim::DataSet& a, const sim::DataSet& b) {
                        !same_bits(&a.v.truth.focal_length_m, &b.v.truth.focal_length_m, 1)))) {
     diff += "truth; ";
   }
+  if (a.truth_theta.size() != b.truth_theta.size()) diff += "truth_theta; ";
   return diff;
 }
 

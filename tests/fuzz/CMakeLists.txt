@@ -3,10 +3,11 @@
 # (corpus/<name>/) as a CTest test. Configured with -DCALIB_FUZZ=ON (clang),
 # they are libFuzzer fuzzers with AddressSanitizer and UBSan instead:
 #   bash tools/fuzz.sh task_inputs 300      (build-fuzz/, 300 s)
-set(CALIB_FUZZ_HARNESSES task_inputs dds_messages scenario)
+set(CALIB_FUZZ_HARNESSES task_inputs dds_messages scenario dataset)
 set(fuzz_libs_task_inputs calib_sim calib_task)
 set(fuzz_libs_dds_messages calib_dds calib_task)
 set(fuzz_libs_scenario calib_sim)
+set(fuzz_libs_dataset calib_sim)
 
 foreach(h ${CALIB_FUZZ_HARNESSES})
   if(CALIB_FUZZ)
@@ -19,7 +20,8 @@ foreach(h ${CALIB_FUZZ_HARNESSES})
   endif()
   target_link_libraries(fuzz_${h} PRIVATE ${fuzz_libs_${h}})
   target_compile_options(fuzz_${h} PRIVATE ${CALIB_WARNINGS})
-  target_compile_definitions(fuzz_${h} PRIVATE CALIB_FUZZ_SCENARIO="${CMAKE_SOURCE_DIR}/sim/scenarios/table3.toml")
+  target_compile_definitions(fuzz_${h} PRIVATE CALIB_FUZZ_SCENARIO="${CMAKE_SOURCE_DIR}/sim/scenarios/table3.toml"
+                                                CALIB_FUZZ_DATASET="${CMAKE_SOURCE_DIR}/data/example/table3")
 endforeach()
 
 # The seed of corpus/dds_messages (a real run's messages), remade by hand.

@@ -16,6 +16,7 @@
 #include "calib/ground/dataset_solve.hpp"
 #include "calib/ground/estimators.hpp"
 #include "calib/ground/onboard_replay.hpp"
+#include "calib/ground/tracking_campaign.hpp"
 #include "calib/ground/unknown_experiment.hpp"
 #include "calib/sim/dataset.hpp"
 #include "calib/sim/scenario.hpp"
@@ -145,4 +146,41 @@ TEST(DataSetSolve, AGrossCentroidErrorIsFlaggedAndLeftOut) {
     // The gross error had pulled the fit: its chi-square drops without it.
     EXPECT_LT(r.without_outliers[i].chi_square, r.all[i].chi_square) << r.all[i].method;
   }
+}
+
+// A variant with a moving theta exported as a data set carries theta at every
+// exposure (truth_theta.csv), and `solve` scores each method's track against
+// it: the onboard replay's error at each image is the campaign's `constant`
+// row for the same variant, bit for bit (calib-ground campaign scores the
+// same estimates against the scenario's motion at the same times), and the
+// batch's one estimate is scored at every image.
+TEST(DataSetSolve, AMovingTruthScoresTheTrackAsTheCampaignDoes) {
+  const sim::ScenarioConfig cfg = sim::load_scenario(kScenarios + "/campaign_smoke.toml");
+  const sim::DataSet d = through_files(sim::simulate_dataset(cfg, 1, 0), "moving");
+  EXPECT_EQ(sim::format_version_for(d), 2);
+  ASSERT_FALSE(d.truth_theta.empty());
+  const SolveResult r = solve_dataset(d, SolveOptions{});
+  const MethodSolution& onboard = method(r.all, "onboard");
+  ASSERT_TRUE(onboard.tracking.has_value());
+
+  TrackingCampaignOptions opt;
+  opt.runs = 1;
+  opt.seed = 1;
+  opt.w.clear();
+  opt.rw_arcsec_per_sqrt_hour = {1.0};
+  const TrackingCampaignResult c = run_tracking_campaign(cfg, opt, "");
+  const TrackingMethodResult* constant = nullptr;
+  for (const auto& m : c.methods) {
+    if (m.name == "constant") constant = &m;
+  }
+  ASSERT_NE(constant, nullptr);
+  EXPECT_EQ(onboard.tracking->n, constant->all.n);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(onboard.tracking->sum_sq(i), constant->all.sum_sq(i)) << i;
+  EXPECT_EQ(onboard.tracking->nees_sum, constant->all.nees_sum);
+
+  const MethodSolution& batch = method(r.all, "lsq_iterated");
+  ASSERT_TRUE(batch.tracking.has_value());
+  EXPECT_EQ(batch.tracking->n, static_cast<long>(d.truth_theta.size()));
+  // The truth moves by arcseconds over the set: a constant estimate's error is not its final error.
+  EXPECT_GT((batch.tracking->rms_arcsec() - batch.error_arcsec->cwiseAbs()).cwiseAbs().maxCoeff(), 0.1);
 }

@@ -80,6 +80,11 @@ void expect_same(const DataSet& a, const DataSet& b) {
   EXPECT_TRUE(same_bits(a.noise.image_sigma_m, b.noise.image_sigma_m));
   EXPECT_TRUE(same_bits(a.noise.focal_rel_sigma, b.noise.focal_rel_sigma));
   EXPECT_TRUE(calib::same_bits(a.onboard, b.onboard));
+  ASSERT_EQ(a.truth_theta.size(), b.truth_theta.size());
+  for (std::size_t i = 0; i < a.truth_theta.size(); ++i) {
+    const auto &x = a.truth_theta[i], &y = b.truth_theta[i];
+    EXPECT_TRUE(same_bits(x.t_s, y.t_s) && x.image_id == y.image_id && same_bits(x.theta, y.theta)) << "truth row " << i;
+  }
   ASSERT_EQ(a.has_truth, b.has_truth);
   if (a.has_truth) {
     EXPECT_TRUE(same_bits(a.v.truth.theta, b.v.truth.theta));
@@ -222,6 +227,33 @@ TEST(DataSet, OnboardSettingsTravelInAVersion2Table) {
     }
     EXPECT_FALSE(one.is_default()) << k;
   }
+  fs::remove_all(dir);
+}
+
+// A simulated moving theta travels as theta at each exposure (truth_theta.csv,
+// format version 2), bit for bit; a constant one does not write the file.
+TEST(DataSet, AMovingTruthTravelsAsThetaAtEachExposure) {
+  const DataSet d = simulate_dataset(load_scenario(kScenarios + "/campaign_smoke.toml"), 1, 0);
+  ASSERT_TRUE(d.v.truth.moving);
+  ASSERT_EQ(d.truth_theta.size(), d.v.truth.exposures.size());
+  for (std::size_t i = 0; i < d.truth_theta.size(); ++i) {
+    EXPECT_TRUE(same_bits(d.truth_theta[i].theta, d.v.truth.motion.theta(d.truth_theta[i].t_s))) << i;
+  }
+  EXPECT_EQ(format_version_for(d), 2);
+  const std::string dir = (fs::path(::testing::TempDir()) / ("calib_dataset_mv_" + std::to_string(getpid()))).string();
+  write_dataset(dir, d);
+  const DataSet back = read_dataset(dir);
+  expect_same(d, back);
+  EXPECT_NE(summary(back).find("truth: yes (moving: theta at " + std::to_string(d.truth_theta.size()) + " exposures)"),
+            std::string::npos)
+      << summary(back);
+  // The same set without the motion: no file, version 1.
+  DataSet still = d;
+  still.truth_theta.clear();
+  write_dataset(dir, still);
+  EXPECT_FALSE(fs::exists(fs::path(dir) / "truth_theta.csv"));
+  EXPECT_EQ(read_dataset(dir).truth_theta.size(), 0u);
+  EXPECT_EQ(format_version_for(still), 1);
   fs::remove_all(dir);
 }
 
@@ -400,6 +432,31 @@ TEST(DataSetRefuses, ABadManifest) {
   Scratch c("stray");
   std::ofstream(c.file("extra.csv")) << "a\n";
   EXPECT_NE(error_of(c.dir()).find("extra.csv: a CSV file the manifest does not name"), std::string::npos);
+}
+
+TEST(DataSetRefuses, ABadTruthTheta) {
+  // The example (version 1, with truth.toml) given a truth_theta.csv of its first two images.
+  const auto error_with = [](const std::string& tag, int version, const std::string& rows, bool truth = true) {
+    Scratch s(tag);
+    s.set_line("manifest.toml", 3, "format_version = " + std::to_string(version));
+    s.set_line("manifest.toml", 38, truth ? "truth = \"truth.toml\"\ntruth_theta = \"truth_theta.csv\""
+                                          : "truth_theta = \"truth_theta.csv\"");
+    std::ofstream(s.file("truth_theta.csv")) << "t_s,image_id,theta_x_rad,theta_y_rad,theta_z_rad\n" << rows;
+    return std::make_pair(error_of(s.dir()), s.file("truth_theta.csv"));
+  };
+  const std::string good = "2243,101,1e-3,2e-3,3e-3\n2250,102,1e-3,2e-3,3.5e-3\n";
+  EXPECT_EQ(error_with("tt_ok", 2, good).first, "");
+  EXPECT_NE(error_with("tt_v1", 1, good).first.find("files.truth_theta: truth_theta.csv needs format_version 2"),
+            std::string::npos);
+  EXPECT_NE(error_with("tt_notruth", 2, good, false).first.find("files.truth_theta: a moving truth needs the truth it "
+                                                               "moves from: files.truth"),
+            std::string::npos);
+  const auto [late, late_file] = error_with("tt_time", 2, "2243,101,0,0,0\n2250.5,102,0,0,0\n");
+  EXPECT_NE(late.find(late_file + ":3:1: image 102 has t_s = 2250 in centroids.csv"), std::string::npos) << late;
+  const auto [dup, dup_file] = error_with("tt_dup", 2, "2243,101,0,0,0\n2243,101,0,0,0\n");
+  EXPECT_NE(dup.find(dup_file + ":3:6: duplicate row: image 101 already on line 2"), std::string::npos) << dup;
+  const auto [back, back_file] = error_with("tt_back", 2, "2250,102,0,0,0\n2243,101,0,0,0\n");
+  EXPECT_NE(back.find(back_file + ":3:1: time goes backwards"), std::string::npos) << back;
 }
 
 TEST(DataSetRefuses, ABadOnboardTable) {

@@ -1,0 +1,34 @@
+#pragma once
+// The tracking error of an estimate track against a moving truth: at each
+// estimate, rot_log(C_true(t) C_hat(t)^T) with C = rot_exp(theta) C*_EK (the
+// same error every report prints), summed per axis, and its NEES against the
+// estimate's covariance. `calib-ground campaign` (truth from the scenario's
+// motion) and `calib-ground solve` (truth from a data set's truth_theta.csv)
+// score with it.
+#include <functional>
+#include <optional>
+#include <vector>
+
+#include "calib/core/types.hpp"
+#include "calib/ground/tracking_smoother.hpp"
+
+namespace calib::ground {
+
+struct TrackingStats {
+  Vec3 sum_sq{Vec3::Zero()};  // rad^2
+  double nees_sum{0.0};
+  long n{0};
+  [[nodiscard]] Vec3 rms_arcsec() const;
+  [[nodiscard]] double nees() const { return n > 0 ? nees_sum / static_cast<double>(n) : 0.0; }
+  void add(const Vec3& error_rad, const Mat3& covariance);
+};
+
+// The true theta at an estimate, or nothing (the estimate is not scored).
+using TruthAt = std::function<std::optional<Vec3>(const TrackedTheta&)>;
+
+// Adds every estimate of `track` that has a truth to `all`, and to `late` as
+// well when given and the estimate is after t_mid_s.
+void add_tracking_errors(const std::vector<TrackedTheta>& track, const Mat3& C_EK_model, const TruthAt& truth,
+                         TrackingStats& all, TrackingStats* late = nullptr, double t_mid_s = 0.0);
+
+}  // namespace calib::ground
