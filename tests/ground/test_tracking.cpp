@@ -6,6 +6,7 @@
 #include "calib/core/rotations.hpp"
 #include "calib/ground/calibration_data.hpp"
 #include "calib/ground/known_marker_lsq.hpp"
+#include "calib/ground/tracking_score.hpp"
 #include "calib/ground/tracking_smoother.hpp"
 #include "calib/sim/motion.hpp"
 #include "calib/sim/scenario.hpp"
@@ -90,4 +91,35 @@ TEST(TrackingSmoother, WithoutMotionItIsTheWeightedBatch) {
     EXPECT_LT((s.covariance - last.covariance).cwiseAbs().maxCoeff(), 1e-3 * last.covariance.cwiseAbs().maxCoeff());
   }
   EXPECT_GT((fit.filtered.front().covariance - last.covariance).norm(), last.covariance.norm());  // the filter's is not
+}
+
+// The score of a track (ground/tracking_score.hpp): against a zero truth an
+// estimate theta_hat is the rotation error -theta_hat whatever C*_EK is; the
+// squares add per axis, the NEES is e^T P^-1 e, an estimate without a truth is
+// not counted and the late statistics take the estimates after t_mid only.
+TEST(TrackingScore, ErrorsAddPerAxisAndTheLateOnesApart) {
+  const Mat3 C_model = rot_exp(Vec3(0.3, -0.2, 0.1));
+  const Mat3 P = Vec3(1e-12, 4e-12, 9e-12).asDiagonal();
+  std::vector<TrackedTheta> track;
+  for (int k = 0; k < 4; ++k) {
+    track.push_back(TrackedTheta{static_cast<double>(k), 0, Vec3(1e-6 * (k + 1), -2e-6, 3e-6 * k), P});
+  }
+  TrackingStats all, late;
+  add_tracking_errors(
+      track, C_model,
+      [](const TrackedTheta& e) { return e.t_s == 2.0 ? std::nullopt : std::optional<Vec3>(Vec3::Zero()); }, all,
+      &late, 1.5);
+  Vec3 sum_sq = Vec3::Zero();
+  double nees = 0.0;
+  for (const int k : {0, 1, 3}) {
+    sum_sq += track[k].theta.cwiseAbs2();
+    nees += track[k].theta.dot(P.inverse() * track[k].theta);
+  }
+  EXPECT_EQ(all.n, 3);
+  EXPECT_LT((all.sum_sq - sum_sq).cwiseAbs().maxCoeff(), 1e-9 * sum_sq.maxCoeff());
+  EXPECT_NEAR(all.nees_sum, nees, 1e-9 * nees);
+  EXPECT_NEAR(all.nees(), nees / 3.0, 1e-9 * nees);
+  EXPECT_EQ(late.n, 1);  // t = 3 only: t = 2 has no truth
+  EXPECT_LT((late.sum_sq - track[3].theta.cwiseAbs2()).cwiseAbs().maxCoeff(), 1e-9 * sum_sq.maxCoeff());
+  EXPECT_LT((all.rms_arcsec() - (sum_sq / 3.0).cwiseSqrt() / kRadPerArcsec).cwiseAbs().maxCoeff(), 1e-9);
 }
