@@ -63,14 +63,17 @@ TrackingStats tracking_error(const MethodSolution& m, const sim::DataSet& set) {
   for (const sim::ExposureTheta& e : set.truth_theta) truth_at.emplace(e.t_s, e.theta);
   std::vector<TrackedTheta> track = m.track;
   if (track.empty()) {
-    for (const sim::ExposureTheta& e : set.truth_theta) track.push_back(TrackedTheta{e.t_s, e.image_id, m.theta_rad, m.covariance_rad2});
+    for (const sim::ExposureTheta& e : set.truth_theta) {
+      track.push_back(TrackedTheta{e.t_s, e.image_id, m.theta_rad, m.covariance_rad2});
+    }
   }
-  TrackingStats s;
-  add_tracking_errors(track, set.v.C_EK_model, [&](const TrackedTheta& e) -> std::optional<Vec3> {
+  const TruthAt truth = [&](const TrackedTheta& e) -> std::optional<Vec3> {
     const auto it = truth_at.find(e.t_s);
     if (it == truth_at.end()) return std::nullopt;
     return it->second;
-  }, s);
+  };
+  TrackingStats s;
+  add_tracking_errors(track, set.v.C_EK_model, truth, s);
   return s;
 }
 

@@ -36,7 +36,8 @@ constexpr int kRowsKept = 40;  // of each CSV: a small set reads in microseconds
 std::array<std::string, kFiles.size()> base_files() {
   std::array<std::string, kFiles.size()> out;
   out[kTruthTheta] =
-      "t_s,image_id,theta_x_rad,theta_y_rad,theta_z_rad\n2243,101,2.2e-3,5.6e-3,2.1e-3\n2250,102,2.2e-3,5.6e-3,2.2e-3\n";
+      "t_s,image_id,theta_x_rad,theta_y_rad,theta_z_rad\n"
+      "2243,101,2.2e-3,5.6e-3,2.1e-3\n2250,102,2.2e-3,5.6e-3,2.2e-3\n";
   for (std::size_t i = 0; i < kTruthTheta; ++i) {
     std::ifstream in(fs::path(CALIB_FUZZ_DATASET) / kFiles[i]);
     std::ostringstream text;
@@ -50,7 +51,9 @@ std::array<std::string, kFiles.size()> base_files() {
   }
   // The base manifest names the moving truth (format version 2), so that a fuzzed truth_theta.csv is read.
   std::string& m = out[kManifest];
-  const auto replace = [&m](const std::string& from, const std::string& to) { m.replace(m.find(from), from.size(), to); };
+  const auto replace = [&m](const std::string& from, const std::string& to) {
+    m.replace(m.find(from), from.size(), to);
+  };
   replace("format_version = 1", "format_version = 2");
   replace("truth = \"truth.toml\"\n", "truth = \"truth.toml\"\ntruth_theta = \"truth_theta.csv\"\n");
   return out;
