@@ -50,8 +50,26 @@ foreach(dir IN LISTS CALIB_TEST_DIRS)
   endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
+    list(APPEND calib_test_dirs_added ${dir})
   endif()
 endforeach()
+
+# In the sanitizer build every test executable parses gtest and Eigen once,
+# from a precompiled header, instead of once per source file (at -O0 under
+# ASan the two headers are ~2.5 s of each test file's compile; docs/testing.md
+# "CI"). Only there: the normal build keeps compiling each file on its own
+# includes, so a missing include still fails it.
+if(CALIB_SANITIZE AND NOT CALIB_FUZZ)
+  foreach(dir IN LISTS calib_test_dirs_added)
+    get_property(targets DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${dir} PROPERTY BUILDSYSTEM_TARGETS)
+    foreach(t IN LISTS targets)
+      get_target_property(type ${t} TYPE)
+      if(type STREQUAL "EXECUTABLE" AND t MATCHES "^test_")
+        target_precompile_headers(${t} PRIVATE <gtest/gtest.h> <Eigen/Dense>)
+      endif()
+    endforeach()
+  endforeach()
+endif()
 
 # The README's first command, the SIL demo (tools/sil_demo.sh: three processes
 # over loopback DDS), on this tree's binaries; domain 227.
