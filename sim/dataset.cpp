@@ -419,6 +419,8 @@ std::vector<ExposureTheta> read_truth_theta(const std::string& path, const std::
   return out;
 }
 
+bool writes_truth_theta(const DataSet& d) { return d.has_truth && !d.truth_theta.empty(); }
+
 // ---------------------------------------------------------------- manifest
 
 struct Files {
@@ -440,7 +442,7 @@ std::string file_in(ManifestReader& t, const std::string& key, const std::string
   return (dir / name).string();
 }
 
-Files read_files(ManifestReader t, const fs::path& dir) {
+Files read_files(ManifestReader t, const fs::path& dir, std::int64_t version) {
   Files f;
   f.star_tracker = file_in(t, "star_tracker", t.string("star_tracker"), dir);
   f.gps = file_in(t, "gps", t.string("gps"), dir);
@@ -450,6 +452,7 @@ Files read_files(ManifestReader t, const fs::path& dir) {
   if (auto c = optional_string(t, "truth_theta")) {
     f.truth_theta = file_in(t, "truth_theta", *c, dir);
     if (!f.truth) t.fail("truth_theta", "a moving truth needs the truth it moves from: files.truth", t.find("truth_theta"));
+    if (version < 2) t.fail("truth_theta", "truth_theta.csv needs format_version 2", t.find("truth_theta"));
   }
   t.finish();
   return f;
@@ -707,11 +710,7 @@ DataSet read_dataset(const std::string& dir_name) {
     d.onboard = read_onboard(top.table("onboard"));
   }
   read_markers(top.table("markers"), d);
-  const Files f = read_files(top.table("files"), dir);
-  if (f.truth_theta && version < 2) {
-    ManifestReader files = top.table("files");
-    files.fail("truth_theta", "truth_theta.csv needs format_version 2", files.find("truth_theta"));
-  }
+  const Files f = read_files(top.table("files"), dir, version);
   top.finish();
   check_no_stray_csv(dir, f);
 
@@ -726,10 +725,6 @@ DataSet read_dataset(const std::string& dir_name) {
 }
 
 // ---------------------------------------------------------------- writing
-
-namespace {
-bool writes_truth_theta(const DataSet& d) { return d.has_truth && !d.truth_theta.empty(); }
-}  // namespace
 
 int format_version_for(const DataSet& d) { return d.onboard.is_default() && !writes_truth_theta(d) ? 1 : 2; }
 
