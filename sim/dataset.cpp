@@ -518,14 +518,15 @@ void read_noise(ManifestReader t, SensorNoise& n) {
 }
 
 // [onboard] (format version 2): every key optional, the flight default when
-// absent. Checked as the task checks its configuration; what only calib-task's
-// limits on the wire refuse, calib-sim --replay refuses before it plays
-// (sil::check_capacities).
+// absent. Checked against the limits calib-task puts on its config from the
+// wire (kOnboardLimits), so that ground::replay_task runs only what the task
+// would take.
 OnboardSettings read_onboard(ManifestReader t) {
   OnboardSettings o;
-  const auto non_negative = [&](const char* key, double& out) {
+  const OnboardLimits& l = kOnboardLimits;
+  const auto in_range = [&](const char* key, Range r, double& out) {
     if (const auto v = t.optional_number(key)) {
-      if (*v < 0.0) t.fail(key, "expected a value >= 0 (0 = off)", t.find(key));
+      if (!r.contains(*v)) t.fail(key, "expected " + exact(r.lo) + ".." + exact(r.hi) + " (0 = off)", t.find(key));
       out = *v;
     }
   };
@@ -535,24 +536,26 @@ OnboardSettings read_onboard(ManifestReader t) {
     if (v < 0 || v > hi) t.fail(key, "expected 0.." + std::to_string(hi), t.find(key));
     out = static_cast<int>(v);
   };
-  non_negative("gate_nis", o.gate_nis);
-  non_negative("pair_gate", o.pair_gate);
-  if (o.pair_gate > kMaxPairGate) t.fail("pair_gate", "expected 0..1e4", t.find("pair_gate"));
+  in_range("gate_nis", l.gate_nis, o.gate_nis);
+  in_range("pair_gate", l.pair_gate, o.pair_gate);
   count("recovery_gated_markers", kMaxGatedMarkers, o.recovery_gated_markers);
-  if (t.find("theta_random_walk_rad2_per_s") != nullptr) {
-    o.theta_random_walk = t.vec3("theta_random_walk_rad2_per_s");
-    if ((o.theta_random_walk.array() < 0.0).any()) {
-      t.fail("theta_random_walk_rad2_per_s", "expected values >= 0 (0 = constant theta)",
-             t.find("theta_random_walk_rad2_per_s"));
+  if (const char* key = "theta_random_walk_rad2_per_s"; t.find(key) != nullptr) {
+    o.theta_random_walk = t.vec3(key);
+    const Range r = l.theta_random_walk_rad2_per_s;
+    if (!r.contains(o.theta_random_walk.x()) || !r.contains(o.theta_random_walk.y()) ||
+        !r.contains(o.theta_random_walk.z())) {
+      t.fail(key, "expected values " + exact(r.lo) + ".." + exact(r.hi) + " (0 = constant theta)", t.find(key));
     }
   }
   count("harmonics", kMaxMotionHarmonics, o.harmonics);
-  non_negative("harmonic_period_s", o.harmonic_period_s);
-  non_negative("harmonic_sigma_rad", o.harmonic_sigma_rad);
-  non_negative("theta_rate_sigma_rad_per_s", o.theta_rate_sigma_rad_per_s);
+  in_range("harmonic_period_s", l.harmonic_period_s, o.harmonic_period_s);
+  in_range("harmonic_sigma_rad", l.harmonic_sigma_rad, o.harmonic_sigma_rad);
+  in_range("theta_rate_sigma_rad_per_s", l.theta_rate_sigma_rad_per_s, o.theta_rate_sigma_rad_per_s);
   const MotionModel m{o.harmonic_period_s, 0.0, o.harmonics, o.harmonic_sigma_rad, o.theta_rate_sigma_rad_per_s};
-  if (m.validate() != Status::kOk) {
-    t.fail("harmonic_period_s", "motion states (harmonics with a sigma, or a rate sigma) need a period > 0",
+  if (m.on() && !(o.harmonic_period_s >= kMinHarmonicPeriodS)) {
+    t.fail("harmonic_period_s",
+           "motion states (harmonics with a sigma, or a rate sigma) need a period of at least " +
+               exact(kMinHarmonicPeriodS) + " s",
            t.find("harmonic_period_s"));
   }
   t.finish();

@@ -159,14 +159,14 @@ const char* out_of_range(const calib_msg_CalibrationConfig& m) {
                 {"catalogue_sigma", m.catalogue_sigma, l.catalogue_sigma_m},
                 {"image_sigma", m.image_sigma, l.image_sigma_m},
                 {"focal_rel_sigma", m.focal_rel_sigma, l.focal_rel_sigma},
-                {"gate_nis", m.gate_nis, l.gate_nis},
-                {"theta_random_walk[0]", m.theta_random_walk[0], l.theta_random_walk_rad2_per_s},
-                {"theta_random_walk[1]", m.theta_random_walk[1], l.theta_random_walk_rad2_per_s},
-                {"theta_random_walk[2]", m.theta_random_walk[2], l.theta_random_walk_rad2_per_s},
-                {"pair_gate", m.pair_gate, l.pair_gate},
-                {"harmonic_period", m.harmonic_period, l.harmonic_period_s},
-                {"harmonic_sigma", m.harmonic_sigma, l.harmonic_sigma_rad},
-                {"theta_rate_sigma", m.theta_rate_sigma, l.theta_rate_sigma_rad_per_s}};
+                {"gate_nis", m.gate_nis, l.onboard.gate_nis},
+                {"theta_random_walk[0]", m.theta_random_walk[0], l.onboard.theta_random_walk_rad2_per_s},
+                {"theta_random_walk[1]", m.theta_random_walk[1], l.onboard.theta_random_walk_rad2_per_s},
+                {"theta_random_walk[2]", m.theta_random_walk[2], l.onboard.theta_random_walk_rad2_per_s},
+                {"pair_gate", m.pair_gate, l.onboard.pair_gate},
+                {"harmonic_period", m.harmonic_period, l.onboard.harmonic_period_s},
+                {"harmonic_sigma", m.harmonic_sigma, l.onboard.harmonic_sigma_rad},
+                {"theta_rate_sigma", m.theta_rate_sigma, l.onboard.theta_rate_sigma_rad_per_s}};
   for (const auto& c : checks) {
     if (!c.r.contains(c.v)) return c.field;
   }

@@ -49,13 +49,6 @@ struct RunSetup {
   std::uint32_t catalogue_count{0};      // entries of the run's MarkerCatalogue
 };
 
-// Closed interval [lo, hi]; NaN is outside.
-struct Range {
-  double lo;
-  double hi;
-  [[nodiscard]] constexpr bool contains(double v) const { return v >= lo && v <= hi; }
-};
-
 // The physical range of every configuration field (docs/dds.md "Rogue
 // writers"): a config from the wire outside them is refused before it reaches
 // the task, so a rogue (or a broken sim) cannot tune the onboard filter into
@@ -74,18 +67,10 @@ struct ConfigLimits {
   Range catalogue_sigma_m{0.0, 100.0};
   Range image_sigma_m{0.0, 1e-4};                     // 100 um on the focal plane, ~10 pixels
   Range focal_rel_sigma{0.0, 0.05};
-  Range gate_nis{0.0, 1e4};                           // 0 = off; 27.6 is a false alarm in 10^6
-  Range theta_random_walk_rad2_per_s{0.0, 1e-10};     // 0 = constant; 1e-10 is 124 arcsec/sqrt(hour)
-  Range pair_gate{0.0, kMaxPairGate};                 // 0 = off; 23.9 is a false alarm in 10^6 pairs
-  Range harmonic_period_s{0.0, 1e6};                  // and at least kMinHarmonicPeriodS with motion states on
-  Range harmonic_sigma_rad{0.0, 1e-3};                // 0 = none; 1e-3 is 206 arcsec
-  Range theta_rate_sigma_rad_per_s{0.0, 1e-8};        // 0 = none; 1e-8 is 178 arcsec/day
+  OnboardLimits onboard{};                            // the [onboard] settings' (onboard_settings.hpp)
   Range marker_radius_m{6.35e6, 6.39e6};              // |r_J| of a catalogue marker: on the Earth's surface
 };
 inline constexpr ConfigLimits kConfigLimits{};
-// The shortest harmonic period accepted with motion states on: a low orbit's
-// is ~5300 s; the phase of anything much shorter is lost between passes.
-inline constexpr double kMinHarmonicPeriodS = 600.0;
 
 // scenario may be null; it is truncated to the message's bound.
 void to_msg(const RunSetup& s, std::uint32_t run_id, const char* scenario, calib_msg_CalibrationConfig& m);

@@ -29,6 +29,30 @@ struct OnboardSettings {
   [[nodiscard]] bool is_default() const;
 };
 
+// Closed interval [lo, hi]; NaN is outside.
+struct Range {
+  double lo;
+  double hi;
+  [[nodiscard]] constexpr bool contains(double v) const { return v >= lo && v <= hi; }
+};
+
+// The physical range of each setting (docs/dds.md "Rogue writers"). calib-task
+// refuses a configuration outside them from the wire (dds::from_msg) and the
+// data-set reader an [onboard] table outside them, so a replay of a data set
+// runs only what the task would take.
+struct OnboardLimits {
+  Range gate_nis{0.0, 1e4};                        // 0 = off; 27.6 is a false alarm in 10^6
+  Range theta_random_walk_rad2_per_s{0.0, 1e-10};  // 0 = constant; 1e-10 is 124 arcsec/sqrt(hour)
+  Range pair_gate{0.0, kMaxPairGate};              // 0 = off; 23.9 is a false alarm in 10^6 pairs
+  Range harmonic_period_s{0.0, 1e6};               // and at least kMinHarmonicPeriodS with motion states on
+  Range harmonic_sigma_rad{0.0, 1e-3};             // 0 = none; 1e-3 is 206 arcsec
+  Range theta_rate_sigma_rad_per_s{0.0, 1e-8};     // 0 = none; 1e-8 is 178 arcsec/day
+};
+inline constexpr OnboardLimits kOnboardLimits{};
+// The shortest harmonic period accepted with motion states on: a low orbit's
+// is ~5300 s; the phase of anything much shorter is lost between passes.
+inline constexpr double kMinHarmonicPeriodS = 600.0;
+
 // Every field bit for bit the same (-0 is not 0: a replay must send the same bits).
 bool same_bits(const OnboardSettings& a, const OnboardSettings& b);
 

@@ -471,21 +471,41 @@ TEST(DataSetRefuses, ABadOnboardTable) {
   EXPECT_NE(v1.find(v1_file + ":"), std::string::npos) << v1;
   EXPECT_NE(v1.find(": onboard: an [onboard] table needs format_version 2"), std::string::npos) << v1;
   EXPECT_NE(error_with("onb_harm", 2, "harmonics = 3").first.find("onboard.harmonics: expected 0..2"), std::string::npos);
-  EXPECT_NE(error_with("onb_neg", 2, "gate_nis = -1.0").first.find("onboard.gate_nis: expected a value >= 0"),
+  EXPECT_NE(error_with("onb_neg", 2, "gate_nis = -1.0").first.find("onboard.gate_nis: expected 0..10000 (0 = off)"),
             std::string::npos);
-  EXPECT_NE(error_with("onb_pair", 2, "pair_gate = 2e4").first.find("onboard.pair_gate: expected 0..1e4"),
+  EXPECT_NE(error_with("onb_pair", 2, "pair_gate = 2e4").first.find("onboard.pair_gate: expected 0..10000"),
+            std::string::npos);
+  // The wire's limits (calib-task refuses a config outside them), so that a
+  // replay in the ground tool runs only what the task would take.
+  EXPECT_NE(error_with("onb_gate", 2, "gate_nis = 1.5e4").first.find("onboard.gate_nis: expected 0..10000"),
+            std::string::npos);
+  EXPECT_NE(error_with("onb_hs", 2, "harmonic_sigma_rad = 2e-3").first.find("onboard.harmonic_sigma_rad: "
+                                                                            "expected 0..0.001"),
+            std::string::npos);
+  EXPECT_NE(error_with("onb_rs", 2, "theta_rate_sigma_rad_per_s = 1e-7")
+                .first.find("onboard.theta_rate_sigma_rad_per_s: expected 0..1e-08"),
+            std::string::npos);
+  EXPECT_NE(error_with("onb_hp", 2, "harmonic_period_s = 2e6").first.find("onboard.harmonic_period_s: "
+                                                                          "expected 0..1e+06"),
+            std::string::npos);
+  EXPECT_NE(error_with("onb_rwhi", 2, "theta_random_walk_rad2_per_s = [0.0, 0.0, 1e-9]")
+                .first.find("onboard.theta_random_walk_rad2_per_s: expected values 0..1e-10"),
             std::string::npos);
   EXPECT_NE(error_with("onb_rec", 2, "recovery_gated_markers = 9").first.find("onboard.recovery_gated_markers: "
                                                                              "expected 0..8"),
             std::string::npos);
   EXPECT_NE(error_with("onb_rw", 2, "theta_random_walk_rad2_per_s = [0.0, -1e-15, 0.0]")
-                .first.find("onboard.theta_random_walk_rad2_per_s: expected values >= 0"),
+                .first.find("onboard.theta_random_walk_rad2_per_s: expected values 0..1e-10 (0 = constant theta)"),
             std::string::npos);
   const std::string period = error_with("onb_per", 2, "harmonics = 2\nharmonic_sigma_rad = 1e-5").first;
   EXPECT_NE(period.find("onboard.harmonic_period_s: motion states (harmonics with a sigma, or a rate sigma) need a "
-                        "period > 0"),
+                        "period of at least 600 s"),
             std::string::npos)
       << period;
+  // Just under the wire's shortest period: calib-task would refuse it, so the reader does.
+  const std::string short_period =
+      error_with("onb_per600", 2, "theta_rate_sigma_rad_per_s = 1e-10\nharmonic_period_s = 599.9").first;
+  EXPECT_NE(short_period.find("onboard.harmonic_period_s: motion states"), std::string::npos) << short_period;
   EXPECT_NE(error_with("onb_key", 2, "gate = 10.0").first.find("onboard.gate: unknown key"), std::string::npos);
 
   // The keys are optional: the ones given, the flight defaults for the rest.
