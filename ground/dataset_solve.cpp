@@ -59,21 +59,14 @@ std::pair<double, int> known_marker_chi_square(const CalibrationData& d, const M
 // The error of a method's track at each image of a moving truth: the onboard
 // estimate after the image, a batch's one estimate at every image.
 TrackingStats tracking_error(const MethodSolution& m, const sim::DataSet& set) {
-  std::map<double, Vec3> truth_at;  // by exposure time: an estimate's t_s is its last marker's exposure
-  for (const sim::ExposureTheta& e : set.truth_theta) truth_at.emplace(e.t_s, e.theta);
   std::vector<TrackedTheta> track = m.track;
   if (track.empty()) {
     for (const sim::ExposureTheta& e : set.truth_theta) {
       track.push_back(TrackedTheta{e.t_s, e.image_id, m.theta_rad, m.covariance_rad2});
     }
   }
-  const TruthAt truth = [&](const TrackedTheta& e) -> std::optional<Vec3> {
-    const auto it = truth_at.find(e.t_s);
-    if (it == truth_at.end()) return std::nullopt;
-    return it->second;
-  };
   TrackingStats s;
-  add_tracking_errors(track, set.v.C_EK_model, truth, s);
+  add_tracking_errors(track, set.v.C_EK_model, truth_at_exposures(set.truth_theta), s);
   return s;
 }
 

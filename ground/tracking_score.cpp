@@ -1,5 +1,8 @@
 #include "calib/ground/tracking_score.hpp"
 
+#include <map>
+#include <memory>
+
 #include <Eigen/Cholesky>
 
 #include "calib/core/rotations.hpp"
@@ -15,6 +18,16 @@ void TrackingStats::add(const Vec3& error_rad, const Mat3& covariance) {
   sum_sq += error_rad.cwiseAbs2();
   nees_sum += error_rad.dot(covariance.ldlt().solve(error_rad));
   ++n;
+}
+
+TruthAt truth_at_exposures(const std::vector<sim::ExposureTheta>& truth) {
+  auto by_time = std::make_shared<std::map<double, Vec3>>();
+  for (const sim::ExposureTheta& e : truth) by_time->emplace(e.t_s, e.theta);
+  return [by_time](const TrackedTheta& e) -> std::optional<Vec3> {
+    const auto it = by_time->find(e.t_s);
+    if (it == by_time->end()) return std::nullopt;
+    return it->second;
+  };
 }
 
 void add_tracking_errors(const std::vector<TrackedTheta>& track, const Mat3& C_EK_model, const TruthAt& truth,

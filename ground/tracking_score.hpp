@@ -3,14 +3,15 @@
 // estimate, rot_log(C_true(t) C_hat(t)^T) with C = rot_exp(theta) C*_EK (the
 // same error every report prints), summed per axis, and its NEES against the
 // estimate's covariance. `calib-ground campaign` (truth from the scenario's
-// motion) and `calib-ground solve` (truth from a data set's truth_theta.csv)
-// score with it.
+// motion), `calib-ground solve` (truth from a data set's truth_theta.csv) and
+// `calib-ground monitor` (truth from the rig's calib_exposure_truth) score with it.
 #include <functional>
 #include <optional>
 #include <vector>
 
 #include "calib/core/types.hpp"
 #include "calib/ground/tracking_smoother.hpp"
+#include "calib/sim/dataset.hpp"
 
 namespace calib::ground {
 
@@ -25,6 +26,12 @@ struct TrackingStats {
 
 // The true theta at an estimate, or nothing (the estimate is not scored).
 using TruthAt = std::function<std::optional<Vec3>(const TrackedTheta&)>;
+
+// A moving truth as a data set (truth_theta.csv) or the rig (calib_exposure_truth)
+// carries it, theta at each exposure: the truth at an estimate is the
+// exposure's whose time is the estimate's t_s (an estimate's t_s is the
+// exposure time of its last marker); nothing at any other time.
+TruthAt truth_at_exposures(const std::vector<sim::ExposureTheta>& truth);
 
 // Adds every estimate of `track` that has a truth to `all`, and to `late` as
 // well when given and the estimate is after t_mid_s.

@@ -836,10 +836,15 @@ DataSet dataset_from_variant(const VariantData& v, const SensorNoise& noise, std
   for (const auto& c : v.centroids) ids.insert(c.marker_id);
   for (const auto& e : v.catalogue) ids.insert(e.marker_id);
   d.marker_ids.assign(ids.begin(), ids.end());
-  if (v.truth.moving) {
-    for (const ExposureTruth& e : v.truth.exposures) d.truth_theta.push_back(ExposureTheta{e.t_s, e.image_id, e.theta});
-  }
+  d.truth_theta = moving_truth(v);
   return d;
+}
+
+std::vector<ExposureTheta> moving_truth(const VariantData& v) {
+  std::vector<ExposureTheta> out;
+  if (!v.truth.moving) return out;
+  for (const ExposureTruth& e : v.truth.exposures) out.push_back(ExposureTheta{e.t_s, e.image_id, e.theta});
+  return out;
 }
 
 DataSet simulate_dataset(ScenarioConfig cfg, std::uint64_t seed, std::uint64_t k) {

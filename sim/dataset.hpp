@@ -94,6 +94,10 @@ void write_dataset(const std::string& dir, const DataSet& d);
 // A simulated variant as a data set, truth included (theta at every exposure
 // if it moves); the marker ids are the variant's markers (truth.markers) and
 // whatever its centroids and catalogue name.
+// A moving truth as a data set carries it: theta at each exposure of a
+// variant whose misalignment moves (truth.moving), empty otherwise.
+std::vector<ExposureTheta> moving_truth(const VariantData& v);
+
 DataSet dataset_from_variant(const VariantData& v, const SensorNoise& noise, std::string name,
                              std::string description);
 

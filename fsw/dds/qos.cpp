@@ -14,6 +14,8 @@ namespace calib::dds {
 // | estimate, health       | reliable, keep-last 32,         | reliable, keep-all, | a slow monitor can never block
 // |                        | transient-local, DS keep-last 1 | transient-local     | the task; late joiners get the latest
 // | truth                  | reliable, keep-last 1, TL, DS 1 | reliable, keep-all  | once per run, late joiners too
+// | exposure truth         | reliable, keep-all, volatile    | reliable, keep-all  | once per image, with the ticks;
+// |                        | (blocks <= 10 s when full)      | volatile            | a recorder is there from the start
 //
 // DS = durability service: Cyclone keeps that many samples per instance for
 // late-joining readers of a transient-local writer (its default is keep-last
@@ -38,6 +40,7 @@ QosSpec qos_spec(TopicId id, Role role) {
     case TopicId::kGps:
     case TopicId::kCentroid:
     case TopicId::kTick:
+    case TopicId::kExposureTruth:
       s.keep_all = true;
       s.transient_local = false;
       s.max_blocking = DDS_SECS(10);

@@ -14,6 +14,7 @@ const char* topic_name(TopicId id) {
     case TopicId::kEstimate: return "calib_estimate";
     case TopicId::kHealth: return "calib_health";
     case TopicId::kTruth: return "calib_truth";
+    case TopicId::kExposureTruth: return "calib_exposure_truth";
     case TopicId::kCount: break;
   }
   return "calib_unknown";
@@ -31,6 +32,7 @@ const dds_topic_descriptor_t* topic_descriptor(TopicId id) {
     case TopicId::kEstimate: return &calib_msg_CalibrationEstimate_desc;
     case TopicId::kHealth: return &calib_msg_TaskHealth_desc;
     case TopicId::kTruth: return &calib_msg_Truth_desc;
+    case TopicId::kExposureTruth: return &calib_msg_ExposureTruth_desc;
     case TopicId::kCount: break;
   }
   return nullptr;

@@ -18,6 +18,7 @@ enum class TopicId : std::uint8_t {
   kEstimate,
   kHealth,
   kTruth,
+  kExposureTruth,
   kCount
 };
 
@@ -45,6 +46,7 @@ CALIB_DDS_TOPIC_OF(calib_msg_MarkerCatalogue, kCatalogue);
 CALIB_DDS_TOPIC_OF(calib_msg_CalibrationEstimate, kEstimate);
 CALIB_DDS_TOPIC_OF(calib_msg_TaskHealth, kHealth);
 CALIB_DDS_TOPIC_OF(calib_msg_Truth, kTruth);
+CALIB_DDS_TOPIC_OF(calib_msg_ExposureTruth, kExposureTruth);
 #undef CALIB_DDS_TOPIC_OF
 
 }  // namespace calib::dds

@@ -8,6 +8,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -15,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "calib/core/rotations.hpp"
 #include "calib/core/scoring.hpp"
 #include "calib/dds/convert.hpp"
 #include "calib/dds/environment.hpp"
@@ -25,6 +27,7 @@
 #include "calib/ground/plot.hpp"
 #include "calib/ground/provenance.hpp"
 #include "calib/ground/report.hpp"
+#include "calib/ground/tracking_score.hpp"
 #include "calib/task/calibration_task.hpp"
 
 namespace calib::ground {
@@ -194,6 +197,7 @@ class Monitor {
     est_csv_ = std::make_unique<File>(out_ / "estimates.csv");
     health_csv_ = std::make_unique<File>(out_ / "health.csv");
     truth_csv_ = std::make_unique<File>(out_ / "truth.csv");
+    exposure_truth_csv_ = std::make_unique<File>(out_ / "exposure_truth.csv");
     write_headers();
     if (!create()) return 1;
     signals_.start(node_.guard().get());
@@ -212,7 +216,7 @@ class Monitor {
       if (run_complete()) {
         if (end_seen_at == 0.0) end_seen_at = now;
         // The truth of the run is usually here long before; give it a moment if not.
-        if (truth_.count(run_) > 0 || now - end_seen_at >= opt_.truth_wait_s) {
+        if (truth_complete() || now - end_seen_at >= opt_.truth_wait_s) {
           ended = "end_of_run";
           break;
         }
@@ -226,7 +230,7 @@ class Monitor {
     // The record again at the end of each log: the wall time of the whole log
     // and the scenario of the run summarised (unknown when the header was written).
     const std::string trailer = csv_comments(provenance(run_source()));
-    for (const auto* f : {&est_csv_, &health_csv_, &truth_csv_, &foreign_csv_}) {
+    for (const auto* f : {&est_csv_, &health_csv_, &truth_csv_, &exposure_truth_csv_, &foreign_csv_}) {
       if (*f) {
         std::fputs(trailer.c_str(), (*f)->get());
         (*f)->flush();
@@ -245,8 +249,12 @@ class Monitor {
                 << dds_strretcode(rc) << "\n";
       return false;
     }
-    if (rc == DDS_RETCODE_OK) rc = dds::create_ports(node_.participant(), r_est_, r_health_, r_truth_, r_ack_);
-    if (rc == DDS_RETCODE_OK) rc = node_.attach({&r_est_.data, &r_health_.data, &r_truth_.data, &r_ack_.data});
+    if (rc == DDS_RETCODE_OK) {
+      rc = dds::create_ports(node_.participant(), r_est_, r_health_, r_truth_, r_exposure_truth_, r_ack_);
+    }
+    if (rc == DDS_RETCODE_OK) {
+      rc = node_.attach({&r_est_.data, &r_health_.data, &r_truth_.data, &r_exposure_truth_.data, &r_ack_.data});
+    }
     if (rc != DDS_RETCODE_OK) {
       std::cerr << "calib-ground monitor: DDS entity creation failed: " << dds_strretcode(rc) << "\n";
       return false;
@@ -262,7 +270,9 @@ class Monitor {
 
   void write_headers() {
     const std::string comments = csv_comments(provenance(run_source()));
-    for (const auto* f : {&est_csv_, &health_csv_, &truth_csv_}) std::fputs(comments.c_str(), (*f)->get());
+    for (const auto* f : {&est_csv_, &health_csv_, &truth_csv_, &exposure_truth_csv_}) {
+      std::fputs(comments.c_str(), (*f)->get());
+    }
     std::FILE* f = est_csv_->get();
     std::fprintf(f, "run_id,seq,tick_seq,t_s,tick_t_s,theta1_rad,theta2_rad,theta3_rad");
     for (int i = 0; i < 3; ++i) std::fprintf(f, ",theta%d_arcsec", i + 1);
@@ -295,7 +305,8 @@ class Monitor {
     std::fprintf(f, "run_id,scenario,scenario_sha256,seed,variant,n_trackers,theta1_rad,theta2_rad,theta3_rad,theta1_arcsec,"
                     "theta2_arcsec,theta3_arcsec,focal_length_true_m,focal_length_model_m,ticks");
     for (int i = 0; i < 9; ++i) std::fprintf(f, ",C_EK_true%d%d", i / 3 + 1, i % 3 + 1);
-    std::fprintf(f, "\n");
+    std::fprintf(f, ",exposure_truths\n");
+    std::fprintf(exposure_truth_csv_->get(), "run_id,seq,image_id,t_s,theta1_rad,theta2_rad,theta3_rad\n");
   }
 
   // health.csv's state columns are the enums' numbers; their names, from the same to_string().
@@ -331,6 +342,7 @@ class Monitor {
 
   void take_all() {
     (void)r_truth_.drain([&](const calib_msg_Truth& m) { on_truth(m); });
+    (void)r_exposure_truth_.drain([&](const calib_msg_ExposureTruth& m) { on_exposure_truth(m); });
     const auto estimate = [&](const calib_msg_CalibrationEstimate& m) { on_estimate(m); };
     const auto health = [&](const calib_msg_TaskHealth& m) { on_health(m); };
     const auto ack = [](const calib_msg_TickAck&) {};  // acks only tell who else steps the sim's ticks
@@ -409,7 +421,54 @@ class Monitor {
     put_d(f, m.focal_length_model);
     put_u(f, m.ticks);
     for (double v : m.C_EK_true) put_d(f, v);
+    put_u(f, m.exposure_truths);
     std::fprintf(f, "\n");
+  }
+
+  void on_exposure_truth(const calib_msg_ExposureTruth& m) {
+    last_sample_ = wall_now();
+    exposure_truth_[m.run_id].emplace(m.t, sim::ExposureTheta{m.t, m.image_id, dds::vec3_from(m.theta_true)});
+    std::FILE* f = exposure_truth_csv_->get();
+    std::fprintf(f, "%s", run_hex(m.run_id).c_str());
+    put_u(f, m.seq);
+    put_u(f, m.image_id);
+    put_d(f, m.t);
+    for (double v : m.theta_true) put_d(f, v);
+    std::fprintf(f, "\n");
+  }
+
+  // The run's theta at each exposure received, in time order; empty: theta constant.
+  std::vector<sim::ExposureTheta> exposure_truths() const {
+    std::vector<sim::ExposureTheta> out;
+    const auto it = exposure_truth_.find(run_);
+    if (it != exposure_truth_.end()) {
+      for (const auto& [t, e] : it->second) out.push_back(e);
+    }
+    return out;
+  }
+
+  // The true theta and C_EK of a run at an estimate's time t_s: the run's
+  // truth, or with a moving truth the one at the exposure t_s (an estimate's
+  // t_s is its last marker's exposure; nothing if that truth is not here).
+  std::optional<std::pair<Vec3, Mat3>> truth_at(std::uint32_t run, double t_s) const {
+    const auto tr = truth_.find(run);
+    if (tr == truth_.end()) return std::nullopt;
+    const calib_msg_Truth& truth = tr->second;
+    if (truth.exposure_truths == 0) {
+      return std::make_pair(dds::vec3_from(truth.theta_true), dds::mat3_from(truth.C_EK_true));
+    }
+    const auto run_truths = exposure_truth_.find(run);
+    if (run_truths == exposure_truth_.end()) return std::nullopt;
+    const auto e = run_truths->second.find(t_s);
+    if (e == run_truths->second.end()) return std::nullopt;
+    const Vec3& theta = e->second.theta;
+    return std::make_pair(theta, Mat3(rot_exp(theta) * dds::mat3_from(truth.C_EK_model)));
+  }
+
+  // The run's truth and every exposure truth it announces are here.
+  bool truth_complete() const {
+    const auto t = truth_.find(run_);
+    return t != truth_.end() && exposure_truths().size() >= t->second.exposure_truths;
   }
 
   void on_estimate(const calib_msg_CalibrationEstimate& m) {
@@ -436,9 +495,8 @@ class Monitor {
     if (!opt_.quiet) {
       std::printf("estimate %4u  t %10.2f s  markers %4u  theta_hat [%+9.2f %+9.2f %+9.2f]\"  sigma [%7.2f %7.2f %7.2f]\"",
                   m.seq, m.t, m.markers_processed, th(0), th(1), th(2), sg(0), sg(1), sg(2));
-      const auto it = truth_.find(m.run_id);
-      if (it != truth_.end()) {
-        const Vec3 err = calibration_residual_arcsec(dds::mat3_from(it->second.C_EK_true), e.C_EK);
+      if (const auto t = truth_at(m.run_id, e.t_s)) {
+        const Vec3 err = calibration_residual_arcsec(t->second, e.C_EK);
         std::printf("  error [%+7.2f %+7.2f %+7.2f]\"", err(0), err(1), err(2));
       }
       std::printf("\n");
@@ -548,7 +606,7 @@ class Monitor {
     std::vector<ConvergencePoint> points;
     if (truth != nullptr) points = summarise_error(j, *truth);
     if (have_health_) summarise_health(j);
-    std::printf("logs: %s/{estimates,health,truth}.csv, summary.json\n", out_.c_str());
+    std::printf("logs: %s/{estimates,health,truth,exposure_truth}.csv, summary.json\n", out_.c_str());
     write_plot(j, points);
     write_json(j);
   }
@@ -649,28 +707,60 @@ class Monitor {
     return fin;
   }
 
-  // The final error against the truth; returns the convergence of every estimate.
+  // The final error against the truth (a moving truth: at the final
+  // estimate's exposure, and the tracking error of every estimate); returns
+  // the convergence of every estimate that has a truth.
   std::vector<ConvergencePoint> summarise_error(nlohmann::json& j, const calib_msg_Truth& truth) const {
-    const CalibrationEstimate& e = estimates_.back().e;
-    const Mat3 C_true = dds::mat3_from(truth.C_EK_true);
-    const Vec3 tt = dds::vec3_from(truth.theta_true) * kArcsecPerRad;
-    const Vec3 err = calibration_residual_arcsec(C_true, e.C_EK);
-    const Vec3 sg = sigma_arcsec(e.P);
-    std::printf("%-28s %12.4f %12.4f %12.4f\n", "theta_true", tt(0), tt(1), tt(2));
+    const Mat3 C_model = dds::mat3_from(truth.C_EK_model);
+    const bool moves = truth.exposure_truths > 0;
+    const std::vector<sim::ExposureTheta> moving = exposure_truths();
+    if (moves) {
+      std::printf("theta moves: its truth at %zu of the run's %u exposures received\n", moving.size(),
+                  truth.exposure_truths);
+      j["exposure_truths"] = {{"announced", truth.exposure_truths}, {"received", moving.size()}};
+    }
+    std::vector<ConvergencePoint> points;
+    std::vector<TrackedTheta> track;
+    for (const EstimateRow& r : estimates_) {
+      const auto t = truth_at(run_, r.e.t_s);
+      if (!t) continue;
+      ConvergencePoint pt;
+      pt.t_s = r.e.t_s;
+      pt.markers = static_cast<int>(r.e.markers_processed);
+      pt.error_arcsec = calibration_residual_arcsec(t->second, r.e.C_EK);
+      pt.sigma_arcsec = sigma_arcsec(r.e.P);
+      points.push_back(pt);
+      if (r.e.accepted > 0) track.push_back(TrackedTheta{r.e.t_s, 0, r.e.theta_hat, r.e.P});  // not the prior
+    }
+    const CalibrationEstimate& last = estimates_.back().e;
+    const auto t_last = truth_at(run_, last.t_s);
+    if (!t_last) {
+      std::printf("no truth at the final estimate's exposure (t = %.3f s): its error is not scored\n", last.t_s);
+      return points;
+    }
+    const Vec3 tt = t_last->first * kArcsecPerRad;
+    const Vec3 err = calibration_residual_arcsec(t_last->second, last.C_EK);
+    const Vec3 sg = sigma_arcsec(last.P);
+    std::printf("%-28s %12.4f %12.4f %12.4f\n", moves ? "theta_true at its exposure" : "theta_true", tt(0), tt(1),
+                tt(2));
     std::printf("%-28s %12.4f %12.4f %12.4f\n", "error rot_log(C_true C^T)", err(0), err(1), err(2));
     std::printf("%-28s %12.2f %12.2f %12.2f\n", "error / sigma", err(0) / sg(0), err(1) / sg(1), err(2) / sg(2));
     j["theta_true_arcsec"] = {tt(0), tt(1), tt(2)};
     j["error_arcsec"] = {err(0), err(1), err(2)};
-    std::vector<ConvergencePoint> points;
-    for (const EstimateRow& r : estimates_) {
-      ConvergencePoint pt;
-      pt.t_s = r.e.t_s;
-      pt.markers = static_cast<int>(r.e.markers_processed);
-      pt.error_arcsec = calibration_residual_arcsec(C_true, r.e.C_EK);
-      pt.sigma_arcsec = sigma_arcsec(r.e.P);
-      points.push_back(pt);
-    }
+    if (moves) summarise_tracking(j, track, C_model, truth_at_exposures(moving));
     return points;
+  }
+
+  // A moving truth: the tracking error of every estimate after a marker, as
+  // calib-ground solve and campaign score a track.
+  static void summarise_tracking(nlohmann::json& j, const std::vector<TrackedTheta>& track, const Mat3& C_model,
+                                 const TruthAt& truth_at) {
+    TrackingStats s;
+    add_tracking_errors(track, C_model, truth_at, s);
+    const Vec3 rms = s.rms_arcsec();
+    std::printf("%-28s %12.4f %12.4f %12.4f   NEES %.2f over %ld estimates\n", "tracking RMS (arcsec)", rms(0), rms(1),
+                rms(2), s.nees(), s.n);
+    j["tracking"] = {{"rms_arcsec", {rms(0), rms(1), rms(2)}}, {"nees", s.nees()}, {"estimates", s.n}};
   }
 
   void write_plot(nlohmann::json& j, const std::vector<ConvergencePoint>& points) const {
@@ -746,7 +836,7 @@ class Monitor {
 
   MonitorOptions opt_;
   std::filesystem::path out_;
-  std::unique_ptr<File> est_csv_, health_csv_, truth_csv_, foreign_csv_;
+  std::unique_ptr<File> est_csv_, health_csv_, truth_csv_, exposure_truth_csv_, foreign_csv_;
   Held<calib_msg_CalibrationEstimate> held_est_;
   Held<calib_msg_TaskHealth> held_health_;
   Held<calib_msg_TickAck> held_ack_;
@@ -755,6 +845,7 @@ class Monitor {
   dds::ReaderPort<calib_msg_CalibrationEstimate, 64> r_est_;
   dds::ReaderPort<calib_msg_TaskHealth, 64> r_health_;
   dds::ReaderPort<calib_msg_Truth, 4> r_truth_;
+  dds::ReaderPort<calib_msg_ExposureTruth, 16> r_exposure_truth_;
   dds::ReaderPort<calib_msg_TickAck, 64> r_ack_;
   WriterWatch est_writers_{"calib_estimate"};
   WriterWatch health_writers_{"calib_health"};
@@ -765,6 +856,7 @@ class Monitor {
   std::uint32_t run_{0};
   std::vector<EstimateRow> estimates_;
   std::map<std::uint32_t, calib_msg_Truth> truth_;
+  std::map<std::uint32_t, std::map<double, sim::ExposureTheta>> exposure_truth_;  // by run, by exposure time
   calib_msg_TaskHealth health_{};
   bool have_health_{false};
   bool warned_counts_{false};

@@ -52,10 +52,11 @@ class Recorder {
       return false;
     }
     if (rc == DDS_RETCODE_OK) {
-      rc = dds::create_ports(node_.participant(), r_cfg_, r_cat_, r_truth_, r_st_, r_gps_, r_cen_, r_tick_);
+      rc = dds::create_ports(node_.participant(), r_cfg_, r_cat_, r_truth_, r_exposure_truth_, r_st_, r_gps_, r_cen_,
+                                   r_tick_);
     }
     if (rc == DDS_RETCODE_OK) {
-      rc = node_.attach({&r_cfg_.data, &r_cat_.data, &r_truth_.data, &r_st_.data, &r_gps_.data, &r_cen_.data,
+      rc = node_.attach({&r_cfg_.data, &r_cat_.data, &r_truth_.data, &r_exposure_truth_.data, &r_st_.data, &r_gps_.data, &r_cen_.data,
                          &r_tick_.data});
     }
     if (rc != DDS_RETCODE_OK) {
@@ -94,6 +95,7 @@ class Recorder {
     (void)r_cfg_.drain(take);
     (void)r_cat_.drain(take);
     (void)r_truth_.drain(take);
+    (void)r_exposure_truth_.drain(take);
     (void)r_st_.drain(take);
     (void)r_gps_.drain(take);
     (void)r_cen_.drain(take);
@@ -132,6 +134,7 @@ class Recorder {
   dds::ReaderPort<calib_msg_CalibrationConfig, 4> r_cfg_;
   dds::ReaderPort<calib_msg_MarkerCatalogue, 2> r_cat_;
   dds::ReaderPort<calib_msg_Truth, 4> r_truth_;
+  dds::ReaderPort<calib_msg_ExposureTruth, 16> r_exposure_truth_;
   dds::ReaderPort<calib_msg_StarTrackerAttitude, 64> r_st_;
   dds::ReaderPort<calib_msg_GpsFix, 32> r_gps_;
   dds::ReaderPort<calib_msg_CentroidBatch, 8> r_cen_;

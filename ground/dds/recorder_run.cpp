@@ -33,6 +33,7 @@ namespace {
 using ConfigMsg = calib_msg_CalibrationConfig;
 using CatalogueMsg = calib_msg_MarkerCatalogue;
 using TruthMsg = calib_msg_Truth;
+using ExposureTruthMsg = calib_msg_ExposureTruth;
 using TickMsg = calib_msg_SimTick;
 
 std::string run_hex(std::uint32_t id) {
@@ -92,8 +93,11 @@ bool same(const CatalogueMsg& a, const CatalogueMsg& b) { return dds::same_conte
 bool same(const TruthMsg& a, const TruthMsg& b) {
   return same_members(a, b, &TruthMsg::seed, &TruthMsg::variant, &TruthMsg::n_trackers, &TruthMsg::theta_true,
                       &TruthMsg::C_EK_true, &TruthMsg::C_EK_model, &TruthMsg::focal_length_true,
-                      &TruthMsg::focal_length_model, &TruthMsg::ticks) &&
+                      &TruthMsg::focal_length_model, &TruthMsg::ticks, &TruthMsg::exposure_truths) &&
          bounded(a.scenario) == bounded(b.scenario) && bounded(a.scenario_sha256) == bounded(b.scenario_sha256);
+}
+bool same(const ExposureTruthMsg& a, const ExposureTruthMsg& b) {
+  return same_members(a, b, &ExposureTruthMsg::image_id, &ExposureTruthMsg::t, &ExposureTruthMsg::theta_true);
 }
 bool same(const TickMsg& a, const TickMsg& b) {
   return same_members(a, b, &TickMsg::t, &TickMsg::n_star_tracker, &TickMsg::n_gps, &TickMsg::n_centroid_batch,
@@ -144,7 +148,13 @@ std::string first_difference(const sim::DataSet& a, const sim::DataSet& b) {
                        !same_bits(&a.v.truth.focal_length_m, &b.v.truth.focal_length_m, 1)))) {
     diff += "truth; ";
   }
-  if (a.truth_theta.size() != b.truth_theta.size()) diff += "truth_theta; ";
+  if (!std::equal(a.truth_theta.begin(), a.truth_theta.end(), b.truth_theta.begin(), b.truth_theta.end(),
+                  [](const sim::ExposureTheta& x, const sim::ExposureTheta& y) {
+                    return x.image_id == y.image_id && same_bits(&x.t_s, &y.t_s, 1) &&
+                           same_bits(x.theta.data(), y.theta.data(), 3);
+                  })) {
+    diff += "truth_theta; ";
+  }
   return diff;
 }
 
@@ -190,6 +200,7 @@ void RunRecording::flush_pending(RecordedStream<Msg>& s) {
 
 void RunRecording::take(const CatalogueMsg& m, dds_instance_handle_t writer) { take_sample(m, writer); }
 void RunRecording::take(const TruthMsg& m, dds_instance_handle_t writer) { take_sample(m, writer); }
+void RunRecording::take(const ExposureTruthMsg& m, dds_instance_handle_t writer) { take_sample(m, writer); }
 void RunRecording::take(const calib_msg_StarTrackerAttitude& m, dds_instance_handle_t writer) { take_sample(m, writer); }
 void RunRecording::take(const calib_msg_GpsFix& m, dds_instance_handle_t writer) { take_sample(m, writer); }
 void RunRecording::take(const calib_msg_CentroidBatch& m, dds_instance_handle_t writer) { take_sample(m, writer); }
@@ -227,6 +238,15 @@ std::string RunRecording::missing() const {
       }
     });
   }
+  if (has_truth()) {
+    const std::uint32_t want = stream<TruthMsg>().rows.begin()->second.exposure_truths;
+    const auto& rows = stream<ExposureTruthMsg>().rows;
+    const std::uint32_t have = rows.empty() ? 0 : rows.rbegin()->first;
+    if (have < want) {
+      out.push_back(std::string(topic_of<ExposureTruthMsg>()) + " up to seq " + std::to_string(want) +
+                    " (the last taken: " + std::to_string(have) + ")");
+    }
+  }
   std::string s;
   for (const auto& o : out) s += (s.empty() ? "" : "; ") + o;
   return s;
@@ -257,7 +277,8 @@ void check_stream(const RecordedStream<Msg>& s, std::vector<std::string>& refusa
 
 // The run's samples of a topic are seq 1..n, every one of them.
 template <class Msg>
-void check_sequence(const std::map<std::uint32_t, Msg>& rows, std::uint32_t n, std::vector<std::string>& refusals) {
+void check_sequence(const std::map<std::uint32_t, Msg>& rows, std::uint32_t n, std::vector<std::string>& refusals,
+                    const char* n_is = "the run's last tick's count): never stepped by calib-task") {
   const auto in_range = static_cast<std::uint32_t>(
       std::count_if(rows.begin(), rows.end(), [&](const auto& r) { return r.first >= 1 && r.first <= n; }));
   const std::string topic = topic_of<Msg>();
@@ -271,7 +292,7 @@ void check_sequence(const std::map<std::uint32_t, Msg>& rows, std::uint32_t n, s
   }
   if (rows.size() > in_range) {
     refusals.push_back(topic + ": " + std::to_string(rows.size() - in_range) + " sample(s) with a seq outside 1.." +
-                       std::to_string(n) + " (the run's last tick's count): never stepped by calib-task");
+                       std::to_string(n) + " (" + n_is);
   }
 }
 
@@ -301,6 +322,9 @@ void RunRecording::check_streams(std::vector<std::string>& refusals) const {
     check_sequence(stream<dds::MsgOf<S>>().rows, last.*dds::InputWire<S>::announced, refusals);
   });
   check_sequence(stream<TickMsg>().rows, last.seq, refusals);
+  const std::uint32_t exposures = has_truth() ? stream<TruthMsg>().rows.begin()->second.exposure_truths : 0;
+  check_sequence(stream<ExposureTruthMsg>().rows, exposures, refusals,
+                 "the exposure truths the run's calib_truth announces, none without it)");
 }
 
 void RunRecording::check_setup(std::vector<std::string>& refusals) const {
@@ -400,6 +424,10 @@ sim::DataSet RunRecording::build(const std::string& origin) const {
     d.description += "; the sim's truth: " + (sha.empty() ? std::string() : "scenario file sha256 " + sha + ", ") +
                      "seed " + std::to_string(t.seed) + ", variant " + std::to_string(t.variant) + ", " +
                      std::to_string(t.n_trackers) + " tracker(s)";
+    for (const auto& [seq, e] : stream<ExposureTruthMsg>().rows) {
+      d.truth_theta.push_back(sim::ExposureTheta{e.t, e.image_id, dds::vec3_from(e.theta_true)});
+    }
+    if (!d.truth_theta.empty()) d.description += ", theta moving (at " + std::to_string(d.truth_theta.size()) + " exposures)";
   }
   if (!origin.empty()) d.description += "; " + origin;
   return d;

@@ -10,7 +10,8 @@
 // (NotWritten). The run has ended when its last tick (SimTick.last), every
 // sample that tick announces (DDS keeps one writer's samples in order, so once
 // the last announced seq is here nothing earlier is still coming), its config
-// and its catalogue have arrived.
+// and its catalogue have arrived, and, for a moving truth, every exposure
+// truth its calib_truth announces (they become truth_theta.csv).
 //
 // A recording must replay as the live run, bit for bit, so finish() refuses
 // (says why, writes nothing) a run that a data set cannot carry: samples of
@@ -67,6 +68,7 @@ class RunRecording {
   void take(const calib_msg_CalibrationConfig& m, dds_instance_handle_t writer);
   void take(const calib_msg_MarkerCatalogue& m, dds_instance_handle_t writer);
   void take(const calib_msg_Truth& m, dds_instance_handle_t writer);
+  void take(const calib_msg_ExposureTruth& m, dds_instance_handle_t writer);
   void take(const calib_msg_StarTrackerAttitude& m, dds_instance_handle_t writer);
   void take(const calib_msg_GpsFix& m, dds_instance_handle_t writer);
   void take(const calib_msg_CentroidBatch& m, dds_instance_handle_t writer);
@@ -117,7 +119,8 @@ class RunRecording {
   std::uint32_t run_{0};
   std::set<std::uint32_t> other_runs_;
   std::tuple<RecordedStream<calib_msg_CalibrationConfig>, RecordedStream<calib_msg_MarkerCatalogue>,
-             RecordedStream<calib_msg_Truth>, RecordedStream<calib_msg_StarTrackerAttitude>,
+             RecordedStream<calib_msg_Truth>, RecordedStream<calib_msg_ExposureTruth>,
+             RecordedStream<calib_msg_StarTrackerAttitude>,
              RecordedStream<calib_msg_GpsFix>, RecordedStream<calib_msg_CentroidBatch>,
              RecordedStream<calib_msg_SimTick>>
       streams_;

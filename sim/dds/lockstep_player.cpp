@@ -44,6 +44,7 @@ struct LockStepPlayer::Impl {
   dds::WriterPort<calib_msg_CalibrationConfig> w_cfg;  // plain runs only
   dds::WriterPort<calib_msg_MarkerCatalogue> w_cat;    // plain runs only
   dds::WriterPort<calib_msg_Truth> w_truth;
+  dds::WriterPort<calib_msg_ExposureTruth> w_exposure_truth;
   dds::ReaderPort<calib_msg_TickAck, 16> r_ack;
   dds::ReaderPort<calib_msg_TaskHealth, 8> r_health;
   // wait_ack's waitset: the ack and the guard, not the health (node's waitset
@@ -65,6 +66,7 @@ struct LockStepPlayer::Impl {
   std::uint32_t run_id{0};
   sim::PlaybackCursor cursor;
   dds::WirePacker packer;  // the run's messages per input, so far
+  std::size_t exposure_truths{0};  // of run->truth_theta written (each once: a rewind does not repeat them)
   bool ready{false};
   bool have_ack{false};
   std::uint32_t last_ack_seq{0};
@@ -104,7 +106,7 @@ struct LockStepPlayer::Impl {
     }
     check(rc, "DDS entity creation failed");
     const dds::Participant& p = node.participant();
-    check(dds::create_ports(p, w_tick, w_truth, r_ack, r_health), "DDS entity creation failed");
+    check(dds::create_ports(p, w_tick, w_truth, w_exposure_truth, r_ack, r_health), "DDS entity creation failed");
     if (!secure()) check(dds::create_ports(p, w_cfg, w_cat), "DDS entity creation failed");
     // The sensor writers batch: a tick's samples of one writer leave in one
     // packet when publish_samples flushes it (docs/performance.md "DDS path
@@ -241,8 +243,34 @@ struct LockStepPlayer::Impl {
     for_each_input([&]<class S>(std::type_identity<S>) {
       if (wrote[kInputIndex<S>]) dds_write_flush(output<S>().port.writer.get());
     });
+    ok = publish_exposure_truths(k) && ok;
     stamp(dds::TracePoint::kSimSamplesEnd, static_cast<std::uint32_t>(k + 1));
     return ok;
+  }
+
+  // A moving truth: theta at each exposure the tick reaches (at the last
+  // tick, every one left), each once.
+  bool publish_exposure_truths(std::size_t k) {
+    const std::vector<sim::ExposureTheta>& truth = run->truth_theta;
+    const bool last = k + 1 == run->ticks.size();
+    bool ok = true;
+    while (exposure_truths < truth.size() && (last || truth[exposure_truths].t_s <= run->ticks[k])) {
+      const sim::ExposureTheta& e = truth[exposure_truths++];
+      calib_msg_ExposureTruth m{};
+      m.run_id = run_id;
+      m.seq = static_cast<std::uint32_t>(exposure_truths);
+      m.image_id = e.image_id;
+      m.t = e.t_s;
+      dds::vec3_to(e.theta, m.theta_true);
+      ok = ok && w_exposure_truth.write(m) == DDS_RETCODE_OK;
+    }
+    return ok;
+  }
+
+  // A moving run's readers of the exposure truths: every monitor and recorder waited for.
+  [[nodiscard]] bool exposure_truth_matched(int monitors) const {
+    return run == nullptr || run->truth_theta.empty() ||
+           w_exposure_truth.writer.matched() >= std::max(monitors, 0) + recorders;
   }
 
   bool publish_tick(std::size_t k) {
@@ -414,6 +442,7 @@ std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   d.run_id = draw_run_id();
   d.cursor = sim::PlaybackCursor{};
   d.packer.start(d.run_id);
+  d.exposure_truths = 0;
   d.ready = false;
   d.have_ack = false;
   d.last_ack_seq = 0;
@@ -445,6 +474,7 @@ std::uint32_t LockStepPlayer::start_run(const SilRun& run) {
   truth.focal_length_true = run.v.truth.focal_length_m;
   truth.focal_length_model = run.v.truth.focal_length_model_m;
   truth.ticks = static_cast<std::uint32_t>(run.ticks.size());
+  truth.exposure_truths = static_cast<std::uint32_t>(run.truth_theta.size());
   std::snprintf(truth.scenario, sizeof truth.scenario, "%s", run.cfg.name.c_str());
   std::snprintf(truth.scenario_sha256, sizeof truth.scenario_sha256, "%s", run.cfg.source.sha256.c_str());
   if (run.has_truth && d.w_truth.write(truth) != DDS_RETCODE_OK) {
@@ -468,7 +498,7 @@ LockStepPlayer::Wait LockStepPlayer::wait_ready(double timeout_s, int monitors, 
     }
     d.take_health();
     const bool monitors_ok = monitors <= 0 || d.estimate_readers >= static_cast<std::uint32_t>(monitors);
-    if (ready && d.writers_matched() && monitors_ok) {
+    if (ready && d.writers_matched() && monitors_ok && d.exposure_truth_matched(monitors)) {
       d.close_health();
       return Wait::kOk;
     }
@@ -489,7 +519,10 @@ std::string LockStepPlayer::readiness() const {
   return std::string("ready ack: ") + (ready ? "yes" : "no") + ", writers matched: " +
          (d.writers_matched() ? "yes" : "no") + " (readers wanted per writer: " + std::to_string(1 + d.recorders) +
          ", the task's and " + std::to_string(d.recorders) + " recorder(s)), monitors seen by the task: " +
-         std::to_string(d.estimate_readers);
+         std::to_string(d.estimate_readers) +
+         (d.exposure_truth_matched(0) ? ""
+                                      : ", readers of calib_exposure_truth: " +
+                                            std::to_string(d.w_exposure_truth.writer.matched()));
 }
 
 void LockStepPlayer::set_wait_recorders(int recorders) { d_->recorders = recorders; }

@@ -59,7 +59,9 @@ class LockStepPlayer {
 
   // Until calib-task has sent READY for this run, every sensor/tick writer
   // matched a reader, and (monitors > 0) the task's estimate writer matched
-  // that many readers (from its health).
+  // that many readers (from its health); a run with a moving truth also
+  // until calib_exposure_truth has monitors + recorders readers (the monitor
+  // and the recorder read it; a truth sent before they match is lost to them).
   // The player reads the task's health only for this: its health reader is
   // open from start_run until wait_ready returns kOk, not during the play
   // (no per-tick health packet to this process).

@@ -33,6 +33,7 @@ SilRun make_sil_run(const SilOptions& opt) {
   r.setup = run_setup(r.v, sim::sensor_noise(r.cfg));
   apply_onboard_tuning(opt, r.cfg, r.setup);
   r.ticks = sil_tick_times(r.v);
+  r.truth_theta = sim::moving_truth(r.v);
   return r;
 }
 
@@ -67,6 +68,7 @@ SilRun make_replay_run(const sim::DataSet& d) {
   r.setup.onboard = d.onboard;
   r.ticks = sil_tick_times(r.v);
   r.has_truth = d.has_truth;
+  if (d.has_truth) r.truth_theta = d.truth_theta;
   return r;
 }
 

@@ -42,6 +42,9 @@ struct SilRun {
   dds::RunSetup setup;                 // what calib_config carries
   std::vector<double> ticks;           // sim::tick_times(v, period, max_wait + period)
   bool has_truth{true};                // false: a data set without truth (no Truth sample is published)
+  // A moving truth (sim::moving_truth, a data set's truth_theta): theta at
+  // each exposure, published as calib_exposure_truth; empty: theta constant.
+  std::vector<sim::ExposureTheta> truth_theta;
 };
 
 // Throws (std::exception) on a bad scenario file or option.

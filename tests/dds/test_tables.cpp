@@ -66,6 +66,7 @@ const Row kTable[] = {
     {TopicId::kEstimate, "estimate", {true, false, 32, true, 1, kTask}, {true, true, 0, true, 1, 0}},
     {TopicId::kHealth, "health", {true, false, 32, true, 1, kTask}, {true, true, 0, true, 1, 0}},
     {TopicId::kTruth, "truth", {true, false, 1, true, 1, kSim}, {true, true, 0, true, 1, 0}},
+    {TopicId::kExposureTruth, "exposure truth", {true, true, 0, false, 0, kSim}, {true, true, 0, false, 0, 0}},
 };
 
 void expect_spec(const QosSpec& s, const Expected& e, bool writer, const std::string& what) {

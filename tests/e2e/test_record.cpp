@@ -4,10 +4,12 @@
 // calib-sim publishes for the Table 3 run: the recording is the variant bit
 // for bit and replays to its estimates; every refusal, with what it counts.
 // RecordE2E.*: the processes over loopback DDS (the repository's config,
-// domains 194, 195, 198, a discovery tag per test): a live run recorded and
+// domains 194, 195, 198, 218, a discovery tag per test): a live run recorded and
 // replayed by calib-sim --replay gives the same estimates, every field; a
-// recording solves; calib-sim --wait-recorders waits for the recorder.
+// recording solves; calib-sim --wait-recorders waits for the recorder; a
+// moving truth is recorded and the monitor scores the live track against it.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <cstdint>
@@ -26,6 +28,7 @@
 #include "calib/dds/inputs.hpp"
 #include "calib/ground/dds/recorder_run.hpp"
 #include "calib/ground/onboard_replay.hpp"
+#include "calib/ground/tracking_score.hpp"
 #include "calib/sim/dataset.hpp"
 #include "calib/sim/dds/sil_run.hpp"
 #include "calib/sim/playback.hpp"
@@ -45,6 +48,30 @@ constexpr dds_instance_handle_t kSimWriter = 7;
 const calib::sil::SilRun& table3() {
   static const calib::sil::SilRun run = calib::sil::make_sil_run(calib::sil::SilOptions{});
   return run;
+}
+
+// campaign_smoke.toml (2 revolutions, 120 images): theta moves.
+std::string campaign_smoke_path() {
+  return (fs::path(calib::sil::default_scenario_path()).parent_path() / "campaign_smoke.toml").string();
+}
+const calib::sil::SilRun& campaign_smoke() {
+  static const calib::sil::SilRun run = [] {
+    calib::sil::SilOptions o;
+    o.scenario_path = campaign_smoke_path();
+    return calib::sil::make_sil_run(o);
+  }();
+  return run;
+}
+
+// The same exposures, every double bit for bit.
+void expect_same_truth(const std::vector<calib::sim::ExposureTheta>& got,
+                       const std::vector<calib::sim::ExposureTheta>& want) {
+  ASSERT_EQ(got.size(), want.size());
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].image_id, want[i].image_id) << "exposure " << i;
+    EXPECT_EQ(std::memcmp(&got[i].t_s, &want[i].t_s, sizeof(double)), 0) << "exposure " << i;
+    EXPECT_EQ(std::memcmp(got[i].theta.data(), want[i].theta.data(), 3 * sizeof(double)), 0) << "exposure " << i;
+  }
 }
 
 // The bytes of a value's declared fields (state_fields): equal bytes, equal doubles bit for bit.
@@ -75,6 +102,7 @@ struct Published {
   calib_msg_CalibrationConfig config{};
   std::unique_ptr<calib_msg_MarkerCatalogue> catalogue = std::make_unique<calib_msg_MarkerCatalogue>();
   calib_msg_Truth truth{};
+  std::vector<calib_msg_ExposureTruth> exposure_truths;  // a moving truth's
   std::vector<calib_msg_StarTrackerAttitude> star_tracker;
   std::vector<calib_msg_GpsFix> gps;
   std::vector<calib_msg_CentroidBatch> centroids;
@@ -93,6 +121,16 @@ Published publish(const calib::sil::SilRun& run, std::uint32_t run_id) {
   calib::dds::vec3_to(run.v.truth.theta, p.truth.theta_true);
   calib::dds::mat3_to(run.v.truth.C_EK, p.truth.C_EK_true);
   p.truth.focal_length_true = run.v.truth.focal_length_m;
+  p.truth.exposure_truths = static_cast<std::uint32_t>(run.truth_theta.size());
+  for (const calib::sim::ExposureTheta& e : run.truth_theta) {
+    calib_msg_ExposureTruth m{};
+    m.run_id = run_id;
+    m.seq = static_cast<std::uint32_t>(p.exposure_truths.size() + 1);
+    m.image_id = e.image_id;
+    m.t = e.t_s;
+    calib::dds::vec3_to(e.theta, m.theta_true);
+    p.exposure_truths.push_back(m);
+  }
   calib::sim::PlaybackCursor cursor;
   for (std::size_t k = 0; k < run.ticks.size(); ++k) {
     std::vector<calib::MarkerCentroid> tick_centroids;
@@ -138,6 +176,7 @@ void feed(RunRecording& r, const Published& p, dds_instance_handle_t writer = kS
   for (const auto& m : p.star_tracker) r.take(m, writer);
   for (const auto& m : p.gps) r.take(m, writer);
   for (const auto& m : p.centroids) r.take(m, writer);
+  for (const auto& m : p.exposure_truths) r.take(m, writer);
   r.take(p.truth, writer);
   r.take(*p.catalogue, writer);
   r.take(p.config, writer);
@@ -346,6 +385,53 @@ TEST_F(Recording, TheRunsOnboardSettingsAreRecordedAndReplayed) {
   EXPECT_NE(bytes(live.estimate), bytes(flight_default.estimate));  // the settings acted
 }
 
+// Issue 12: a moving truth (calib_exposure_truth, one per image) becomes the
+// set's truth_theta.csv, the sim's bit for bit; the run has not ended until
+// every exposure truth its calib_truth announces is in, and a lost one refuses it.
+TEST_F(Recording, AMovingTruthIsRecordedAsThetaAtEachExposure) {
+  const calib::sil::SilRun& run = campaign_smoke();
+  ASSERT_EQ(run.truth_theta.size(), 120u);
+  const Published p = publish(run, kRun);
+  RunRecording r;
+  feed(r, p);
+  ASSERT_TRUE(r.ended()) << r.missing();
+  const RunRecording::Result res = r.finish("test");
+  ASSERT_TRUE(res.refusals.empty()) << joined(res.refusals);
+  expect_same_truth(res.set.truth_theta, run.truth_theta);
+  ASSERT_EQ(calib::ground::write_and_verify(res.set, dir_.string()), "");
+  const calib::sim::DataSet d = calib::sim::read_dataset(dir_.string());
+  expect_same_truth(d.truth_theta, run.truth_theta);
+  EXPECT_EQ(calib::sim::format_version_for(d), 2);
+  EXPECT_NE(d.description.find("theta moving (at 120 exposures)"), std::string::npos) << d.description;
+
+  Published last_missing = publish(run, kRun);
+  last_missing.exposure_truths.pop_back();
+  RunRecording waiting;
+  feed(waiting, last_missing);
+  EXPECT_FALSE(waiting.ended());
+  EXPECT_NE(waiting.missing().find("calib_exposure_truth up to seq 120 (the last taken: 119)"), std::string::npos)
+      << waiting.missing();
+
+  Published lost = publish(run, kRun);
+  lost.exposure_truths.erase(lost.exposure_truths.begin() + 4);
+  EXPECT_TRUE(mentions(refusals(lost), "calib_exposure_truth: 1 of the 120 samples of the run never arrived (the "
+                                       "first: seq 5)"))
+      << joined(refusals(lost));
+
+  Published unannounced = publish(run, kRun);
+  unannounced.truth.exposure_truths = 0;
+  EXPECT_TRUE(mentions(refusals(unannounced), "calib_exposure_truth: 120 sample(s) with a seq outside 1..0 (the "
+                                              "exposure truths the run's calib_truth announces"))
+      << joined(refusals(unannounced));
+
+  Published conflict = publish(run, kRun);
+  calib_msg_ExposureTruth again = conflict.exposure_truths[9];
+  again.theta_true[1] += 1e-9;
+  conflict.exposure_truths.push_back(again);
+  EXPECT_TRUE(mentions(refusals(conflict), "calib_exposure_truth: 1 sample(s) repeating a seq"))
+      << joined(refusals(conflict));
+}
+
 TEST_F(Recording, AConfigTheTaskCannotTakeIsRefused) {
   Published count = publish(table3(), kRun);
   ++count.config.catalogue_count;
@@ -410,9 +496,11 @@ class RecordE2E : public ::testing::Test {
     return Process(a, log(name));
   }
 
-  // A live run of Table 3, variant 0 (task, monitor `sub`, recorder, sim with
-  // `sim_extra`), every process ending by itself with exit 0.
-  void record_live_run(int domain, const std::vector<std::string>& sim_extra = {}) const {
+  // A live run of `run` (Table 3, variant 0, unless sim_extra names another
+  // scenario: task, monitor "live", recorder, sim with `sim_extra`), every
+  // process ending by itself with exit 0.
+  void record_live_run(int domain, const std::vector<std::string>& sim_extra = {},
+                       const calib::sil::SilRun& run = table3()) const {
     Process t = task(domain, "task");
     Process m = monitor(domain, "live");
     Process r = recorder(domain);
@@ -429,7 +517,7 @@ class RecordE2E : public ::testing::Test {
       EXPECT_EQ(*rc, 0) << p->log();
     }
     EXPECT_NE(r.log().find("recorded in"), std::string::npos) << r.log();
-    EXPECT_NE(r.log().find(std::to_string(table3().v.star_tracker.size()) + " star-tracker rows"), std::string::npos)
+    EXPECT_NE(r.log().find(std::to_string(run.v.star_tracker.size()) + " star-tracker rows"), std::string::npos)
         << r.log();
   }
 
@@ -486,6 +574,47 @@ TEST_F(RecordE2E, RecordedRunReplayedOverDdsGivesTheLiveEstimatesBitForBit) {
   ASSERT_GT(live.size(), 20u);
   ASSERT_EQ(replay.size(), live.size());
   for (std::size_t i = 0; i < live.size(); ++i) EXPECT_EQ(replay[i], live[i]) << "estimate row " << i + 1;
+}
+
+// Issue 12 over the rig: calib-sim publishes theta at each exposure of a
+// moving run; the recording carries it as truth_theta.csv (the sim's, bit for
+// bit), and the monitor scores the live track against it as the ground tool
+// scores the recording's in-process replay (tracking_score), bit for bit. The
+// run's filter has the harmonic states; it tracks better than the constant one.
+TEST_F(RecordE2E, AMovingTruthIsRecordedAndTheLiveTrackScored) {
+  const calib::sil::SilRun& run = campaign_smoke();
+  record_live_run(218,
+                  {"--scenario", campaign_smoke_path(), "--onboard-harmonic", "2", "--onboard-rw", "0.2", "0.2", "0.2",
+                   "--onboard-harmonic-rate", "10"},
+                  run);
+  if (HasFatalFailure()) return;
+  const calib::sim::DataSet set = calib::sim::read_dataset((out_ / "recorded").string());
+  expect_same_truth(set.truth_theta, run.truth_theta);
+
+  const auto score = [&](const calib::sim::DataSet& d) {
+    std::vector<calib::ground::TrackedTheta> track;
+    for (const calib::CalibrationEstimate& e : calib::ground::replay_task(d, true).history) {
+      if (e.accepted > 0) track.push_back(calib::ground::TrackedTheta{e.t_s, 0, e.theta_hat, e.P});
+    }
+    calib::ground::TrackingStats s;
+    calib::ground::add_tracking_errors(track, d.v.C_EK_model, calib::ground::truth_at_exposures(d.truth_theta), s);
+    return s;
+  };
+  const calib::ground::TrackingStats replayed = score(set);
+  std::ifstream f(out_ / "live" / "summary.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j.at("exposure_truths").at("announced").get<std::size_t>(), run.truth_theta.size());
+  EXPECT_EQ(j.at("exposure_truths").at("received").get<std::size_t>(), run.truth_theta.size());
+  const nlohmann::json& tracking = j.at("tracking");
+  ASSERT_GT(replayed.n, 100);
+  EXPECT_EQ(tracking.at("estimates").get<long>(), replayed.n);
+  EXPECT_EQ(tracking.at("nees").get<double>(), replayed.nees());
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(tracking.at("rms_arcsec").at(k).get<double>(), replayed.rms_arcsec()(k)) << k;
+
+  calib::sim::DataSet constant = set;
+  constant.onboard = calib::OnboardSettings{};
+  const calib::ground::TrackingStats frozen = score(constant);
+  for (int k = 0; k < 2; ++k) EXPECT_LT(replayed.rms_arcsec()(k), frozen.rms_arcsec()(k)) << k;
 }
 
 TEST_F(RecordE2E, RecordedSetSolves) {

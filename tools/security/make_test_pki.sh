@@ -143,14 +143,14 @@ XML
 # The topics of fsw/dds/topics.cpp, by who may write them.
 SENSORS="calib_star_tracker calib_gps calib_centroid"
 # What each role writes ("publish") and reads ("subscribe"): docs/security.md, Roles.
-ROLE_PUB_sim="$SENSORS calib_sim_tick calib_truth"
+ROLE_PUB_sim="$SENSORS calib_sim_tick calib_truth calib_exposure_truth"
 ROLE_SUB_sim="calib_tick_ack calib_health"
 ROLE_PUB_task="calib_estimate calib_health calib_tick_ack"
 ROLE_SUB_task="$SENSORS calib_sim_tick calib_config calib_catalogue"
 ROLE_PUB_operator="calib_config calib_catalogue"
 ROLE_SUB_operator=""
 ROLE_PUB_monitor=""
-ROLE_SUB_monitor="calib_estimate calib_health calib_tick_ack calib_truth"
+ROLE_SUB_monitor="calib_estimate calib_health calib_tick_ack calib_truth calib_exposure_truth"
 
 make_ca identity_ca "calib identity CA" keyCertSign,cRLSign
 make_ca permissions_ca "calib permissions CA" keyCertSign,cRLSign,digitalSignature
