@@ -8,7 +8,8 @@ RecordCommand::RecordCommand(CLI::App& app) {
   sub_ = app.add_subcommand(
       "record",
       "Record a rig run from DDS as a data set (docs/data-format.md): every topic calib-task reads (config, "
-      "catalogue, star tracker, GPS, centroids, sim ticks) and the sim's truth, written so that calib-sim --replay "
+      "catalogue, star tracker, GPS, centroids, sim ticks) and the sim's truth (a moving one: theta at each "
+      "exposure, truth_theta.csv), written so that calib-sim --replay "
       "DIR gives the live run's estimates bit for bit. Start it before calib-sim, and give calib-sim "
       "--wait-recorders 1. It ends at the end of the run. Exit status: 0 recorded, 1 error, 2 no complete run "
       "(timeout or signal; nothing written), 3 refused: the run cannot be written as a data set that replays it "
