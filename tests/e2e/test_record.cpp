@@ -4,7 +4,7 @@
 // calib-sim publishes for the Table 3 run: the recording is the variant bit
 // for bit and replays to its estimates; every refusal, with what it counts.
 // RecordE2E.*: the processes over loopback DDS (the repository's config,
-// domains 194, 195, 198, 218, a discovery tag per test): a live run recorded and
+// domains 194, 195, 198, 228, a discovery tag per test): a live run recorded and
 // replayed by calib-sim --replay gives the same estimates, every field; a
 // recording solves; calib-sim --wait-recorders waits for the recorder; a
 // moving truth is recorded and the monitor scores the live track against it.
@@ -583,7 +583,7 @@ TEST_F(RecordE2E, RecordedRunReplayedOverDdsGivesTheLiveEstimatesBitForBit) {
 // run's filter has the harmonic states; it tracks better than the constant one.
 TEST_F(RecordE2E, AMovingTruthIsRecordedAndTheLiveTrackScored) {
   const calib::sil::SilRun& run = campaign_smoke();
-  record_live_run(218,
+  record_live_run(228,
                   {"--scenario", campaign_smoke_path(), "--onboard-harmonic", "2", "--onboard-rw", "0.2", "0.2", "0.2",
                    "--onboard-harmonic-rate", "10"},
                   run);
@@ -610,6 +610,11 @@ TEST_F(RecordE2E, AMovingTruthIsRecordedAndTheLiveTrackScored) {
   EXPECT_EQ(tracking.at("estimates").get<long>(), replayed.n);
   EXPECT_EQ(tracking.at("nees").get<double>(), replayed.nees());
   for (int k = 0; k < 3; ++k) EXPECT_EQ(tracking.at("rms_arcsec").at(k).get<double>(), replayed.rms_arcsec()(k)) << k;
+  // The final error is against theta at the final estimate's exposure, the run's last image.
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(j.at("theta_true_arcsec").at(k).get<double>(), set.truth_theta.back().theta(k) * calib::kArcsecPerRad)
+        << k;
+  }
 
   calib::sim::DataSet constant = set;
   constant.onboard = calib::OnboardSettings{};
