@@ -520,9 +520,10 @@ std::string LockStepPlayer::readiness() const {
          (d.writers_matched() ? "yes" : "no") + " (readers wanted per writer: " + std::to_string(1 + d.recorders) +
          ", the task's and " + std::to_string(d.recorders) + " recorder(s)), monitors seen by the task: " +
          std::to_string(d.estimate_readers) +
-         (d.exposure_truth_matched(0) ? ""
-                                      : ", readers of calib_exposure_truth: " +
-                                            std::to_string(d.w_exposure_truth.writer.matched()));
+         (d.run == nullptr || d.run->truth_theta.empty()
+              ? ""
+              : ", readers of calib_exposure_truth: " + std::to_string(d.w_exposure_truth.writer.matched()) +
+                    " (wanted: the monitors and the recorders)");
 }
 
 void LockStepPlayer::set_wait_recorders(int recorders) { d_->recorders = recorders; }
