@@ -15,6 +15,8 @@ inline constexpr const char* kSummaryJson = "summary.json";
 inline constexpr const char* kVariantsCsv = "variants.csv";
 inline constexpr const char* kConvergenceCsv = "convergence.csv";
 inline constexpr const char* kConvergencePng = "convergence.png";
+inline constexpr const char* kTrackCsv = "track.csv";  // theta_hat(t) against a moving truth (write_track_csv)
+inline constexpr const char* kTrackPng = "track.png";
 
 // Our rows side by side with the paper's (same columns as the paper).
 void print_table(std::ostream& os, int table, const std::string& title, const std::vector<TableRow>& rows);

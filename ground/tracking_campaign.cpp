@@ -14,6 +14,7 @@
 #include "calib/ground/onboard_replay.hpp"
 #include "calib/ground/plot.hpp"
 #include "calib/ground/provenance.hpp"
+#include "calib/ground/report.hpp"
 #include "calib/ground/tracking_smoother.hpp"
 #include "calib/sim/motion.hpp"
 #include "calib/sim/scenario.hpp"
@@ -104,25 +105,6 @@ std::vector<Method> onboard_methods(const sim::ScenarioConfig& cfg, const Tracki
   return m;
 }
 
-void write_track(const std::string& path, const sim::VariantData& v, const std::vector<std::string>& names,
-                 const std::vector<Track>& tracks, const std::string& comments) {
-  std::ofstream csv(path);
-  if (!csv) throw std::runtime_error("cannot write " + path);
-  csv << comments << "method,t_s,truth1_arcsec,truth2_arcsec,truth3_arcsec,est1_arcsec,est2_arcsec,est3_arcsec,"
-                     "sigma1_arcsec,sigma2_arcsec,sigma3_arcsec\n";
-  csv.precision(17);  // read back bit for bit (docs/analysis.md)
-  for (std::size_t m = 0; m < tracks.size(); ++m) {
-    for (const TrackedTheta& e : tracks[m]) {
-      const Vec3 t = true_theta(v, e.t_s) / kRadPerArcsec;
-      const Vec3 x = e.theta / kRadPerArcsec;
-      const Vec3 s = e.covariance.diagonal().cwiseSqrt() / kRadPerArcsec;
-      csv << names[m] << "," << e.t_s << "," << t(0) << "," << t(1) << "," << t(2) << "," << x(0) << "," << x(1)
-          << "," << x(2) << "," << s(0) << "," << s(1) << "," << s(2) << "\n";
-    }
-    csv << "\n\n";  // a gnuplot data block per method
-  }
-}
-
 }  // namespace
 
 TrackingCampaignResult run_tracking_campaign(const sim::ScenarioConfig& cfg, const TrackingCampaignOptions& opt,
@@ -171,7 +153,11 @@ TrackingCampaignResult run_tracking_campaign(const sim::ScenarioConfig& cfg, con
       r.fit_sigma = fit.coefficient_covariance.diagonal().cwiseSqrt();
       r.truth = v.truth.moving ? v.truth.motion.coefficients() : TimeModelCoefficients::Zero();
       if (!v.truth.moving) r.truth.head<3>() = v.truth.theta;
-      if (!track_csv.empty()) write_track(track_csv, v, names, tracks, csv_comments(provenance(cfg.source)));
+      if (!track_csv.empty()) {
+        write_track_csv(track_csv, names, tracks,
+                        [&](const TrackedTheta& e) { return std::optional<Vec3>(true_theta(v, e.t_s)); },
+                        csv_comments(provenance(cfg.source)));
+      }
     }
   }
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -256,7 +242,7 @@ int TrackingCampaignCommand::run() {
   std::string track;
   if (!out_.empty()) {
     std::filesystem::create_directories(out_);
-    track = out_ + "/track.csv";
+    track = out_ + "/" + kTrackCsv;
   }
   const TrackingCampaignResult r = run_tracking_campaign(cfg, opt_, track);
   print_tracking_campaign(std::cout, r);
@@ -274,7 +260,7 @@ int TrackingCampaignCommand::run() {
     if (last_harmonic >= 0) shown.emplace_back(last_harmonic, r.methods[last_harmonic].name);
     shown.emplace_back(0, "smoother");
     const std::string what = "theta_hat(t) and +-3 sigma against the truth, run 0 of " + r.scenario;
-    write_tracking_plot(track, out_ + "/track.png", what + ", first 0.25 day", shown, 0.0, 0.25);
+    write_tracking_plot(track, out_ + "/" + kTrackPng, what + ", first 0.25 day", shown, 0.0, 0.25);
     write_tracking_plot(track, out_ + "/track_all.png", what, shown, 0.0, std::ceil(r.span_days * 10.0) / 10.0 + 0.1);
     std::cout << "wrote " << out_ << "/campaign.txt " << track << " " << out_ << "/track.png " << out_
               << "/track_all.png\n";

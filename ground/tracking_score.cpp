@@ -1,7 +1,9 @@
 #include "calib/ground/tracking_score.hpp"
 
+#include <fstream>
 #include <map>
 #include <memory>
+#include <stdexcept>
 
 #include <Eigen/Cholesky>
 
@@ -28,6 +30,29 @@ TruthAt truth_at_exposures(const std::vector<sim::ExposureTheta>& truth) {
     if (it == by_time->end()) return std::nullopt;
     return it->second;
   };
+}
+
+void write_track_csv(const std::string& path, const std::vector<std::string>& names,
+                     const std::vector<std::vector<TrackedTheta>>& tracks, const TruthAt& truth,
+                     const std::string& comments) {
+  std::ofstream csv(path);
+  if (!csv) throw std::runtime_error("cannot write " + path);
+  csv << comments << "method,t_s,truth1_arcsec,truth2_arcsec,truth3_arcsec,est1_arcsec,est2_arcsec,est3_arcsec,"
+                     "sigma1_arcsec,sigma2_arcsec,sigma3_arcsec\n";
+  csv.precision(17);  // read back bit for bit (docs/analysis.md)
+  for (std::size_t m = 0; m < tracks.size(); ++m) {
+    for (const TrackedTheta& e : tracks[m]) {
+      const std::optional<Vec3> theta_true = truth(e);
+      if (!theta_true) continue;
+      const Vec3 t = *theta_true / kRadPerArcsec;
+      const Vec3 x = e.theta / kRadPerArcsec;
+      const Vec3 s = e.covariance.diagonal().cwiseSqrt() / kRadPerArcsec;
+      csv << names[m] << "," << e.t_s << "," << t(0) << "," << t(1) << "," << t(2) << "," << x(0) << "," << x(1)
+          << "," << x(2) << "," << s(0) << "," << s(1) << "," << s(2) << "\n";
+    }
+    csv << "\n\n";  // a gnuplot data block per method
+  }
+  if (!csv) throw std::runtime_error("write failed: " + path);
 }
 
 void add_tracking_errors(const std::vector<TrackedTheta>& track, const Mat3& C_EK_model, const TruthAt& truth,

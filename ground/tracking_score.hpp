@@ -7,6 +7,7 @@
 // `calib-ground monitor` (truth from the rig's calib_exposure_truth) score with it.
 #include <functional>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "calib/core/types.hpp"
@@ -32,6 +33,15 @@ using TruthAt = std::function<std::optional<Vec3>(const TrackedTheta&)>;
 // exposure's whose time is the estimate's t_s (an estimate's t_s is the
 // exposure time of its last marker); nothing at any other time.
 TruthAt truth_at_exposures(const std::vector<sim::ExposureTheta>& truth);
+
+// The track CSV write_tracking_plot renders (calib/ground/plot.hpp,
+// docs/analysis.md): `comments`, then per method (names[m], tracks[m]) a
+// gnuplot data block of rows method, t_s, truth1..3, est1..3, sigma1..3 in
+// arcsec, %.17g; estimates without a truth are left out. Throws
+// std::runtime_error if the file cannot be written.
+void write_track_csv(const std::string& path, const std::vector<std::string>& names,
+                     const std::vector<std::vector<TrackedTheta>>& tracks, const TruthAt& truth,
+                     const std::string& comments);
 
 // Adds every estimate of `track` that has a truth to `all`, and to `late` as
 // well when given and the estimate is after t_mid_s.

@@ -608,7 +608,39 @@ class Monitor {
     if (have_health_) summarise_health(j);
     std::printf("logs: %s/{estimates,health,truth,exposure_truth}.csv, summary.json\n", out_.c_str());
     write_plot(j, points);
+    if (truth != nullptr && truth->exposure_truths > 0) write_track(j);
     write_json(j);
+  }
+
+  // The estimates after a marker (not the prior), as a track to score.
+  std::vector<TrackedTheta> live_track() const {
+    std::vector<TrackedTheta> track;
+    for (const EstimateRow& r : estimates_) {
+      if (r.e.accepted > 0) track.push_back(TrackedTheta{r.e.t_s, 0, r.e.theta_hat, r.e.P});
+    }
+    return track;
+  }
+
+  // A moving truth: the live track beside theta at each exposure, track.csv,
+  // and with the plot track.png (theta_hat(t) with +-3 sigma and the truth, per axis).
+  void write_track(nlohmann::json& j) const {
+    const std::string csv = (out_ / kTrackCsv).string(), png = (out_ / kTrackPng).string();
+    try {
+      write_track_csv(csv, {"calib-task"}, {live_track()}, truth_at_exposures(exposure_truths()),
+                      csv_comments(provenance(run_source()), {{"run_id", run_hex(run_)}}));
+      j["track_csv"] = csv;
+      std::printf("track: %s", csv.c_str());
+      if (opt_.plot) {
+        const double days = std::ceil(estimates_.back().e.t_s / 86400.0 * 100.0) / 100.0 + 0.01;
+        write_tracking_plot(csv, png, "calib-task over DDS, run " + run_hex(run_) + ": theta_hat(t) against the truth",
+                            {{0, "calib-task"}}, 0.0, days);
+        j["track_plot"] = png;
+        std::printf(", %s", png.c_str());
+      }
+      std::printf("\n");
+    } catch (const std::exception& ex) {
+      std::printf("\ntrack not written: %s\n", ex.what());
+    }
   }
 
   // The writers of the task's topics: printed only when there was more than one.
@@ -720,7 +752,6 @@ class Monitor {
       j["exposure_truths"] = {{"announced", truth.exposure_truths}, {"received", moving.size()}};
     }
     std::vector<ConvergencePoint> points;
-    std::vector<TrackedTheta> track;
     for (const EstimateRow& r : estimates_) {
       const auto t = truth_at(run_, r.e.t_s);
       if (!t) continue;
@@ -730,7 +761,6 @@ class Monitor {
       pt.error_arcsec = calibration_residual_arcsec(t->second, r.e.C_EK);
       pt.sigma_arcsec = sigma_arcsec(r.e.P);
       points.push_back(pt);
-      if (r.e.accepted > 0) track.push_back(TrackedTheta{r.e.t_s, 0, r.e.theta_hat, r.e.P});  // not the prior
     }
     const CalibrationEstimate& last = estimates_.back().e;
     const auto t_last = truth_at(run_, last.t_s);
@@ -747,7 +777,7 @@ class Monitor {
     std::printf("%-28s %12.2f %12.2f %12.2f\n", "error / sigma", err(0) / sg(0), err(1) / sg(1), err(2) / sg(2));
     j["theta_true_arcsec"] = {tt(0), tt(1), tt(2)};
     j["error_arcsec"] = {err(0), err(1), err(2)};
-    if (moves) summarise_tracking(j, track, C_model, truth_at_exposures(moving));
+    if (moves) summarise_tracking(j, live_track(), C_model, truth_at_exposures(moving));
     return points;
   }
 

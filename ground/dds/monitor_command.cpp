@@ -17,7 +17,8 @@ MonitorCommand::MonitorCommand(CLI::App& app) {
                    "empty: plain (no security)")
       ->envname(dds::kSecurityEnv);
   sub_->add_option("--out,--out-dir", opt_.out_dir,
-                   "Output directory (made if missing): estimates.csv, health.csv, truth.csv, exposure_truth.csv, summary.json, "
+                   "Output directory (made if missing): estimates.csv, health.csv, truth.csv, exposure_truth.csv "
+                   "(and a moving truth's track.csv, track.png), summary.json, "
                    "convergence.csv and .png (--out-dir: the former spelling)")
       ->capture_default_str();
   sub_->add_option("--timeout", opt_.timeout_s, "End when nothing arrived for this many seconds")

@@ -19,6 +19,7 @@
 #include <fstream>
 #include <functional>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -610,6 +611,20 @@ TEST_F(RecordE2E, AMovingTruthIsRecordedAndTheLiveTrackScored) {
   EXPECT_EQ(tracking.at("estimates").get<long>(), replayed.n);
   EXPECT_EQ(tracking.at("nees").get<double>(), replayed.nees());
   for (int k = 0; k < 3; ++k) EXPECT_EQ(tracking.at("rms_arcsec").at(k).get<double>(), replayed.rms_arcsec()(k)) << k;
+  // track.csv: the live track beside the truth, a row per scored estimate, the last at the last image.
+  std::ifstream track_csv(out_ / "live" / "track.csv");
+  std::vector<std::string> track_rows;
+  for (std::string line; std::getline(track_csv, line);) {
+    if (line.rfind("calib-task,", 0) == 0) track_rows.push_back(line);
+  }
+  ASSERT_EQ(static_cast<long>(track_rows.size()), replayed.n);
+  std::vector<double> last_row;
+  std::stringstream cells(track_rows.back().substr(track_rows.back().find(',') + 1));
+  for (std::string c; std::getline(cells, c, ',');) last_row.push_back(std::stod(c));
+  ASSERT_EQ(last_row.size(), 10u);
+  EXPECT_EQ(last_row[0], set.truth_theta.back().t_s);
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(last_row[1 + k], set.truth_theta.back().theta(k) / calib::kRadPerArcsec) << k;
+
   // The final error is against theta at the final estimate's exposure, the run's last image.
   for (int k = 0; k < 3; ++k) {
     EXPECT_EQ(j.at("theta_true_arcsec").at(k).get<double>(), set.truth_theta.back().theta(k) * calib::kArcsecPerRad)
