@@ -19,6 +19,7 @@
 #include "calib/ground/known_marker_lsq.hpp"
 #include "calib/ground/onboard_replay.hpp"
 #include "calib/ground/plot.hpp"
+#include "calib/ground/provenance.hpp"
 
 namespace calib::ground {
 
@@ -58,15 +59,19 @@ std::pair<double, int> known_marker_chi_square(const CalibrationData& d, const M
 
 // The error of a method's track at each image of a moving truth: the onboard
 // estimate after the image, a batch's one estimate at every image.
-TrackingStats tracking_error(const MethodSolution& m, const sim::DataSet& set) {
+std::vector<TrackedTheta> scored_track(const MethodSolution& m, const sim::DataSet& set) {
   std::vector<TrackedTheta> track = m.track;
   if (track.empty()) {
     for (const sim::ExposureTheta& e : set.truth_theta) {
       track.push_back(TrackedTheta{e.t_s, e.image_id, m.theta_rad, m.covariance_rad2});
     }
   }
+  return track;
+}
+
+TrackingStats tracking_error(const MethodSolution& m, const sim::DataSet& set) {
   TrackingStats s;
-  add_tracking_errors(track, set.v.C_EK_model, truth_at_exposures(set.truth_theta), s);
+  add_tracking_errors(scored_track(m, set), set.v.C_EK_model, truth_at_exposures(set.truth_theta), s);
   return s;
 }
 
@@ -302,6 +307,28 @@ void write_solve_json(const std::string& path, const SolveResult& r) {
   if (!f) throw std::runtime_error("cannot write " + path);
   f << j.dump(2) << "\n";
   if (!f) throw std::runtime_error("write failed: " + path);
+}
+
+void write_solve_track(const std::string& csv_path, const std::string& png_path, const SolveResult& r,
+                       const sim::DataSet& set) {
+  std::vector<std::string> names;
+  std::vector<std::vector<TrackedTheta>> tracks;
+  for (const MethodSolution& m : r.all) {
+    names.push_back(m.method);
+    tracks.push_back(scored_track(m, set));
+  }
+  // The onboard track, and the batch drawn over it (its bars are a fraction of an arcsec).
+  std::vector<std::pair<int, std::string>> shown;
+  for (const char* method : {"onboard", "lsq_iterated"}) {
+    const auto it = std::find(names.begin(), names.end(), method);
+    if (it != names.end()) shown.emplace_back(static_cast<int>(it - names.begin()), method);
+  }
+  write_track_csv(csv_path, names, tracks, truth_at_exposures(set.truth_theta),
+                  csv_comments(provenance(sim::ScenarioSource{}), {{"dataset", r.dataset}}));
+  if (png_path.empty()) return;
+  const double days = std::ceil(set.truth_theta.back().t_s / 86400.0 * 100.0) / 100.0 + 0.01;
+  write_tracking_plot(csv_path, png_path, "data set " + r.dataset + ": theta_hat(t) against truth_theta.csv", shown, 0.0,
+                      days);
 }
 
 void write_solve_plot(const std::string& csv_path, const std::string& png_path, const SolveResult& r) {

@@ -86,5 +86,11 @@ void write_solve_json(const std::string& path, const SolveResult& r);
 // The residuals of the first method (all observations) as CSV, and their plot
 // per image and per marker (PNG through gnuplot).
 void write_solve_plot(const std::string& csv_path, const std::string& png_path, const SolveResult& r);
+// A set with a moving truth (truth_theta.csv): every method's track beside the
+// truth as the campaign's track CSV (write_track_csv: the onboard replay after
+// each image, a batch's one estimate at every image), and, png_path not
+// empty, its plot (the onboard replay and lsq_iterated).
+void write_solve_track(const std::string& csv_path, const std::string& png_path, const SolveResult& r,
+                       const sim::DataSet& set);
 
 }  // namespace calib::ground

@@ -351,7 +351,9 @@ void add_solve_command(CLI::App& app, SolveCommand& c) {
   c.command = app.add_subcommand("solve", "Calibrate from a data set (docs/data-format.md): theta_hat, C_EK, "
                                           "covariance, chi-square, residuals, outliers");
   c.command->add_option("DIR", c.dir, "Data-set folder")->required()->check(CLI::ExistingDirectory);
-  c.command->add_option("--out", c.out, "Output prefix: PREFIX.json, PREFIX_residuals.csv, PREFIX_residuals.png")
+  c.command->add_option("--out", c.out,
+                        "Output prefix: PREFIX.json, PREFIX_residuals.csv, PREFIX_residuals.png (a moving truth: "
+                        "PREFIX_track.csv, PREFIX_track.png)")
       ->capture_default_str();
   c.command->add_option("--outlier-k", c.opt.outlier_k, "Outlier threshold in robust sigmas (1.4826 MAD)")
       ->check(sim::finite_in(1.0, 1e6))
@@ -369,6 +371,10 @@ int run_solve(SolveCommand& c) {
   if (!c.no_plot) {
     write_solve_plot(c.out + "_residuals.csv", c.out + "_residuals.png", r);
     std::printf("wrote %s_residuals.csv %s_residuals.png\n", c.out.c_str(), c.out.c_str());
+  }
+  if (!d.truth_theta.empty()) {
+    write_solve_track(c.out + "_track.csv", c.no_plot ? "" : c.out + "_track.png", r, d);
+    std::printf("wrote %s_track.csv%s\n", c.out.c_str(), c.no_plot ? "" : (" " + c.out + "_track.png").c_str());
   }
   return 0;
 }
