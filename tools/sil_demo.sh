@@ -11,6 +11,8 @@
 # CALIB_DDS_DOMAIN (default 42), CALIB_DDS_TAG (default: unique per run),
 # SIL_OUT (the same as --out), SIL_TIMEOUT_S (default 300),
 # SIL_SCENARIO (default: sim/scenarios/table3.toml),
+# SIL_SIM_ARGS (more calib-sim options, split on spaces, e.g. the onboard tuning
+# of a moving theta: "--onboard-harmonic 2 --onboard-rw 0.2 --onboard-harmonic-rate 10"),
 # SIL_REALTIME_FACTOR (pace the sim at F x real time; default: as fast as lock-step),
 # SIL_SECURITY=1 (DDS Security, docs/security.md: makes a throw-away test PKI in
 # BUILD_DIR/sil_demo_pki with tools/security/make_test_pki.sh and runs all three
@@ -74,7 +76,7 @@ TASK_PID=$!; PIDS+=("$TASK_PID")
 MON_PID=$!; PIDS+=("$MON_PID")
 # The sim waits (bounded) until the task is ready and the monitor is matched.
 "$SIM" --domain "$DOMAIN" "${SEC[@]}" --scenario "$SCENARIO" --variant 0 --wait-monitors 1 --discovery-timeout-s 60 \
-  ${SIL_REALTIME_FACTOR:+--realtime-factor "$SIL_REALTIME_FACTOR"} >"$OUT/sim.log" 2>&1 &
+  ${SIL_REALTIME_FACTOR:+--realtime-factor "$SIL_REALTIME_FACTOR"} ${SIL_SIM_ARGS:-} >"$OUT/sim.log" 2>&1 &
 SIM_PID=$!; PIDS+=("$SIM_PID")
 
 deadline=$((SECONDS + TIMEOUT_S))
@@ -102,3 +104,4 @@ if [ "$RC_SIM" -ne 0 ] || [ "$RC_TASK" -ne 0 ] || [ "$RC_MON" -ne 0 ]; then
 fi
 echo
 echo "sil_demo: OK - convergence plot: $OUT/convergence.png"
+if [ -f "$OUT/track.png" ]; then echo "sil_demo: theta moves - the live track against the truth: $OUT/track.png"; fi
