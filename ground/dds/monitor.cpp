@@ -612,11 +612,15 @@ class Monitor {
     write_json(j);
   }
 
-  // The estimates after a marker (not the prior), as a track to score.
+  // The estimates after a marker (not the prior), as a track to score; each
+  // sequence once (a restarted task republishes its last estimate, the same bits).
   std::vector<TrackedTheta> live_track() const {
     std::vector<TrackedTheta> track;
+    std::set<std::uint32_t> taken;
     for (const EstimateRow& r : estimates_) {
-      if (r.e.accepted > 0) track.push_back(TrackedTheta{r.e.t_s, 0, r.e.theta_hat, r.e.P});
+      if (r.e.accepted > 0 && taken.insert(r.e.sequence).second) {
+        track.push_back(TrackedTheta{r.e.t_s, 0, r.e.theta_hat, r.e.P});
+      }
     }
     return track;
   }

@@ -4,10 +4,11 @@
 // calib-sim publishes for the Table 3 run: the recording is the variant bit
 // for bit and replays to its estimates; every refusal, with what it counts.
 // RecordE2E.*: the processes over loopback DDS (the repository's config,
-// domains 194, 195, 198, 228, a discovery tag per test): a live run recorded and
+// domains 194, 195, 198, 228, 229, a discovery tag per test): a live run recorded and
 // replayed by calib-sim --replay gives the same estimates, every field; a
 // recording solves; calib-sim --wait-recorders waits for the recorder; a
-// moving truth is recorded and the monitor scores the live track against it.
+// moving truth is recorded and the monitor scores the live track against it,
+// across a task restart too.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -635,6 +636,62 @@ TEST_F(RecordE2E, AMovingTruthIsRecordedAndTheLiveTrackScored) {
   constant.onboard = calib::OnboardSettings{};
   const calib::ground::TrackingStats frozen = score(constant);
   for (int k = 0; k < 2; ++k) EXPECT_LT(replayed.rms_arcsec()(k), frozen.rms_arcsec()(k)) << k;
+}
+
+// A moving run across a task restart (docs/dds.md "Warm restart"): calib-sim
+// replays the ticks after the checkpoint and resends their sensor samples, but
+// each exposure truth goes out once, so the recording's truth_theta.csv is the
+// sim's bit for bit and the monitor's tracking is the uninterrupted replay's.
+TEST_F(RecordE2E, AMovingRunRecordedAcrossATaskRestartKeepsEachExposureTruthOnce) {
+  const calib::sil::SilRun& run = campaign_smoke();
+  const auto uninterrupted = calib::ground::replay_task(run.v, calib::dds::task_config(run.setup), true);
+  ASSERT_GT(uninterrupted.history.size(), 60u);
+  const double t_crash = uninterrupted.history[59].tick_s;  // the tick of the 60th estimate, before its checkpoint
+  std::size_t k = 0;
+  while (k < run.ticks.size() && run.ticks[k] != t_crash) ++k;
+  ASSERT_LT(k, run.ticks.size());
+  const int domain = 229;
+  const std::string checkpoint = (out_ / "task.checkpoint").string();
+
+  Process m = monitor(domain, "live");
+  Process r = recorder(domain);
+  setenv("CALIB_TASK_CRASH_AT", (std::to_string(k + 1) + ":stepped").c_str(), 1);
+  Process t1({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--checkpoint", checkpoint}, log("task1"));
+  unsetenv("CALIB_TASK_CRASH_AT");
+  // The ack wait covers the dead task's lease (Cyclone's default, 10 s) and the restart.
+  Process s = sim(domain, "sim", {"--scenario", campaign_smoke_path(), "--wait-monitors", "1", "--wait-recorders", "1",
+                                  "--ack-timeout-s", "40"});
+  ASSERT_TRUE(m.started() && r.started() && t1.started() && s.started());
+  const auto r1 = t1.wait_for(60.0);
+  ASSERT_TRUE(r1.has_value()) << t1.log();
+  ASSERT_EQ(*r1, 128 + SIGKILL) << t1.log();
+  Process t2({CALIB_TASK_EXE, "--domain", std::to_string(domain), "--checkpoint", checkpoint}, log("task2"));
+  ASSERT_TRUE(t2.started());
+  const auto rs = s.wait_for(90.0);
+  ASSERT_TRUE(rs.has_value()) << s.log();
+  EXPECT_EQ(*rs, 0) << s.log();
+  EXPECT_NE(s.log().find("1 resume(s) of a restarted task"), std::string::npos) << s.log();
+  for (Process* p : {&t2, &m, &r}) {
+    const auto rc = p->wait_for(20.0);
+    ASSERT_TRUE(rc.has_value()) << p->log();
+    EXPECT_EQ(*rc, 0) << p->log();
+  }
+  EXPECT_NE(r.log().find("repeat"), std::string::npos) << "no sensor sample resent?\n" << r.log();
+  EXPECT_NE(r.log().find("calib_exposure_truth taken     120  written     120\n"), std::string::npos) << r.log();
+
+  const calib::sim::DataSet set = calib::sim::read_dataset((out_ / "recorded").string());
+  expect_same_truth(set.truth_theta, run.truth_theta);
+  std::vector<calib::ground::TrackedTheta> track;
+  for (const calib::CalibrationEstimate& e : uninterrupted.history) {
+    if (e.accepted > 0) track.push_back(calib::ground::TrackedTheta{e.t_s, 0, e.theta_hat, e.P});
+  }
+  calib::ground::TrackingStats want;
+  calib::ground::add_tracking_errors(track, run.v.C_EK_model, calib::ground::truth_at_exposures(run.truth_theta), want);
+  std::ifstream f(out_ / "live" / "summary.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j.at("exposure_truths").at("received").get<std::size_t>(), run.truth_theta.size());
+  EXPECT_EQ(j.at("tracking").at("estimates").get<long>(), want.n);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(j.at("tracking").at("rms_arcsec").at(i).get<double>(), want.rms_arcsec()(i)) << i;
 }
 
 TEST_F(RecordE2E, RecordedSetSolves) {
