@@ -470,33 +470,30 @@ TEST(DataSetRefuses, ABadOnboardTable) {
   const auto [v1, v1_file] = error_with("onb_v1", 1, "gate_nis = 10.0");
   EXPECT_NE(v1.find(v1_file + ":"), std::string::npos) << v1;
   EXPECT_NE(v1.find(": onboard: an [onboard] table needs format_version 2"), std::string::npos) << v1;
-  EXPECT_NE(error_with("onb_harm", 2, "harmonics = 3").first.find("onboard.harmonics: expected 0..2"), std::string::npos);
-  EXPECT_NE(error_with("onb_neg", 2, "gate_nis = -1.0").first.find("onboard.gate_nis: expected 0..10000 (0 = off)"),
-            std::string::npos);
-  EXPECT_NE(error_with("onb_pair", 2, "pair_gate = 2e4").first.find("onboard.pair_gate: expected 0..10000"),
-            std::string::npos);
-  // The wire's limits (calib-task refuses a config outside them), so that a
-  // replay in the ground tool runs only what the task would take.
-  EXPECT_NE(error_with("onb_gate", 2, "gate_nis = 1.5e4").first.find("onboard.gate_nis: expected 0..10000"),
-            std::string::npos);
-  EXPECT_NE(error_with("onb_hs", 2, "harmonic_sigma_rad = 2e-3").first.find("onboard.harmonic_sigma_rad: "
-                                                                            "expected 0..0.001"),
-            std::string::npos);
-  EXPECT_NE(error_with("onb_rs", 2, "theta_rate_sigma_rad_per_s = 1e-7")
-                .first.find("onboard.theta_rate_sigma_rad_per_s: expected 0..1e-08"),
-            std::string::npos);
-  EXPECT_NE(error_with("onb_hp", 2, "harmonic_period_s = 2e6").first.find("onboard.harmonic_period_s: "
-                                                                          "expected 0..1e+06"),
-            std::string::npos);
-  EXPECT_NE(error_with("onb_rwhi", 2, "theta_random_walk_rad2_per_s = [0.0, 0.0, 1e-9]")
-                .first.find("onboard.theta_random_walk_rad2_per_s: expected values 0..1e-10"),
-            std::string::npos);
-  EXPECT_NE(error_with("onb_rec", 2, "recovery_gated_markers = 9").first.find("onboard.recovery_gated_markers: "
-                                                                             "expected 0..8"),
-            std::string::npos);
-  EXPECT_NE(error_with("onb_rw", 2, "theta_random_walk_rad2_per_s = [0.0, -1e-15, 0.0]")
-                .first.find("onboard.theta_random_walk_rad2_per_s: expected values 0..1e-10 (0 = constant theta)"),
-            std::string::npos);
+  // Each a refusal with its message; the ranges are the wire's (calib-task refuses a config outside
+  // them), so that a replay in the ground tool runs only what the task would take.
+  const struct {
+    const char* tag;
+    const char* table;
+    const char* want;
+  } refused[] = {
+      {"onb_harm", "harmonics = 3", "onboard.harmonics: expected 0..2"},
+      {"onb_neg", "gate_nis = -1.0", "onboard.gate_nis: expected 0..10000 (0 = off)"},
+      {"onb_pair", "pair_gate = 2e4", "onboard.pair_gate: expected 0..10000"},
+      {"onb_gate", "gate_nis = 1.5e4", "onboard.gate_nis: expected 0..10000"},
+      {"onb_hs", "harmonic_sigma_rad = 2e-3", "onboard.harmonic_sigma_rad: expected 0..0.001"},
+      {"onb_rs", "theta_rate_sigma_rad_per_s = 1e-7", "onboard.theta_rate_sigma_rad_per_s: expected 0..1e-08"},
+      {"onb_hp", "harmonic_period_s = 2e6", "onboard.harmonic_period_s: expected 0..1e+06"},
+      {"onb_rwhi", "theta_random_walk_rad2_per_s = [0.0, 0.0, 1e-9]",
+       "onboard.theta_random_walk_rad2_per_s: expected values 0..1e-10"},
+      {"onb_rec", "recovery_gated_markers = 9", "onboard.recovery_gated_markers: expected 0..8"},
+      {"onb_rw", "theta_random_walk_rad2_per_s = [0.0, -1e-15, 0.0]",
+       "onboard.theta_random_walk_rad2_per_s: expected values 0..1e-10 (0 = constant theta)"},
+  };
+  for (const auto& r : refused) {
+    const std::string error = error_with(r.tag, 2, r.table).first;
+    EXPECT_NE(error.find(r.want), std::string::npos) << r.table << "\n" << error;
+  }
   const std::string period = error_with("onb_per", 2, "harmonics = 2\nharmonic_sigma_rad = 1e-5").first;
   EXPECT_NE(period.find("onboard.harmonic_period_s: motion states (harmonics with a sigma, or a rate sigma) need a "
                         "period of at least 600 s"),
